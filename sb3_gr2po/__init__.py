@@ -1,0 +1,9 @@
+"""sb3-gr2po: GR2PO (Group Relative Return Policy Optimization) for Stable-Baselines3."""
+
+from pathlib import Path
+
+from sb3_gr2po.gr2po import GR2PO
+
+__version__ = (Path(__file__).parent / "version.txt").read_text().strip()
+
+__all__ = ["GR2PO", "__version__"]

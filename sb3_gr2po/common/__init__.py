@@ -1,0 +1,1 @@
+"""Pieces shared by the algorithm, the export and the benchmarks."""

@@ -1,0 +1,97 @@
+"""The advantage estimators of the GR2PO paper, as pure functions of a ``(T, N)`` rollout.
+
+Every array here is laid out like SB3's rollout buffer: axis 0 is the rollout time index ``t``
+(``T = n_steps``), axis 1 is the environment index ``i`` (``N = n_envs``, the *group*).
+Equation numbers refer to ``gr2po-paper.tex``, section "Methodology".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ADVANTAGE_ESTIMATORS = ("return", "reward", "gae_group")
+
+
+def episode_ends_from_starts(episode_starts: np.ndarray) -> np.ndarray:
+    """
+    ``d_t`` of eq. (3): whether the episode ended (terminated *or* truncated) after transition ``t``.
+
+    SB3 records ``episode_starts[t]`` = "a reset happened just before observation ``t``", so
+    ``d_t = episode_starts[t + 1]``. The last row is the rollout boundary, where the zero tail
+    ``G_T = 0`` makes ``d_{T-1}`` irrelevant; it is returned as 0.
+
+    :param episode_starts: ``(T, N)`` episode-start flags of the rollout buffer
+    :return: ``(T, N)`` float64 episode-end flags
+    """
+    episode_ends = np.zeros(episode_starts.shape, dtype=np.float64)
+    episode_ends[:-1] = episode_starts[1:]
+    return episode_ends
+
+
+def discounted_returns(rewards: np.ndarray, episode_ends: np.ndarray, gamma: float) -> np.ndarray:
+    """
+    Monte-Carlo return by reverse accumulation, eq. (3): ``G_t = r_t + γ (1 - d_t) G_{t+1}``.
+
+    The mask ``1 - d_t`` stops a reset episode's rewards leaking into the previous one; the tail
+    is zero, ``G_T = 0`` (so ``G_{T-1} = r_{T-1}``): no value bootstrap at the rollout boundary.
+
+    :param rewards: ``(T, N)`` rewards
+    :param episode_ends: ``(T, N)`` episode-end flags ``d_t``
+    :param gamma: discount factor
+    :return: ``(T, N)`` float64 returns
+    """
+    continues = gamma * (1.0 - episode_ends)
+    returns = np.empty(rewards.shape, dtype=np.float64)
+    next_return = np.zeros(rewards.shape[1], dtype=np.float64)  # G_T = 0
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        next_return = rewards[t] + continues[t] * next_return
+        returns[t] = next_return
+    return returns
+
+
+def group_zscore(values: np.ndarray, normalize_eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Per-timestep group normalisation, eqs. (4)-(5): ``(x_t - μ_t) / (σ_t + δ)`` across the N envs.
+
+    ``σ_t`` is the *sample* standard deviation (``ddof=1``). A flat group (all ``x_t^(i)`` equal)
+    gets exactly zero advantage, not the rounding residue of ``x - mean(x)``.
+
+    :param values: ``(T, N)`` signal to normalise (returns, rewards or GAE advantages)
+    :param normalize_eps: ``δ``, added to ``σ_t``
+    :return: the ``(T, N)`` z-scores and the ``(T,)`` group standard deviations ``σ_t``
+    """
+    values = values.astype(np.float64, copy=False)
+    mean = values.mean(axis=1, keepdims=True)
+    std = values.std(axis=1, ddof=1, keepdims=True)
+    zscores = (values - mean) / (std + normalize_eps)
+    flat_group = values.max(axis=1) == values.min(axis=1)
+    zscores[flat_group] = 0.0
+    return zscores, std[:, 0]
+
+
+def gae_with_constant_baseline(
+    rewards: np.ndarray, episode_ends: np.ndarray, baseline: float, gamma: float, gae_lambda: float
+) -> np.ndarray:
+    """
+    GAE(λ) where the critic is replaced by one constant ``b`` (the paper's critic-free GAE variant).
+
+    ``δ_t = r_t + γ (1 - d_t) b - b``, ``A_t = δ_t + γ λ (1 - d_t) A_{t+1}``, with the same zero
+    tail as eq. (3): at the rollout boundary ``V(s_T) = 0`` and ``A_T = 0``.
+
+    :param rewards: ``(T, N)`` rewards
+    :param episode_ends: ``(T, N)`` episode-end flags ``d_t``
+    :param baseline: the constant value estimate ``b``
+    :param gamma: discount factor
+    :param gae_lambda: GAE's λ
+    :return: ``(T, N)`` float64 GAE advantages
+    """
+    continues = 1.0 - episode_ends
+    next_values = np.full(rewards.shape, baseline, dtype=np.float64)
+    next_values[-1] = 0.0  # zero tail, no bootstrap
+    deltas = rewards + gamma * continues * next_values - baseline
+    advantages = np.empty(rewards.shape, dtype=np.float64)
+    next_advantage = np.zeros(rewards.shape[1], dtype=np.float64)
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        next_advantage = deltas[t] + gamma * gae_lambda * continues[t] * next_advantage
+        advantages[t] = next_advantage
+    return advantages

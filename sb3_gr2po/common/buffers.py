@@ -1,0 +1,237 @@
+"""Rollout buffers that turn a group rollout into GR2PO's critic-free advantages."""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from typing import NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import DictRolloutBuffer, RolloutBuffer
+from stable_baselines3.common.type_aliases import TensorDict
+
+from sb3_gr2po.common.advantages import (
+    ADVANTAGE_ESTIMATORS,
+    discounted_returns,
+    episode_ends_from_starts,
+    gae_with_constant_baseline,
+    group_zscore,
+)
+
+TorchObs = th.Tensor | TensorDict
+
+
+class GroupRolloutBufferSamples(NamedTuple):
+    """A minibatch: what the clipped surrogate of eq. (8) needs, and nothing of a critic."""
+
+    observations: TorchObs
+    actions: th.Tensor
+    old_log_prob: th.Tensor
+    advantages: th.Tensor
+
+
+class GroupReturnRolloutBuffer(RolloutBuffer):
+    """
+    Rollout buffer of GR2PO: Monte-Carlo returns normalised per timestep across the group of envs.
+
+    Fields keep SB3's names and the ``(n_steps, n_envs, ...)`` layout at all times (minibatches are
+    drawn through flat *views*, the arrays are never reshaped in place):
+    ``observations, actions, rewards, episode_starts, log_probs, returns, advantages``.
+    After :meth:`compute_returns_and_advantage`, ``returns`` holds the masked, zero-tailed MC return
+    ``G_t`` of eq. (3) whatever the estimator, and ``advantages`` holds exactly what the loss uses:
+    the truncated group advantage of eq. (7). ``values`` is never written: there is no critic.
+
+    :param buffer_size: rollout length ``T`` (``n_steps``)
+    :param observation_space: observation space
+    :param action_space: action space
+    :param device: PyTorch device of the minibatches
+    :param gae_lambda: λ of the ``"gae_group"`` estimator (unused by the others)
+    :param gamma: discount factor γ
+    :param n_envs: group size ``N``; at least 2 (the group statistics need a sample std)
+    :param advantage_estimator: ``"return"`` (GR2PO, z-scored MC returns), ``"reward"`` (the paper's
+        GRPO baseline, z-scored immediate rewards) or ``"gae_group"`` (GAE with the group's mean
+        return as a constant baseline, then z-scored)
+    :param normalize_eps: ``δ`` added to the group std in eq. (5)
+    :param advantage_clip: ``c`` of eq. (7); ``None`` disables the truncation
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        gae_lambda: float = 0.95,
+        gamma: float = 0.99,
+        n_envs: int = 2,
+        advantage_estimator: str = "return",
+        normalize_eps: float = 1e-8,
+        advantage_clip: float | None = 3.0,
+    ):
+        if n_envs < 2:
+            raise ValueError(f"n_envs (the group size N) must be >= 2 for the group statistics, got {n_envs}")
+        if advantage_estimator not in ADVANTAGE_ESTIMATORS:
+            raise ValueError(f"advantage_estimator must be one of {ADVANTAGE_ESTIMATORS}, got {advantage_estimator!r}")
+        self.advantage_estimator = advantage_estimator
+        self.normalize_eps = normalize_eps
+        self.advantage_clip = advantage_clip
+        self.return_std = np.zeros(buffer_size, dtype=np.float64)
+        self.advantage_clip_fraction = 0.0
+        self._flat: dict[str, TorchObs] | None = None
+        super().__init__(buffer_size, observation_space, action_space, device, gae_lambda, gamma, n_envs)
+
+    def reset(self) -> None:
+        super().reset()
+        self._flat = None
+
+    def add(  # type: ignore[override]
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        episode_start: np.ndarray,
+    ) -> None:
+        """
+        Store one vectorised transition. The old log-probabilities are not passed per step: the
+        policy is fixed during a rollout, so they are computed in one batched pass at its end.
+
+        :param obs: observations the actions were taken in, ``(n_envs, *obs_shape)``
+        :param action: actions as sampled (before clipping to the Box bounds)
+        :param reward: rewards ``r_t``
+        :param episode_start: whether ``obs`` is the first of an episode
+        """
+        self._store_observation(obs)
+        self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
+        self.rewards[self.pos] = reward
+        self.episode_starts[self.pos] = episode_start
+        self.pos += 1
+        self.full = self.pos == self.buffer_size
+
+    def _store_observation(self, obs: np.ndarray) -> None:
+        self.observations[self.pos] = obs.reshape((self.n_envs, *self.obs_shape))
+
+    def compute_returns_and_advantage(self, last_values: th.Tensor | None = None, dones: np.ndarray | None = None) -> None:
+        """
+        Fill ``returns`` (eq. 3) and ``advantages`` (eqs. 4, 5, 7) from the rewards and episode starts.
+
+        ``last_values`` and ``dones`` are accepted for SB3 signature compatibility and ignored: the
+        tail is zero (no bootstrap), so the last step's done flag changes nothing.
+        """
+        del last_values, dones
+        episode_ends = episode_ends_from_starts(self.episode_starts)
+        self.returns[:] = discounted_returns(self.rewards, episode_ends, self.gamma)
+        returns = self.returns.astype(np.float64)
+        advantages, self.return_std = group_zscore(returns, self.normalize_eps)
+        if self.advantage_estimator == "reward":
+            advantages, _ = group_zscore(self.rewards, self.normalize_eps)
+        elif self.advantage_estimator == "gae_group":
+            gae = gae_with_constant_baseline(self.rewards, episode_ends, returns.mean(), self.gamma, self.gae_lambda)
+            advantages, _ = group_zscore(gae, self.normalize_eps)
+        if self.advantage_clip is not None:
+            self.advantage_clip_fraction = float(np.mean(np.abs(advantages) > self.advantage_clip))
+            np.clip(advantages, -self.advantage_clip, self.advantage_clip, out=advantages)
+        self.advantages[:] = advantages
+        self._flat = None
+
+    def first_non_finite(self) -> tuple[str, int, int] | None:
+        """
+        Locate the first non-finite reward or (floating-point) observation of the rollout.
+
+        :return: ``(field, step, env_index)`` or ``None`` when everything is finite
+        """
+        candidates = [("reward", self.rewards)]
+        observations = self.observations if isinstance(self.observations, dict) else {"": self.observations}
+        for key, array in observations.items():
+            if np.issubdtype(array.dtype, np.floating):
+                candidates.append((f"observation[{key!r}]" if key else "observation", array))
+        for field, array in candidates:
+            finite = np.isfinite(array[: self.pos].reshape(self.pos, self.n_envs, -1)).all(axis=2)
+            if not finite.all():
+                step, env_index = np.argwhere(~finite)[0]
+                return field, int(step), int(env_index)
+        return None
+
+    def _flat_observations(self) -> TorchObs:
+        return self._observations_to_torch(self.observations)
+
+    def _observations_to_torch(self, observations: np.ndarray) -> th.Tensor:
+        flat = observations.reshape((self.buffer_size * self.n_envs, *observations.shape[2:]))
+        # Float observations (MuJoCo's are float64) become float32 once per rollout, not per minibatch.
+        dtype = th.float32 if np.issubdtype(flat.dtype, np.floating) else None
+        return th.as_tensor(flat, dtype=dtype, device=self.device)
+
+    def flat_tensors(self) -> dict[str, TorchObs]:
+        """
+        The rollout as flat ``(n_steps * n_envs, ...)`` tensors, made once per rollout.
+
+        On the CPU these share memory with the numpy fields (no copy), so writing ``log_probs``
+        here is seen in ``self.log_probs`` too.
+        """
+        if self._flat is None:
+            size = self.buffer_size * self.n_envs
+            actions = self.actions.reshape(size, self.action_dim)
+            if isinstance(self.action_space, spaces.Discrete):
+                actions_t = th.as_tensor(actions[:, 0], dtype=th.long, device=self.device)
+            else:
+                actions_t = th.as_tensor(actions, dtype=th.float32, device=self.device)
+            self._flat = {
+                "observations": self._flat_observations(),
+                "actions": actions_t,
+                "log_probs": th.as_tensor(self.log_probs.reshape(size), device=self.device),
+                "advantages": th.as_tensor(self.advantages.reshape(size), device=self.device),
+            }
+        return self._flat
+
+    def set_log_probs(self, log_probs: th.Tensor) -> None:
+        """
+        Store the behaviour policy's log-probabilities of the stored actions.
+
+        :param log_probs: flat ``(n_steps * n_envs,)`` tensor, in :meth:`flat_tensors` order
+        """
+        self.log_probs[:] = log_probs.detach().cpu().numpy().reshape(self.buffer_size, self.n_envs)
+        if self._flat is not None:
+            self._flat["log_probs"] = th.as_tensor(self.log_probs.reshape(-1), device=self.device)
+
+    def get(self, batch_size: int | None = None) -> Generator[GroupRolloutBufferSamples, None, None]:  # type: ignore[override]
+        """
+        Shuffled minibatches over the whole rollout (the last one is smaller when
+        ``batch_size`` does not divide ``n_steps * n_envs``).
+
+        :param batch_size: minibatch size; ``None`` yields the whole rollout at once
+        """
+        assert self.full, "the rollout buffer is not full"
+        flat = self.flat_tensors()
+        size = self.buffer_size * self.n_envs
+        batch_size = size if batch_size is None else batch_size
+        indices = th.as_tensor(np.random.permutation(size), device=self.device)
+        for start in range(0, size, batch_size):
+            batch = indices[start : start + batch_size]
+            observations = flat["observations"]
+            yield GroupRolloutBufferSamples(
+                observations=(
+                    {key: obs[batch] for key, obs in observations.items()}
+                    if isinstance(observations, dict)
+                    else observations[batch]
+                ),
+                actions=flat["actions"][batch],
+                old_log_prob=flat["log_probs"][batch],
+                advantages=flat["advantages"][batch],
+            )
+
+
+class DictGroupReturnRolloutBuffer(GroupReturnRolloutBuffer, DictRolloutBuffer):
+    """
+    :class:`GroupReturnRolloutBuffer` for ``Dict`` observation spaces (``MultiInputPolicy``).
+
+    Same parameters and fields; ``observations`` is a dict of ``(n_steps, n_envs, ...)`` arrays.
+    """
+
+    observations: dict[str, np.ndarray]  # type: ignore[assignment]
+
+    def _store_observation(self, obs: dict[str, np.ndarray]) -> None:  # type: ignore[override]
+        for key, array in self.observations.items():
+            array[self.pos] = obs[key].reshape((self.n_envs, *self.obs_shape[key]))
+
+    def _flat_observations(self) -> TensorDict:
+        return {key: self._observations_to_torch(array) for key, array in self.observations.items()}

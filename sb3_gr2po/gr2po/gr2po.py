@@ -1,0 +1,422 @@
+"""GR2PO: Group Relative Return Policy Optimization, a critic-free PPO-style algorithm."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS
+from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer
+from sb3_gr2po.common.numpy_actor import NumpyGaussianActor
+from sb3_gr2po.common.validation import check_float, check_int, check_schedule
+from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActorPolicy
+
+SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
+
+
+class GR2PO(OnPolicyAlgorithm):
+    """
+    Group Relative Return Policy Optimization (GR2PO): PPO's clipped surrogate on critic-free
+    advantages. The ``N`` parallel envs of the VecEnv form the group: at every rollout time index,
+    each env's Monte-Carlo return is z-scored against the other envs' (eqs. 3-5), truncated to
+    ``[-c, c]`` (eq. 7), and the actor alone is trained (eq. 8). There is no value network.
+
+    Paper: ``gr2po-paper.tex`` ("Methodology"). Defaults and the choices the paper leaves open are
+    discussed in ``docs/gr2po.md``.
+
+    :param policy: the policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
+    :param env: the environment to learn from: a VecEnv with at least 2 envs (the group), or a
+        registered env id, from which a ``DummyVecEnv`` of ``n_envs`` envs is built
+    :param learning_rate: learning rate, a constant or a schedule of the progress remaining (1 to 0)
+    :param n_steps: rollout length ``T`` per env (a rollout holds ``n_steps * n_envs`` transitions)
+    :param batch_size: minibatch size, in ``[1, n_steps * n_envs]``
+    :param n_epochs: passes over the rollout per update
+    :param gamma: discount factor γ of the Monte-Carlo return (eq. 3), in [0, 1]
+    :param clip_range: ratio clip ε of the surrogate (eq. 8), a constant or a schedule;
+        ``None`` removes the ratio clipping (the paper's no-clipping ablation)
+    :param advantage_clip: advantage truncation ``c`` (eq. 7); ``None`` disables it
+    :param normalize_eps: ``δ`` added to the group standard deviation (eq. 5), > 0
+    :param ent_coef: entropy coefficient β; the entropy is averaged over action dimensions (eq. 8)
+    :param target_kl: stop the update's epochs early once a minibatch's approximate KL divergence
+        to the rollout policy exceeds ``1.5 * target_kl`` (SB3's PPO rule); ``None`` never stops
+    :param max_grad_norm: gradient-norm clip
+    :param advantage_estimator: ``"return"`` (GR2PO), ``"reward"`` (the paper's GRPO baseline:
+        immediate reward z-scored per timestep) or ``"gae_group"`` (the paper's GAE variant: a
+        constant baseline, the rollout's mean return, in GAE(λ), then z-scored per timestep)
+    :param gae_lambda: λ of the ``"gae_group"`` estimator
+    :param n_envs: group size used when ``env`` is an env id (ignored for a VecEnv)
+    :param use_sde: use generalised State-Dependent Exploration (Box actions)
+    :param sde_sample_freq: with gSDE, sample a new noise matrix every n steps (-1: once per rollout)
+    :param rollout_buffer_class: rollout buffer class; by default :class:`GroupReturnRolloutBuffer`
+        (or its Dict variant)
+    :param rollout_buffer_kwargs: extra keyword arguments of the rollout buffer
+    :param stats_window_size: episodes averaged in the ``rollout/`` logs
+    :param tensorboard_log: tensorboard log folder (``None``: no tensorboard)
+    :param policy_kwargs: keyword arguments of the policy (``net_arch=[64, 64]`` or ``dict(pi=[...])``)
+    :param verbose: 0 silent, 1 info, 2 debug
+    :param seed: seed of the random generators (and of the envs)
+    :param device: PyTorch device; ``"auto"`` picks CUDA when present
+    :param _init_setup_model: whether to build the networks at construction
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": ActorPolicy,
+        "CnnPolicy": CnnActorPolicy,
+        "MultiInputPolicy": MultiInputActorPolicy,
+    }
+    policy: ActorPolicy  # type: ignore[assignment]
+    rollout_buffer: GroupReturnRolloutBuffer
+
+    def __init__(
+        self,
+        policy: str | type[ActorPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 256,
+        batch_size: int = 1024,
+        n_epochs: int = 10,
+        gamma: float = 0.99,
+        clip_range: float | Schedule | None = 0.2,
+        advantage_clip: float | None = 3.0,
+        normalize_eps: float = 1e-8,
+        ent_coef: float = 0.0,
+        target_kl: float | None = None,
+        max_grad_norm: float = 0.5,
+        advantage_estimator: str = "return",
+        gae_lambda: float = 0.95,
+        n_envs: int = 16,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        rollout_buffer_class: type[RolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        if _init_setup_model:
+            # Checked before any env is built, so a typo costs nothing.
+            check_int("n_steps", n_steps, 1)
+            check_int("n_epochs", n_epochs, 1)
+            check_int("batch_size", batch_size, 1)
+            check_float("gamma", gamma, 0.0, 1.0)
+            check_float("gae_lambda", gae_lambda, 0.0, 1.0)
+            check_schedule("learning_rate", learning_rate)
+            check_schedule("clip_range", clip_range, allow_none=True)
+            check_float("advantage_clip", advantage_clip, 0.0, low_inclusive=False, allow_none=True)
+            check_float("normalize_eps", normalize_eps, 0.0, low_inclusive=False)
+            check_float("ent_coef", ent_coef, 0.0)
+            check_float("target_kl", target_kl, 0.0, low_inclusive=False, allow_none=True)
+            check_float("max_grad_norm", max_grad_norm, 0.0, low_inclusive=False)
+            if advantage_estimator not in ADVANTAGE_ESTIMATORS:
+                raise ValueError(f"advantage_estimator must be one of {ADVANTAGE_ESTIMATORS}, got {advantage_estimator!r}")
+            if isinstance(env, str):
+                check_int("n_envs", n_envs, 2)
+                env = make_vec_env(env, n_envs=n_envs)
+            self._check_group(env)
+
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=ent_coef,
+            vf_coef=0.0,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            _init_setup_model=False,
+            supported_action_spaces=(spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary),
+        )
+        if _init_setup_model and self.env is not None:
+            check_int("batch_size", batch_size, 1, n_steps * self.env.num_envs)
+        self.batch_size = batch_size
+        self.n_epochs = n_epochs
+        self.clip_range = clip_range
+        self.advantage_clip = advantage_clip
+        self.normalize_eps = normalize_eps
+        self.target_kl = target_kl
+        self.advantage_estimator = advantage_estimator
+
+        if _init_setup_model:
+            self._setup_model()
+
+    @staticmethod
+    def _check_group(env: GymEnv | None) -> None:
+        """:raises ValueError: unless ``env`` is a VecEnv of at least 2 envs (the group)."""
+        if env is None:
+            return
+        num_envs = env.num_envs if isinstance(env, VecEnv) else 1
+        if num_envs < 2:
+            raise ValueError(
+                f"GR2PO needs a group of at least 2 parallel envs (its advantages are z-scores across them), "
+                f"got a {'VecEnv with 1 env' if isinstance(env, VecEnv) else 'single, non-vectorised env'}. "
+                "Pass an env id with n_envs >= 2, or make_vec_env(env_id, n_envs=16)."
+            )
+
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        if self.rollout_buffer_class is None:
+            is_dict = isinstance(self.observation_space, spaces.Dict)
+            self.rollout_buffer_class = DictGroupReturnRolloutBuffer if is_dict else GroupReturnRolloutBuffer
+        # A model loaded with a single env (to evaluate or record it) needs no buffer; learn() refuses it.
+        if self.n_envs >= 2:
+            self.rollout_buffer = self.rollout_buffer_class(
+                self.n_steps,
+                self.observation_space,  # type: ignore[arg-type]
+                self.action_space,
+                device=self.device,
+                gamma=self.gamma,
+                gae_lambda=self.gae_lambda,
+                n_envs=self.n_envs,
+                **{
+                    "advantage_estimator": self.advantage_estimator,
+                    "normalize_eps": self.normalize_eps,
+                    "advantage_clip": self.advantage_clip,
+                    **self.rollout_buffer_kwargs,
+                },
+            )
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space, self.action_space, self.lr_schedule, use_sde=self.use_sde, **self.policy_kwargs
+        )
+        self.policy = self.policy.to(self.device)
+        self._maybe_recommend_cpu("ActorPolicy")
+        if self.clip_range is not None:
+            self.clip_range = FloatSchedule(self.clip_range)
+
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: RolloutBuffer,
+        n_rollout_steps: int,
+    ) -> bool:
+        """
+        Collect ``n_rollout_steps`` group transitions with the current policy, then compute the
+        old log-probabilities (one batched pass), the returns and the advantages.
+
+        The per-step loop does only what a step needs: one actor forward, the env step, the
+        buffer write and the callback; the critic forward, the per-step log-probability and the
+        per-env timeout-bootstrap loop of SB3's version are gone.
+
+        :param env: the training environment
+        :param callback: called at every step, and at the start and end of the rollout
+        :param rollout_buffer: buffer to fill (a :class:`GroupReturnRolloutBuffer`)
+        :param n_rollout_steps: steps to collect per env
+        :return: ``True`` if the rollout completed, ``False`` if a callback stopped it
+        """
+        assert isinstance(rollout_buffer, GroupReturnRolloutBuffer), "GR2PO needs a GroupReturnRolloutBuffer"
+        assert self._last_obs is not None, "No previous observation was provided"
+        self.policy.set_training_mode(False)
+        rollout_buffer.reset()
+        if self.use_sde:
+            self.policy.reset_noise(env.num_envs)
+        callback.on_rollout_start()
+
+        action_space = self.action_space
+        clip_actions = isinstance(action_space, spaces.Box) and not self.policy.squash_output
+        unscale_actions = isinstance(action_space, spaces.Box) and self.policy.squash_output
+        resample_sde = self.use_sde and self.sde_sample_freq > 0
+        sample_actions = self._action_sampler()
+
+        for n_steps in range(n_rollout_steps):
+            if resample_sde and n_steps % self.sde_sample_freq == 0:
+                self.policy.reset_noise(env.num_envs)
+            actions = sample_actions(self._last_obs)  # type: ignore[arg-type]
+            clipped_actions = actions
+            if clip_actions:
+                clipped_actions = np.clip(actions, action_space.low, action_space.high)  # type: ignore[attr-defined]
+            elif unscale_actions:
+                clipped_actions = self.policy.unscale_action(actions)
+
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self.num_timesteps += env.num_envs
+
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+            if dones.any():
+                # Episode statistics only exist on the steps that end an episode.
+                ended = np.flatnonzero(dones)
+                self._update_info_buffer([infos[i] for i in ended], dones[ended])
+
+            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts)  # type: ignore[arg-type]
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        self._check_rollout_finite(rollout_buffer)
+        rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
+        rollout_buffer.compute_returns_and_advantage()
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _action_sampler(self) -> Callable[[np.ndarray | dict[str, np.ndarray]], np.ndarray]:
+        """The rollout's ``observations -> actions`` function: numpy for a CPU MLP Gaussian, else torch."""
+        if NumpyGaussianActor.supports(self.policy):
+            return NumpyGaussianActor(self.policy, self._action_noise_rng).sample  # type: ignore[return-value]
+
+        def sample_with_torch(observations: np.ndarray | dict[str, np.ndarray]) -> np.ndarray:
+            with th.no_grad():
+                return self.policy.sample_actions(obs_as_tensor(observations, self.device)).cpu().numpy()
+
+        return sample_with_torch
+
+    def set_random_seed(self, seed: int | None = None) -> None:
+        """
+        Seed Python, numpy, torch, the action space, the env and the rollout's exploration noise.
+
+        :param seed: the seed; ``None`` draws one
+        """
+        super().set_random_seed(seed)
+        self._action_noise_rng = np.random.default_rng(seed)
+
+    def _check_rollout_finite(self, rollout_buffer: GroupReturnRolloutBuffer) -> None:
+        """:raises ValueError: on a NaN/inf reward or observation, before any weight is updated."""
+        bad = rollout_buffer.first_non_finite()
+        if bad is not None:
+            field, step, env_index = bad
+            timestep = self.num_timesteps - (rollout_buffer.pos - step) * self.n_envs
+            raise ValueError(
+                f"non-finite {field} from env index {env_index} at rollout step {step} "
+                f"(around total timestep {timestep}); the update was skipped and no weight was changed. "
+                "Check the environment (or wrap it with VecCheckNan to find the cause)."
+            )
+
+    def _rollout_log_probs(self, rollout_buffer: GroupReturnRolloutBuffer) -> th.Tensor:
+        """log π_θold(a|s) of every stored action: the denominator of the ratio, eq. (6)."""
+        flat = rollout_buffer.flat_tensors()
+        observations, actions = flat["observations"], flat["actions"]
+        size = rollout_buffer.buffer_size * rollout_buffer.n_envs
+        chunk = max(self.batch_size, 4096)
+        log_probs = []
+        with th.no_grad():
+            for start in range(0, size, chunk):
+                part = slice(start, start + chunk)
+                obs = {k: v[part] for k, v in observations.items()} if isinstance(observations, dict) else observations[part]
+                log_probs.append(self.policy.evaluate_actions(obs, actions[part])[0])
+        return th.cat(log_probs)
+
+    def train(self) -> None:
+        """
+        Update the actor on the current rollout: ``n_epochs`` passes of shuffled minibatches over the
+        clipped surrogate with entropy bonus (eq. 8), stopped early on the KL divergence.
+        """
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        clip_range = None if self.clip_range is None else self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+
+        pg_losses, entropy_losses, clip_fractions, approx_kl_divs = [], [], [], []
+        continue_training = True
+        for epoch in range(self.n_epochs):
+            for rollout_data in self.rollout_buffer.get(self.batch_size):
+                log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, rollout_data.actions)
+                advantages = rollout_data.advantages  # the truncated group advantage, eq. (7)
+
+                log_ratio = log_prob - rollout_data.old_log_prob
+                ratio = th.exp(log_ratio)  # eq. (6)
+                surrogate = advantages * ratio
+                if clip_range is not None:
+                    surrogate = th.min(surrogate, advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
+                policy_loss = -surrogate.mean()  # eq. (8), first term
+
+                if entropy is None:  # no closed form (squashed gSDE): Monte-Carlo estimate
+                    entropy = -log_prob
+                entropy_loss = -(entropy / self.policy.entropy_dims).mean()  # eq. (8): H-bar, mean over action dims
+                loss = policy_loss + self.ent_coef * entropy_loss
+
+                with th.no_grad():
+                    # Schulman's k3 estimator of KL(old || new); see SB3's PPO (#417).
+                    approx_kl_div = th.mean((ratio - 1) - log_ratio)
+                    approx_kl_divs.append(approx_kl_div)
+                    pg_losses.append(policy_loss.detach())
+                    entropy_losses.append(entropy_loss.detach())
+                    if clip_range is not None:
+                        clip_fractions.append(th.mean((th.abs(ratio - 1) > clip_range).float()))
+                # The only host sync of the minibatch, and only when early stopping is on.
+                if self.target_kl is not None and approx_kl_div.item() > 1.5 * self.target_kl:
+                    continue_training = False
+                    if self.verbose >= 1:
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
+                    break
+
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+
+            self._n_updates += 1
+            if not continue_training:
+                break
+
+        buffer = self.rollout_buffer
+        self.logger.record("train/policy_gradient_loss", th.stack(pg_losses).mean().item())
+        self.logger.record("train/entropy_loss", th.stack(entropy_losses).mean().item())
+        self.logger.record("train/approx_kl", th.stack(approx_kl_divs).mean().item())
+        self.logger.record("train/clip_fraction", th.stack(clip_fractions).mean().item() if clip_fractions else 0.0)
+        self.logger.record("train/loss", loss.item())
+        self.logger.record("train/return_mean", float(buffer.returns.mean()))
+        self.logger.record("train/return_std_mean", float(buffer.return_std.mean()))
+        self.logger.record("train/advantage_clip_fraction", buffer.advantage_clip_fraction)
+        if hasattr(self.policy, "log_std"):
+            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if clip_range is not None:
+            self.logger.record("train/clip_range", clip_range)
+
+    def learn(
+        self: SelfGR2PO,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "GR2PO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfGR2PO:
+        """
+        Train the actor for ``total_timesteps`` environment transitions (all envs counted).
+
+        :param total_timesteps: transitions to collect
+        :param callback: callback(s) called at every step
+        :param log_interval: log every ``log_interval`` rollouts
+        :param tb_log_name: tensorboard run name
+        :param reset_num_timesteps: restart the timestep count (``False`` to resume)
+        :param progress_bar: show a tqdm/rich progress bar
+        :return: the trained model
+        """
+        self._check_group(self.env)
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

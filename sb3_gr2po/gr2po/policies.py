@@ -1,0 +1,301 @@
+"""Actor-only policies for GR2PO: SB3's actor-critic policies without the critic."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from functools import partial
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.distributions import (
+    BernoulliDistribution,
+    CategoricalDistribution,
+    DiagGaussianDistribution,
+    Distribution,
+    MultiCategoricalDistribution,
+    StateDependentNoiseDistribution,
+    make_proba_distribution,
+)
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import (
+    BaseFeaturesExtractor,
+    CombinedExtractor,
+    FlattenExtractor,
+    NatureCNN,
+    create_mlp,
+)
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+_HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+
+def actor_net_arch(net_arch: list[int] | dict[str, list[int]] | list[dict[str, list[int]]] | None) -> list[int] | None:
+    """
+    The actor's hidden layers from any ``net_arch`` SB3's ``ActorCriticPolicy`` accepts, so PPO
+    configurations port unchanged: ``[64, 64]``, ``dict(pi=[64, 64], vf=[...])`` (``vf`` is
+    ignored with a warning: there is no critic) and the pre-1.8 ``[dict(pi=..., vf=...)]``.
+
+    :param net_arch: the ``net_arch`` policy keyword
+    :return: the actor's layer sizes, ``None`` for the default
+    """
+    if isinstance(net_arch, list) and len(net_arch) > 0 and isinstance(net_arch[0], dict):
+        net_arch = net_arch[0]
+    if isinstance(net_arch, dict):
+        unknown = set(net_arch) - {"pi", "vf"}
+        if unknown:
+            raise ValueError(f"net_arch accepts the keys 'pi' (and 'vf', ignored); got unknown keys {sorted(unknown)}")
+        if "vf" in net_arch:
+            warnings.warn("GR2PO has no critic: net_arch['vf'] is ignored", UserWarning, stacklevel=3)
+        return list(net_arch.get("pi", []))
+    if net_arch is not None and not all(isinstance(size, int) and size > 0 for size in net_arch):
+        raise ValueError(f"net_arch must be a list of positive layer sizes or dict(pi=[...]), got {net_arch!r}")
+    return None if net_arch is None else list(net_arch)  # type: ignore[arg-type]
+
+
+class ActorPolicy(BasePolicy):
+    """
+    Stochastic actor for GR2PO. It is SB3's ``ActorCriticPolicy`` with the value head, the value
+    network and every critic computation removed: ``named_parameters()`` holds the features
+    extractor, the actor MLP (``latent_pi``), the action head (``action_net``) and, for Box
+    actions, ``log_std``. Observation and action handling (features extractors, action
+    distributions, gSDE, ``predict``) are SB3's own.
+
+    :param observation_space: observation space
+    :param action_space: action space (Box, Discrete, MultiDiscrete or MultiBinary)
+    :param lr_schedule: learning-rate schedule (``lr_schedule(1)`` is the initial learning rate)
+    :param net_arch: actor hidden layers, ``[64, 64]`` or ``dict(pi=[64, 64])``; default ``[64, 64]``
+        (``[]`` after a ``NatureCNN``)
+    :param activation_fn: activation function of the actor MLP
+    :param ortho_init: orthogonal initialisation (gains of SB3's PPO: sqrt(2), 0.01 for the head)
+    :param use_sde: use generalised State-Dependent Exploration (Box actions only)
+    :param log_std_init: initial log standard deviation of the Gaussian
+    :param full_std: gSDE only: ``(n_features x n_actions)`` std parameters instead of ``(n_features,)``
+    :param use_expln: gSDE only: ``expln()`` instead of ``exp()`` to keep the std positive
+    :param squash_output: gSDE only: squash actions with ``tanh``
+    :param features_extractor_class: features extractor
+    :param features_extractor_kwargs: keyword arguments of the features extractor
+    :param share_features_extractor: accepted for PPO-config compatibility; without a critic there
+        is nothing to share with, so it has no effect
+    :param normalize_images: divide image observations by 255
+    :param optimizer_class: optimizer, ``th.optim.Adam`` by default
+    :param optimizer_kwargs: optimizer keyword arguments other than the learning rate
+        (default for Adam: ``eps=1e-5`` as in SB3's PPO)
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        log_std_init: float = 0.0,
+        full_std: bool = True,
+        use_expln: bool = False,
+        squash_output: bool = False,
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = True,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        if optimizer_kwargs is None:
+            # eps as SB3's PPO; the fused kernel makes the small-minibatch update markedly cheaper.
+            optimizer_kwargs = {"eps": 1e-5, "fused": True} if optimizer_class == th.optim.Adam else {}
+        if squash_output and not use_sde:
+            raise ValueError("squash_output=True is only available with use_sde=True")
+        if use_sde and not isinstance(action_space, spaces.Box):
+            raise ValueError(f"use_sde=True needs a Box action space, got {action_space}")
+        super().__init__(
+            observation_space,
+            action_space,
+            features_extractor_class,
+            features_extractor_kwargs,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            squash_output=squash_output,
+            normalize_images=normalize_images,
+        )
+        pi_arch = actor_net_arch(net_arch)
+        if pi_arch is None:
+            pi_arch = [] if features_extractor_class == NatureCNN else [64, 64]
+        self.net_arch = pi_arch
+        self.activation_fn = activation_fn
+        self.ortho_init = ortho_init
+        self.log_std_init = log_std_init
+        self.use_sde = use_sde
+        self.share_features_extractor = share_features_extractor
+        self.dist_kwargs = (
+            {"full_std": full_std, "squash_output": squash_output, "use_expln": use_expln, "learn_features": False}
+            if use_sde
+            else None
+        )
+        # Entropy is averaged over action dimensions (the paper's H-bar in eq. 8): SB3's entropies
+        # sum over them, so the loss divides by this.
+        self.entropy_dims = get_action_dim(action_space)
+        self.action_dist = make_proba_distribution(action_space, use_sde=use_sde, dist_kwargs=self.dist_kwargs)
+        self._build(lr_schedule)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        self.features_extractor = self.make_features_extractor()
+        features_dim = self.features_extractor.features_dim
+        self.latent_pi = nn.Sequential(*create_mlp(features_dim, -1, self.net_arch, self.activation_fn))
+        latent_dim = self.net_arch[-1] if self.net_arch else features_dim
+
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            self.action_net, self.log_std = self.action_dist.proba_distribution_net(latent_dim, self.log_std_init)
+        elif isinstance(self.action_dist, StateDependentNoiseDistribution):
+            self.action_net, self.log_std = self.action_dist.proba_distribution_net(
+                latent_dim=latent_dim, latent_sde_dim=latent_dim, log_std_init=self.log_std_init
+            )
+        elif isinstance(self.action_dist, (CategoricalDistribution, MultiCategoricalDistribution, BernoulliDistribution)):
+            self.action_net = self.action_dist.proba_distribution_net(latent_dim=latent_dim)
+        else:
+            raise NotImplementedError(f"Unsupported distribution '{self.action_dist}'.")
+
+        if self.ortho_init:
+            for module, gain in ((self.features_extractor, np.sqrt(2)), (self.latent_pi, np.sqrt(2)), (self.action_net, 0.01)):
+                module.apply(partial(self.init_weights, gain=gain))
+
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        dist_kwargs = self.dist_kwargs or {}
+        data.update(
+            dict(
+                net_arch=self.net_arch,
+                activation_fn=self.activation_fn,
+                use_sde=self.use_sde,
+                log_std_init=self.log_std_init,
+                squash_output=dist_kwargs.get("squash_output", False),
+                full_std=dist_kwargs.get("full_std", True),
+                use_expln=dist_kwargs.get("use_expln", False),
+                lr_schedule=self._dummy_schedule,
+                ortho_init=self.ortho_init,
+                optimizer_class=self.optimizer_class,
+                optimizer_kwargs=self.optimizer_kwargs,
+                features_extractor_class=self.features_extractor_class,
+                features_extractor_kwargs=self.features_extractor_kwargs,
+            )
+        )
+        return data
+
+    def reset_noise(self, n_envs: int = 1) -> None:
+        """
+        Sample new weights for the gSDE exploration matrix.
+
+        :param n_envs: number of parallel noise matrices (one per env)
+        """
+        assert isinstance(self.action_dist, StateDependentNoiseDistribution), "reset_noise() is only available with gSDE"
+        self.action_dist.sample_weights(self.log_std, batch_size=n_envs)
+
+    def latent(self, obs: PyTorchObs) -> th.Tensor:
+        """
+        :param obs: preprocessed-or-raw observation batch (SB3's ``preprocess_obs`` is applied)
+        :return: the actor's last hidden layer
+        """
+        return self.latent_pi(self.extract_features(obs, self.features_extractor))
+
+    def distribution_from_latent(self, latent_pi: th.Tensor) -> Distribution:
+        """
+        :param latent_pi: the actor's last hidden layer
+        :return: the action distribution
+        """
+        mean_actions = self.action_net(latent_pi)
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            return self.action_dist.proba_distribution(mean_actions, self.log_std)
+        if isinstance(self.action_dist, StateDependentNoiseDistribution):
+            return self.action_dist.proba_distribution(mean_actions, self.log_std, latent_pi)
+        return self.action_dist.proba_distribution(action_logits=mean_actions)  # type: ignore[call-arg]
+
+    def get_distribution(self, obs: PyTorchObs) -> Distribution:
+        """
+        :param obs: observation batch
+        :return: the action distribution
+        """
+        return self.distribution_from_latent(self.latent(obs))
+
+    def sample_actions(self, obs: PyTorchObs) -> th.Tensor:
+        """
+        Rollout hot path: one stochastic action per observation and nothing else (no log-probability:
+        the policy is fixed during a rollout, so GR2PO computes those in one batched pass after it).
+
+        For the plain Gaussian, ``mean + std * ε`` is sampled directly: it is ``Normal(mean, std).sample()``
+        without the per-call cost of building and validating a ``torch.distributions.Normal``.
+
+        :param obs: observation batch
+        :return: actions, shaped like the action space, batch first
+        """
+        latent_pi = self.latent(obs)
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            mean_actions = self.action_net(latent_pi)
+            return th.addcmul(mean_actions, th.randn_like(mean_actions), self.log_std.exp())
+        actions = self.distribution_from_latent(latent_pi).get_actions()
+        return actions.reshape((-1, *self.action_space.shape))  # type: ignore[misc]
+
+    def forward(self, obs: PyTorchObs, deterministic: bool = False) -> tuple[th.Tensor, th.Tensor]:
+        """
+        :param obs: observation batch
+        :param deterministic: take the distribution's mode instead of sampling
+        :return: actions and their log-probabilities
+        """
+        distribution = self.get_distribution(obs)
+        actions = distribution.get_actions(deterministic=deterministic)
+        log_prob = distribution.log_prob(actions)
+        return actions.reshape((-1, *self.action_space.shape)), log_prob  # type: ignore[misc]
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self.get_distribution(observation).get_actions(deterministic=deterministic)
+
+    def evaluate_actions(self, obs: PyTorchObs, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor | None]:
+        """
+        :param obs: observation batch
+        :param actions: actions taken (long indices for Discrete)
+        :return: log-likelihood of the actions and the distribution's entropy, summed over action
+            dimensions as SB3 returns it (``None`` where it has no closed form: squashed gSDE)
+        """
+        latent_pi = self.latent(obs)
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            # Closed forms of DiagGaussianDistribution's log_prob and entropy (sums over dimensions),
+            # without building a torch.distributions.Normal for every minibatch.
+            log_std = self.log_std
+            z = (actions - self.action_net(latent_pi)) * th.exp(-log_std)
+            log_prob = (-0.5 * z.square() - log_std).sum(dim=-1) - self.entropy_dims * _HALF_LOG_2PI
+            entropy = (log_std.sum() + self.entropy_dims * (0.5 + _HALF_LOG_2PI)).expand(log_prob.shape[0])
+            return log_prob, entropy
+        distribution = self.distribution_from_latent(latent_pi)
+        return distribution.log_prob(actions), distribution.entropy()
+
+
+class CnnActorPolicy(ActorPolicy):
+    """
+    :class:`ActorPolicy` with SB3's ``NatureCNN`` features extractor, for image observations.
+    Parameters as :class:`ActorPolicy`.
+    """
+
+    def __init__(self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = NatureCNN, **kwargs: Any):
+        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)
+
+
+class MultiInputActorPolicy(ActorPolicy):
+    """
+    :class:`ActorPolicy` with SB3's ``CombinedExtractor``, for ``Dict`` observations.
+    Parameters as :class:`ActorPolicy`.
+    """
+
+    def __init__(self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor, **kwargs: Any):
+        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)
+
+
+MlpPolicy = ActorPolicy
+CnnPolicy = CnnActorPolicy
+MultiInputPolicy = MultiInputActorPolicy
