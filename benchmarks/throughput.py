@@ -104,8 +104,10 @@ def main() -> None:
     print(f"{args.env}, n_envs={args.n_envs}, n_steps={args.n_steps}, batch={args.batch_size}, epochs={args.n_epochs}")
     for name in rounds:
         print(f"  {name:>6}: median {median[name]:8.0f} transitions/s  rounds {[round(v) for v in rounds[name]]}")
-    print(f"  GR2PO / PPO = {result['gr2po_over_ppo']:.2f}x   GR2PO / raw = {result['gr2po_over_raw']:.0%}   "
-          f"PPO / raw = {result['ppo_over_raw']:.0%}")
+    print(
+        f"  GR2PO / PPO = {result['gr2po_over_ppo']:.2f}x   GR2PO / raw = {result['gr2po_over_raw']:.0%}   "
+        f"PPO / raw = {result['ppo_over_raw']:.0%}"
+    )
     if args.out:
         with open(args.out, "w") as handle:
             json.dump(result, handle, indent=2)

@@ -31,6 +31,26 @@ class GroupRolloutBufferSamples(NamedTuple):
     advantages: th.Tensor
 
 
+class FlatRollout(NamedTuple):
+    """The rollout as flat ``(n_steps * n_envs, ...)`` tensors, in the buffer's ``(t, i)`` row-major order."""
+
+    observations: TorchObs
+    actions: th.Tensor
+    log_probs: th.Tensor
+    advantages: th.Tensor
+
+
+def index_observations(observations: TorchObs, index: th.Tensor | slice) -> TorchObs:
+    """
+    :param observations: a batch of observations, a tensor or a dict of tensors
+    :param index: rows to take
+    :return: those rows, in the same structure
+    """
+    if isinstance(observations, dict):
+        return {key: obs[index] for key, obs in observations.items()}
+    return observations[index]
+
+
 class GroupReturnRolloutBuffer(RolloutBuffer):
     """
     Rollout buffer of GR2PO: Monte-Carlo returns normalised per timestep across the group of envs.
@@ -78,7 +98,7 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         self.advantage_clip = advantage_clip
         self.return_std = np.zeros(buffer_size, dtype=np.float64)
         self.advantage_clip_fraction = 0.0
-        self._flat: dict[str, TorchObs] | None = None
+        self._flat: FlatRollout | None = None
         super().__init__(buffer_size, observation_space, action_space, device, gae_lambda, gamma, n_envs)
 
     def reset(self) -> None:
@@ -136,21 +156,27 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
 
     def first_non_finite(self) -> tuple[str, int, int] | None:
         """
-        Locate the first non-finite reward or (floating-point) observation of the rollout.
+        Locate the earliest non-finite reward or (floating-point) observation of the rollout.
+        At equal steps the observation is named first: it is the input that made that step's
+        action, hence its reward.
 
         :return: ``(field, step, env_index)`` or ``None`` when everything is finite
         """
-        candidates = [("reward", self.rewards)]
         observations = self.observations if isinstance(self.observations, dict) else {"": self.observations}
-        for key, array in observations.items():
-            if np.issubdtype(array.dtype, np.floating):
-                candidates.append((f"observation[{key!r}]" if key else "observation", array))
+        candidates = [
+            (f"observation[{key!r}]" if key else "observation", array)
+            for key, array in observations.items()
+            if np.issubdtype(array.dtype, np.floating)
+        ]
+        candidates.append(("reward", self.rewards))
+        first = None
         for field, array in candidates:
             finite = np.isfinite(array[: self.pos].reshape(self.pos, self.n_envs, -1)).all(axis=2)
             if not finite.all():
                 step, env_index = np.argwhere(~finite)[0]
-                return field, int(step), int(env_index)
-        return None
+                if first is None or step < first[1]:
+                    first = (field, int(step), int(env_index))
+        return first
 
     def _flat_observations(self) -> TorchObs:
         return self._observations_to_torch(self.observations)
@@ -161,12 +187,11 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         dtype = th.float32 if np.issubdtype(flat.dtype, np.floating) else None
         return th.as_tensor(flat, dtype=dtype, device=self.device)
 
-    def flat_tensors(self) -> dict[str, TorchObs]:
+    def flat_tensors(self) -> FlatRollout:
         """
         The rollout as flat ``(n_steps * n_envs, ...)`` tensors, made once per rollout.
 
-        On the CPU these share memory with the numpy fields (no copy), so writing ``log_probs``
-        here is seen in ``self.log_probs`` too.
+        On the CPU these share memory with the numpy fields (no copy).
         """
         if self._flat is None:
             size = self.buffer_size * self.n_envs
@@ -175,12 +200,12 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
                 actions_t = th.as_tensor(actions[:, 0], dtype=th.long, device=self.device)
             else:
                 actions_t = th.as_tensor(actions, dtype=th.float32, device=self.device)
-            self._flat = {
-                "observations": self._flat_observations(),
-                "actions": actions_t,
-                "log_probs": th.as_tensor(self.log_probs.reshape(size), device=self.device),
-                "advantages": th.as_tensor(self.advantages.reshape(size), device=self.device),
-            }
+            self._flat = FlatRollout(
+                observations=self._flat_observations(),
+                actions=actions_t,
+                log_probs=th.as_tensor(self.log_probs.reshape(size), device=self.device),
+                advantages=th.as_tensor(self.advantages.reshape(size), device=self.device),
+            )
         return self._flat
 
     def set_log_probs(self, log_probs: th.Tensor) -> None:
@@ -191,7 +216,7 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         """
         self.log_probs[:] = log_probs.detach().cpu().numpy().reshape(self.buffer_size, self.n_envs)
         if self._flat is not None:
-            self._flat["log_probs"] = th.as_tensor(self.log_probs.reshape(-1), device=self.device)
+            self._flat = self._flat._replace(log_probs=th.as_tensor(self.log_probs.reshape(-1), device=self.device))
 
     def get(self, batch_size: int | None = None) -> Generator[GroupRolloutBufferSamples, None, None]:  # type: ignore[override]
         """
@@ -207,20 +232,15 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         indices = th.as_tensor(np.random.permutation(size), device=self.device)
         for start in range(0, size, batch_size):
             batch = indices[start : start + batch_size]
-            observations = flat["observations"]
             yield GroupRolloutBufferSamples(
-                observations=(
-                    {key: obs[batch] for key, obs in observations.items()}
-                    if isinstance(observations, dict)
-                    else observations[batch]
-                ),
-                actions=flat["actions"][batch],
-                old_log_prob=flat["log_probs"][batch],
-                advantages=flat["advantages"][batch],
+                observations=index_observations(flat.observations, batch),
+                actions=flat.actions[batch],
+                old_log_prob=flat.log_probs[batch],
+                advantages=flat.advantages[batch],
             )
 
 
-class DictGroupReturnRolloutBuffer(GroupReturnRolloutBuffer, DictRolloutBuffer):
+class DictGroupReturnRolloutBuffer(GroupReturnRolloutBuffer, DictRolloutBuffer):  # type: ignore[misc]
     """
     :class:`GroupReturnRolloutBuffer` for ``Dict`` observation spaces (``MultiInputPolicy``).
 

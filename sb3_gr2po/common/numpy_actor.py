@@ -85,7 +85,7 @@ class NumpyGaussianActor:
         :return: ``(n_envs, action_dim)`` float32 actions ``mean + std * ε``
         """
         hidden = observations.reshape(observations.shape[0], -1).astype(np.float32)
-        for (weight_t, bias), activation in zip(self.layers, self.activations):
+        for (weight_t, bias), activation in zip(self.layers, self.activations, strict=False):
             hidden = hidden @ weight_t
             hidden += bias
             hidden = activation(hidden)

@@ -18,7 +18,7 @@ from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS
-from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer
+from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
 from sb3_gr2po.common.numpy_actor import NumpyGaussianActor
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
 from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActorPolicy
@@ -131,7 +131,7 @@ class GR2PO(OnPolicyAlgorithm):
             self._check_group(env)
 
         super().__init__(
-            policy,
+            policy,  # type: ignore[arg-type]
             env,
             learning_rate=learning_rate,
             n_steps=n_steps,
@@ -187,7 +187,7 @@ class GR2PO(OnPolicyAlgorithm):
             self.rollout_buffer_class = DictGroupReturnRolloutBuffer if is_dict else GroupReturnRolloutBuffer
         # A model loaded with a single env (to evaluate or record it) needs no buffer; learn() refuses it.
         if self.n_envs >= 2:
-            self.rollout_buffer = self.rollout_buffer_class(
+            self.rollout_buffer = self.rollout_buffer_class(  # type: ignore[assignment]
                 self.n_steps,
                 self.observation_space,  # type: ignore[arg-type]
                 self.action_space,
@@ -313,16 +313,15 @@ class GR2PO(OnPolicyAlgorithm):
     def _rollout_log_probs(self, rollout_buffer: GroupReturnRolloutBuffer) -> th.Tensor:
         """log π_θold(a|s) of every stored action: the denominator of the ratio, eq. (6)."""
         flat = rollout_buffer.flat_tensors()
-        observations, actions = flat["observations"], flat["actions"]
         size = rollout_buffer.buffer_size * rollout_buffer.n_envs
-        chunk = max(self.batch_size, 4096)
-        log_probs = []
+        chunk = max(self.batch_size, 4096)  # bounded memory for image observations
         with th.no_grad():
-            for start in range(0, size, chunk):
-                part = slice(start, start + chunk)
-                obs = {k: v[part] for k, v in observations.items()} if isinstance(observations, dict) else observations[part]
-                log_probs.append(self.policy.evaluate_actions(obs, actions[part])[0])
-        return th.cat(log_probs)
+            return th.cat(
+                [
+                    self.policy.evaluate_actions(index_observations(flat.observations, rows), flat.actions[rows])[0]
+                    for rows in (slice(start, start + chunk) for start in range(0, size, chunk))
+                ]
+            )
 
     def train(self) -> None:
         """
@@ -333,7 +332,10 @@ class GR2PO(OnPolicyAlgorithm):
         self._update_learning_rate(self.policy.optimizer)
         clip_range = None if self.clip_range is None else self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
 
-        pg_losses, entropy_losses, clip_fractions, approx_kl_divs = [], [], [], []
+        pg_losses: list[th.Tensor] = []
+        entropy_losses: list[th.Tensor] = []
+        clip_fractions: list[th.Tensor] = []
+        approx_kl_divs: list[th.Tensor] = []
         continue_training = True
         for epoch in range(self.n_epochs):
             for rollout_data in self.rollout_buffer.get(self.batch_size):

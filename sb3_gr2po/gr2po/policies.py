@@ -278,22 +278,24 @@ class ActorPolicy(BasePolicy):
 
 class CnnActorPolicy(ActorPolicy):
     """
-    :class:`ActorPolicy` with SB3's ``NatureCNN`` features extractor, for image observations.
-    Parameters as :class:`ActorPolicy`.
+    :class:`ActorPolicy` with SB3's ``NatureCNN`` features extractor by default, for image
+    observations. Parameters as :class:`ActorPolicy`.
     """
 
-    def __init__(self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = NatureCNN, **kwargs: Any):
-        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)
+    def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, lr_schedule: Schedule, **kwargs: Any):
+        kwargs.setdefault("features_extractor_class", NatureCNN)
+        super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 
 
 class MultiInputActorPolicy(ActorPolicy):
     """
-    :class:`ActorPolicy` with SB3's ``CombinedExtractor``, for ``Dict`` observations.
+    :class:`ActorPolicy` with SB3's ``CombinedExtractor`` by default, for ``Dict`` observations.
     Parameters as :class:`ActorPolicy`.
     """
 
-    def __init__(self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor, **kwargs: Any):
-        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)
+    def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, lr_schedule: Schedule, **kwargs: Any):
+        kwargs.setdefault("features_extractor_class", CombinedExtractor)
+        super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 
 
 MlpPolicy = ActorPolicy

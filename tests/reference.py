@@ -1,0 +1,59 @@
+"""
+Independent, deliberately naive reference of the paper's advantage math: plain Python loops over
+every env and timestep, written from the equations (not from the package's vectorised code).
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def reference_returns(rewards, episode_starts, gamma):
+    """Eq. (3) with d_t = episode_starts[t+1] and a zero tail G_T = 0."""
+    n_steps, n_envs = len(rewards), len(rewards[0])
+    returns = [[0.0] * n_envs for _ in range(n_steps)]
+    for i in range(n_envs):
+        future = 0.0
+        for t in reversed(range(n_steps)):
+            ended_after_t = t + 1 < n_steps and episode_starts[t + 1][i] > 0.5
+            if t == n_steps - 1 or ended_after_t:
+                future = 0.0
+            future = rewards[t][i] + gamma * future
+            returns[t][i] = future
+    return returns
+
+
+def reference_zscores(values, eps):
+    """Eqs. (4)-(5): per-timestep group mean and sample std across envs."""
+    out = []
+    for row in values:
+        n = len(row)
+        mean = sum(row) / n
+        std = math.sqrt(sum((x - mean) ** 2 for x in row) / (n - 1))
+        if max(row) == min(row):
+            out.append([0.0] * n)
+        else:
+            out.append([(x - mean) / (std + eps) for x in row])
+    return out
+
+
+def reference_clip(values, c):
+    """Eq. (7)."""
+    return [[max(-c, min(c, x)) for x in row] for row in values]
+
+
+def reference_gae_constant_baseline(rewards, episode_starts, gamma, lam):
+    """GAE(λ) with V ≡ b = mean of all MC returns of the rollout, V(s_T) = 0 at the boundary."""
+    returns = reference_returns(rewards, episode_starts, gamma)
+    n_steps, n_envs = len(rewards), len(rewards[0])
+    baseline = sum(sum(row) for row in returns) / (n_steps * n_envs)
+    adv = [[0.0] * n_envs for _ in range(n_steps)]
+    for i in range(n_envs):
+        running = 0.0
+        for t in reversed(range(n_steps)):
+            ended = t + 1 < n_steps and episode_starts[t + 1][i] > 0.5
+            next_value = 0.0 if (t == n_steps - 1 or ended) else baseline
+            delta = rewards[t][i] + gamma * next_value - baseline
+            running = delta + (0.0 if (t == n_steps - 1 or ended) else gamma * lam * running)
+            adv[t][i] = running
+    return adv

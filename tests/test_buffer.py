@@ -1,0 +1,184 @@
+"""The group-return buffer against the naive reference in ``reference.py``."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from reference import reference_clip, reference_gae_constant_baseline, reference_returns, reference_zscores
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+
+from sb3_gr2po import GR2PO
+from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
+
+N_STEPS, N_ENVS = 13, 5
+
+
+def fill(buffer, rewards, episode_starts):
+    obs = np.zeros((N_ENVS, 3), np.float32)
+    for t in range(N_STEPS):
+        buffer.add(obs, np.zeros((N_ENVS, 2), np.float32), rewards[t], episode_starts[t])
+
+
+def make_buffer(**kwargs):
+    return GroupReturnRolloutBuffer(
+        N_STEPS, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,)), device="cpu", n_envs=N_ENVS, **kwargs
+    )
+
+
+def random_rollout(seed, end_probability=0.15):
+    rng = np.random.default_rng(seed)
+    rewards = rng.normal(size=(N_STEPS, N_ENVS)).astype(np.float32) * 3 + 1
+    episode_starts = (rng.random((N_STEPS, N_ENVS)) < end_probability).astype(np.float32)
+    episode_starts[0] = 1.0
+    return rewards, episode_starts
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("gamma", [0.0, 0.9, 0.99, 1.0])
+def test_returns_and_advantages_match_reference(seed, gamma):
+    rewards, starts = random_rollout(seed)
+    assert starts[1:].sum() > 0, "the rollout must contain episode ends"
+    buffer = make_buffer(gamma=gamma, advantage_clip=1.5, normalize_eps=1e-8)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage()
+
+    expected_returns = reference_returns(rewards.tolist(), starts.tolist(), gamma)
+    np.testing.assert_allclose(buffer.returns, expected_returns, rtol=1e-5, atol=1e-5)
+    expected_adv = reference_clip(reference_zscores(expected_returns, 1e-8), 1.5)
+    np.testing.assert_allclose(buffer.advantages, expected_adv, rtol=1e-4, atol=1e-5)
+    assert np.abs(buffer.advantages).max() <= 1.5
+
+
+def test_hand_computed_small_case():
+    """Two envs, three steps, one reset in env 1 after step 0: values worked out by hand."""
+    buffer = GroupReturnRolloutBuffer(
+        3, spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (1,)), device="cpu", n_envs=2, gamma=0.5, advantage_clip=None
+    )
+    rewards = np.array([[1.0, 2.0], [1.0, 4.0], [1.0, 8.0]], np.float32)
+    starts = np.array([[1, 1], [0, 1], [0, 0]], np.float32)
+    for t in range(3):
+        buffer.add(np.zeros((2, 1), np.float32), np.zeros((2, 1), np.float32), rewards[t], starts[t])
+    buffer.compute_returns_and_advantage()
+    # env 0: G2 = 1, G1 = 1 + .5 = 1.5, G0 = 1 + .75 = 1.75
+    # env 1: G2 = 8, G1 = 4 + 4 = 8, G0 = 2 (the reset before step 1 masks it)
+    np.testing.assert_allclose(buffer.returns, [[1.75, 2.0], [1.5, 8.0], [1.0, 8.0]])
+    # two samples: z = ±(d/2) / (|d|/sqrt(2)) = ±1/sqrt(2)
+    z = 1 / np.sqrt(2)
+    np.testing.assert_allclose(buffer.advantages, [[-z, z], [-z, z], [-z, z]], rtol=1e-6)
+
+
+def test_flat_group_gives_zero_finite_advantages():
+    rewards = np.full((N_STEPS, N_ENVS), 0.1, np.float32)
+    starts = np.zeros((N_STEPS, N_ENVS), np.float32)
+    buffer = make_buffer(gamma=0.99)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage()
+    assert np.all(np.isfinite(buffer.advantages))
+    assert np.all(buffer.advantages == 0.0)
+    assert np.all(buffer.return_std == 0.0)
+
+
+def test_reward_estimator_zscores_immediate_rewards():
+    rewards, starts = random_rollout(7)
+    buffer = make_buffer(advantage_estimator="reward", advantage_clip=None)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage()
+    np.testing.assert_allclose(buffer.advantages, reference_zscores(rewards.tolist(), 1e-8), rtol=1e-4, atol=1e-5)
+    # returns still hold the MC return, whatever the estimator
+    np.testing.assert_allclose(buffer.returns, reference_returns(rewards.tolist(), starts.tolist(), 0.99), rtol=1e-5)
+
+
+@pytest.mark.parametrize("gae_lambda", [0.0, 0.95, 1.0])
+def test_gae_group_estimator_matches_reference(gae_lambda):
+    rewards, starts = random_rollout(3)
+    buffer = make_buffer(advantage_estimator="gae_group", gae_lambda=gae_lambda, gamma=0.9, advantage_clip=None)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage()
+    gae = reference_gae_constant_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda)
+    np.testing.assert_allclose(buffer.advantages, reference_zscores(gae, 1e-8), rtol=1e-4, atol=1e-4)
+
+
+def test_unknown_estimator_and_single_env_refused():
+    with pytest.raises(ValueError, match="advantage_estimator"):
+        make_buffer(advantage_estimator="td")
+    with pytest.raises(ValueError, match="n_envs"):
+        GroupReturnRolloutBuffer(4, spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (1,)), n_envs=1)
+
+
+class ShortEpisodes(gym.Wrapper):
+    """Episodes of random length 3-9 (terminated or truncated), so a rollout holds many ends."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self._left = 0
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._left = int(self.np_random.integers(3, 10))
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._left -= 1
+        if self._left <= 0:
+            if self.np_random.random() < 0.5:
+                terminated = True
+            else:
+                truncated = True
+        return obs, reward, terminated, truncated, info
+
+
+class Snapshot(BaseCallback):
+    """Copies the buffer fields at ``on_rollout_end`` (what a user callback sees)."""
+
+    def __init__(self):
+        super().__init__()
+        self.snapshots = []
+
+    def _on_step(self):
+        return True
+
+    def _on_rollout_end(self):
+        b = self.model.rollout_buffer
+        self.snapshots.append(
+            {
+                k: getattr(b, k).copy()
+                for k in ("rewards", "episode_starts", "returns", "advantages", "log_probs", "observations", "actions")
+            }
+        )
+
+
+def test_real_rollout_with_episode_ends_matches_reference():
+    env = make_vec_env("Pendulum-v1", n_envs=6, seed=3, wrapper_class=ShortEpisodes)
+    model = GR2PO("MlpPolicy", env, n_steps=40, batch_size=60, n_epochs=1, gamma=0.97, advantage_clip=2.0, seed=3)
+    snapshot = Snapshot()
+    model.learn(240 * 2, callback=snapshot)
+    assert len(snapshot.snapshots) == 2
+    for snap in snapshot.snapshots:
+        assert snap["returns"].shape == (40, 6) and snap["advantages"].shape == (40, 6)
+        assert snap["episode_starts"][1:].sum() > 10
+        expected_returns = reference_returns(snap["rewards"].tolist(), snap["episode_starts"].tolist(), 0.97)
+        np.testing.assert_allclose(snap["returns"], expected_returns, rtol=1e-5, atol=1e-4)
+        expected = reference_clip(reference_zscores(expected_returns, 1e-8), 2.0)
+        np.testing.assert_allclose(snap["advantages"], expected, rtol=1e-4, atol=1e-4)
+        # the stored log-probs are the behaviour policy's (checked against SB3's distribution below)
+        assert np.all(np.isfinite(snap["log_probs"])) and np.all(snap["log_probs"] != 0)
+
+
+def test_stored_log_probs_are_the_rollout_policy():
+    env = make_vec_env("Pendulum-v1", n_envs=4, seed=0)
+    model = GR2PO("MlpPolicy", env, n_steps=16, batch_size=64, n_epochs=1, seed=0)
+    model.learn(64)  # one rollout, one update: recompute log-probs with the *old* weights
+    snapshot = Snapshot()
+    before = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    model.learn(64, callback=snapshot, reset_num_timesteps=False)
+    model.policy.load_state_dict(before)
+    import torch as th
+
+    snap = snapshot.snapshots[0]
+    obs = th.as_tensor(snap["observations"].reshape(64, -1))
+    actions = th.as_tensor(snap["actions"].reshape(64, -1))
+    with th.no_grad():
+        expected = model.policy.get_distribution(obs).log_prob(actions).numpy()
+    np.testing.assert_allclose(snap["log_probs"].reshape(-1), expected, rtol=1e-5, atol=1e-5)

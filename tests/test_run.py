@@ -1,0 +1,189 @@
+"""The SB3 API as a new user meets it: env ids, VecEnvs, callbacks, logging, resume, reproducibility."""
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+from sb3_gr2po import GR2PO
+
+SMALL = dict(n_steps=16, batch_size=32, n_epochs=2)
+
+
+def test_env_id_builds_a_group():
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=4, seed=0, **SMALL)
+    assert model.n_envs == 4 and model.env.num_envs == 4
+    model.learn(128)
+    assert model.num_timesteps == 128
+
+
+def test_default_env_id_quick_start():
+    model = GR2PO("MlpPolicy", "CartPole-v1", seed=0)
+    assert model.n_envs == 16
+    model.learn(model.n_steps * model.n_envs)
+
+
+def test_subproc_vec_env():
+    env = make_vec_env("CartPole-v1", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    try:
+        model = GR2PO("MlpPolicy", env, seed=0, **SMALL)
+        model.learn(64)
+        assert model.num_timesteps == 64
+    finally:
+        env.close()
+
+
+def test_vec_normalize_and_callbacks(tmp_path):
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0))
+    eval_env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=1, seed=1), training=False)
+    callbacks = [
+        CheckpointCallback(save_freq=16, save_path=str(tmp_path), name_prefix="ckpt", save_vecnormalize=True),
+        EvalCallback(eval_env, eval_freq=16, n_eval_episodes=1, log_path=str(tmp_path)),
+    ]
+    model = GR2PO("MlpPolicy", env, seed=0, **SMALL)
+    model.learn(96, callback=callbacks, progress_bar=True)
+    assert sorted(p.name for p in tmp_path.glob("ckpt_*_steps.zip"))
+    assert (tmp_path / "evaluations.npz").exists()
+    assert env.obs_rms.count > 96  # statistics were updated during the rollouts
+
+
+class LocalsProbe(BaseCallback):
+    def __init__(self):
+        super().__init__()
+        self.keys = set()
+        self.steps = 0
+        self.rollout_ends = 0
+
+    def _on_step(self):
+        self.steps += 1
+        self.keys |= set(self.locals)
+        return True
+
+    def _on_rollout_end(self):
+        self.rollout_ends += 1
+
+
+def test_callback_sees_sb3_locals_and_can_stop():
+    probe = LocalsProbe()
+    model = GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, seed=0, **SMALL)
+    model.learn(64, callback=probe)
+    assert probe.steps == 32 and probe.rollout_ends == 2
+    assert {"new_obs", "rewards", "dones", "infos", "actions", "clipped_actions"} <= probe.keys
+
+    class StopAt5(BaseCallback):
+        def _on_step(self):
+            return self.n_calls < 5
+
+    model.learn(640, callback=StopAt5())
+    assert model.num_timesteps == 10
+
+
+def test_logger_keys(tmp_path):
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, seed=0, target_kl=0.5, **SMALL)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(64)
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
+    for key in (
+        "train/policy_gradient_loss",
+        "train/entropy_loss",
+        "train/approx_kl",
+        "train/clip_fraction",
+        "train/loss",
+        "train/std",
+        "train/n_updates",
+        "train/clip_range",
+        "train/return_std_mean",
+        "train/return_mean",
+        "train/advantage_clip_fraction",
+        "time/fps",
+    ):
+        assert key in header, key
+    assert not [k for k in header if "value" in k or "explained_variance" in k]
+
+
+def test_resume_keeps_counting():
+    model = GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, seed=0, **SMALL)
+    model.learn(64)
+    model.learn(64, reset_num_timesteps=False)
+    assert model.num_timesteps == 128
+    assert model._n_updates == 4 * SMALL["n_epochs"]
+
+
+def _trained_weights(seed):
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=3, seed=seed, **SMALL)
+    model.learn(96)
+    return [p.detach().clone() for p in model.policy.parameters()]
+
+
+def test_same_seed_bitwise_identical_weights():
+    first, second, other = _trained_weights(7), _trained_weights(7), _trained_weights(8)
+    assert all(th.equal(a, b) for a, b in zip(first, second, strict=False))
+    assert not all(th.equal(a, b) for a, b in zip(first, other, strict=False))
+
+
+def test_torch_sampling_path_matches_seeding_too():
+    """Policies outside the numpy fast path (here gSDE) sample with torch; still reproducible."""
+
+    def weights():
+        model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, seed=3, use_sde=True, sde_sample_freq=4, **SMALL)
+        model.learn(64)
+        return [p.detach().clone() for p in model.policy.parameters()]
+
+    assert all(th.equal(a, b) for a, b in zip(weights(), weights(), strict=False))
+
+
+def test_no_clipping_ablation_and_schedules():
+    model = GR2PO(
+        "MlpPolicy",
+        "Pendulum-v1",
+        n_envs=2,
+        clip_range=None,
+        learning_rate=lambda p: 1e-3 * p,
+        advantage_clip=None,
+        seed=0,
+        **SMALL,
+    )
+    model.learn(64)
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, clip_range=lambda p: 0.3 * p + 0.01, seed=0, **SMALL)
+    model.learn(64)
+
+
+def test_batch_size_not_dividing_rollout():
+    model = GR2PO("MlpPolicy", "CartPole-v1", n_envs=3, n_steps=10, batch_size=7, n_epochs=1, seed=0)
+    model.learn(30)
+
+
+def test_kl_early_stopping_stops():
+    model = GR2PO(
+        "MlpPolicy",
+        "Pendulum-v1",
+        n_envs=4,
+        n_steps=32,
+        batch_size=16,
+        n_epochs=20,
+        learning_rate=0.05,
+        target_kl=1e-6,
+        seed=0,
+    )
+    model.learn(128)
+    assert model._n_updates < 20
+
+
+def test_dummy_vec_env_of_gym_envs():
+    import gymnasium as gym
+
+    env = DummyVecEnv([lambda: gym.make("CartPole-v1")] * 2)
+    model = GR2PO("MlpPolicy", env, seed=1, **SMALL)
+    model.learn(32)
+    action, _ = model.predict(np.zeros(4, np.float32), deterministic=True)
+    assert action.shape == ()
+
+
+@pytest.mark.parametrize("estimator", ["return", "reward", "gae_group"])
+def test_every_estimator_trains(estimator):
+    model = GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, advantage_estimator=estimator, seed=0, **SMALL)
+    model.learn(64)
+    assert all(th.isfinite(p).all() for p in model.policy.parameters())
