@@ -18,8 +18,9 @@ from sb3_gr2po import GR2PO
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m sb3_gr2po", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_gr2po", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--env", default="CartPole-v1", help="gymnasium env id")
     parser.add_argument("--timesteps", type=int, default=50_000, help="transitions, all envs counted")
     parser.add_argument("--n-envs", type=int, default=16, help="group size N")
