@@ -2,8 +2,9 @@
 
 from pathlib import Path
 
+from sb3_gr2po.export import export_onnx
 from sb3_gr2po.gr2po import GR2PO
 
 __version__ = (Path(__file__).parent / "version.txt").read_text().strip()
 
-__all__ = ["GR2PO", "__version__"]
+__all__ = ["GR2PO", "__version__", "export_onnx"]

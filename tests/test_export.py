@@ -1,0 +1,167 @@
+"""ONNX export: parity with predict for every action space, normalisation folded in, the CLI."""
+
+import json
+import pickle
+
+import numpy as np
+import onnx
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.envs import (
+    IdentityEnv,
+    IdentityEnvBox,
+    IdentityEnvMultiBinary,
+    IdentityEnvMultiDiscrete,
+    SimpleMultiObsEnv,
+)
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_gr2po import GR2PO, __version__, export_onnx
+from sb3_gr2po.export import ort_session
+from sb3_gr2po.export.__main__ import main as export_cli
+from sb3_gr2po.export.__main__ import sample_observations
+
+SMALL = dict(n_steps=16, batch_size=32, n_epochs=2, seed=0)
+
+
+def trained(env, policy="MlpPolicy", **kwargs):
+    model = GR2PO(policy, env, **SMALL, **kwargs)
+    model.learn(64)
+    return model
+
+
+def onnx_actions(path, observations):
+    session = ort_session(path)
+    feeds = observations if isinstance(observations, dict) else {"observation": observations}
+    return session.run(None, feeds)[0]
+
+
+def assert_parity(model, path, vec_normalize=None, n=37, atol=1e-5):
+    rng = np.random.default_rng(1)
+    raw = sample_observations(model.observation_space, n, rng, far=100.0)
+    normalized = vec_normalize.normalize_obs(raw) if vec_normalize is not None else raw
+    expected, _ = model.predict(normalized, deterministic=True)
+    actual = onnx_actions(path, raw)
+    assert actual.shape == expected.shape and actual.dtype == expected.dtype
+    np.testing.assert_allclose(actual, expected, atol=atol, rtol=0)
+
+
+@pytest.mark.parametrize(
+    "env_fn",
+    [
+        lambda: IdentityEnvBox(ep_length=10),
+        lambda: IdentityEnv(4, ep_length=10),
+        lambda: IdentityEnvMultiDiscrete(3, ep_length=10),
+        lambda: IdentityEnvMultiBinary(3, ep_length=10),
+    ],
+    ids=["Box", "Discrete", "MultiDiscrete", "MultiBinary"],
+)
+def test_parity_every_action_space(tmp_path, env_fn):
+    model = trained(make_vec_env(env_fn, n_envs=2, seed=0))
+    path = export_onnx(model, tmp_path / "actor.onnx")
+    assert_parity(model, path)
+
+
+def test_parity_with_vec_normalize_beyond_clip_and_batch_sizes(tmp_path):
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0), clip_obs=2.0)
+    model = trained(env)
+    env.obs_rms.mean = np.array([0.3, -0.2, 1.0])  # non-trivial statistics
+    env.obs_rms.var = np.array([0.5, 2.0, 9.0])
+    path = export_onnx(model, tmp_path / "actor.onnx", vec_normalize=env)
+    raw = np.array([[100.0, -100.0, 50.0], [0.1, 0.2, 0.3]], np.float32)  # first row far beyond clip_obs
+    assert np.abs(env.normalize_obs(raw)[0]).max() == 2.0
+    expected, _ = model.predict(env.normalize_obs(raw), deterministic=True)
+    np.testing.assert_allclose(onnx_actions(path, raw), expected, atol=1e-5)
+    for batch in (1, 37):
+        assert_parity(model, path, env, n=batch)
+
+
+def test_squashed_gsde_unscales_like_predict(tmp_path):
+    model = trained("Pendulum-v1", n_envs=2, use_sde=True, policy_kwargs=dict(squash_output=True))
+    assert_parity(model, export_onnx(model, tmp_path / "actor.onnx"))
+
+
+def test_dict_observations_named_inputs(tmp_path):
+    env = VecNormalize(make_vec_env(lambda: SimpleMultiObsEnv(random_start=True), n_envs=2, seed=0), norm_obs_keys=["vec"])
+    model = trained(env, "MultiInputPolicy")
+    path = export_onnx(model, tmp_path / "actor.onnx", vec_normalize=env)
+    assert [i.name for i in onnx.load(str(path)).graph.input] == list(model.observation_space.spaces)
+    assert_parity(model, path, env)
+
+
+def test_image_observations(tmp_path):
+    from test_spaces import TinyImageEnv
+
+    model = trained(
+        make_vec_env(TinyImageEnv, n_envs=2, seed=0),
+        "CnnPolicy",
+        policy_kwargs=dict(features_extractor_kwargs=dict(features_dim=16)),
+    )
+    assert_parity(model, export_onnx(model, tmp_path / "actor.onnx"), n=5)
+
+
+def test_metadata(tmp_path):
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0))
+    model = trained(env)
+    meta = {p.key: p.value for p in onnx.load(str(export_onnx(model, tmp_path / "a.onnx", env))).metadata_props}
+    assert meta["sb3_gr2po_version"] == __version__
+    assert meta["observation_space"].startswith("Box(") and meta["action_space"].startswith("Box(")
+    assert json.loads(meta["normalization"])["obs_normalization"] == "VecNormalize"
+
+
+def test_mismatched_vec_normalize_is_refused(tmp_path):
+    model = trained("Pendulum-v1", n_envs=2)
+    other = VecNormalize(make_vec_env("CartPole-v1", n_envs=2))
+    with pytest.raises(ValueError, match=r"shape \(4,\) do not match the model's observation shape \(3,\)"):
+        export_onnx(model, tmp_path / "a.onnx", vec_normalize=other)
+
+
+def zoo_layout(tmp_path, env_id="Pendulum-v1", exp_id=2):
+    """A run folder as `python -m rl_zoo3.train --algo gr2po` leaves it."""
+    env = VecNormalize(make_vec_env(env_id, n_envs=2, seed=0))
+    model = trained(env)
+    run = tmp_path / "logs" / "gr2po" / f"{env_id}_{exp_id}"
+    (run / env_id).mkdir(parents=True)
+    model.save(run / f"{env_id}.zip")
+    env.save(run / env_id / "vecnormalize.pkl")
+    return run
+
+
+def test_cli_from_zoo_folder_and_model_zip(tmp_path, capsys):
+    zoo_layout(tmp_path, exp_id=1)
+    run = zoo_layout(tmp_path, exp_id=2)
+    out = tmp_path / "pendulum.onnx"
+    assert export_cli(["--algo", "gr2po", "--env", "Pendulum-v1", "-f", str(tmp_path / "logs"), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "Pendulum-v1_2" in printed and "vecnormalize.pkl" in printed and "verified" in printed
+    assert out.exists()
+    model_zip = run / "Pendulum-v1.zip"
+    assert export_cli([str(model_zip), "--vecnormalize", str(run / "Pendulum-v1" / "vecnormalize.pkl")]) == 0
+    assert model_zip.with_suffix(".onnx").exists()
+
+
+def test_cli_corrupt_and_mismatched_stats(tmp_path, capsys):
+    run = zoo_layout(tmp_path)
+    model_zip = run / "Pendulum-v1.zip"
+    corrupt = tmp_path / "corrupt.pkl"
+    corrupt.write_bytes(b"not a pickle")
+    assert export_cli([str(model_zip), "--vecnormalize", str(corrupt)]) == 2
+    assert "not a readable vecnormalize.pkl" in capsys.readouterr().err
+    wrong_type = tmp_path / "dict.pkl"
+    wrong_type.write_bytes(pickle.dumps({"mean": 0}))
+    assert export_cli([str(model_zip), "--vecnormalize", str(wrong_type)]) == 2
+    assert "not VecNormalize statistics" in capsys.readouterr().err
+    mismatched = tmp_path / "cartpole.pkl"
+    VecNormalize(make_vec_env("CartPole-v1", n_envs=2)).save(mismatched)
+    assert export_cli([str(model_zip), "--vecnormalize", str(mismatched)]) == 2
+    assert "do not match" in capsys.readouterr().err
+    assert export_cli(["--env", "Hopper-v5", "-f", str(tmp_path / "logs")]) == 2
+    assert "no run of gr2po on Hopper-v5" in capsys.readouterr().err
+
+
+def test_deploy_bench_runs(tmp_path):
+    from sb3_gr2po.deploy_bench import main as bench
+
+    bench(["--envs", "Hopper", "--net-arch", "8,8", "--blocks", "2", "--calls", "20", "--out", str(tmp_path / "t.md")])
+    table = (tmp_path / "t.md").read_text()
+    assert "| Hopper | 8x8 |" in table and "onnxruntime" in table
