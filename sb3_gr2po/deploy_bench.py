@@ -34,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_gr2po.export.onnx_export import DeterministicActor, export_onnx, ort_session
@@ -59,6 +60,7 @@ class SpacesOnlyEnv(gym.Env):
 def random_statistics(observation_space: spaces.Box, action_space: spaces.Space, rng: np.random.Generator) -> VecNormalize:
     """VecNormalize with random (but fixed-seed) observation mean and variance."""
     stats = VecNormalize(DummyVecEnv([lambda: SpacesOnlyEnv(observation_space, action_space)]), norm_reward=False)
+    assert isinstance(stats.obs_rms, RunningMeanStd)
     stats.obs_rms.mean = rng.normal(size=observation_space.shape)
     stats.obs_rms.var = rng.uniform(0.1, 4.0, size=observation_space.shape)
     return stats

@@ -172,16 +172,16 @@ def main(argv: list[str] | None = None) -> int:
                 raise ExportError(f"{stats_path}: {error}") from error
         output = Path(args.output) if args.output else model_path.with_suffix(".onnx")
         export_onnx(model, output, vec_normalize, opset=args.opset)
-        error = verify(model, output, vec_normalize, n=args.n_verify)
-    except ExportError as error_:
-        print(f"error: {error_}", file=sys.stderr)
+        max_difference = verify(model, output, vec_normalize, n=args.n_verify)
+    except ExportError as failure:
+        print(f"error: {failure}", file=sys.stderr)
         return 2
     normalization = f" with {stats_path}" if vec_normalize is not None else " (no observation normalisation)"
     print(f"wrote {output} from {model_path}{normalization}")
-    if error > args.atol:
-        print(f"MISMATCH: onnxruntime vs predict max |diff| = {error:.3g} > atol {args.atol:g}", file=sys.stderr)
+    if max_difference > args.atol:
+        print(f"MISMATCH: onnxruntime vs predict max |diff| = {max_difference:.3g} > atol {args.atol:g}", file=sys.stderr)
         return 1
-    print(f"verified with onnxruntime on {args.n_verify} observations: max |diff| vs predict = {error:.3g}")
+    print(f"verified with onnxruntime on {args.n_verify} observations: max |diff| vs predict = {max_difference:.3g}")
     return 0
 
 

@@ -10,6 +10,7 @@ action; argmax for categorical actions). No pickled Python travels with it.
 
 from __future__ import annotations
 
+import copy
 import io
 import json
 import warnings
@@ -71,10 +72,10 @@ def check_vec_normalize(vec_normalize: VecNormalize, observation_space: spaces.S
             raise ValueError("vecnormalize statistics are per Dict key, but the model's observations are not a Dict")
         pairs = [("observation", vec_normalize.obs_rms.mean.shape, observation_space.shape)]
     for name, stats_shape, space_shape in pairs:
-        if tuple(stats_shape) != tuple(space_shape):
+        if tuple(stats_shape) != tuple(space_shape or ()):
             raise ValueError(
                 f"vecnormalize statistics of shape {tuple(stats_shape)} do not match the model's {name} "
-                f"shape {tuple(space_shape)}: is this the vecnormalize.pkl of another run?"
+                f"shape {tuple(space_shape or ())}: is this the vecnormalize.pkl of another run?"
             )
 
 
@@ -90,6 +91,10 @@ class ObservationNormalizer(nn.Module):
     :param epsilon: VecNormalize's epsilon
     :param clip_obs: VecNormalize's clip
     """
+
+    mean: th.Tensor
+    var: th.Tensor
+    inv_std: th.Tensor
 
     def __init__(self, mean: np.ndarray, var: np.ndarray, epsilon: float, clip_obs: float):
         super().__init__()
@@ -117,6 +122,9 @@ class DeterministicActor(nn.Module):
     :param vec_normalize: the observation statistics to fold in, if the model was trained under
         ``VecNormalize``
     """
+
+    low: th.Tensor
+    high: th.Tensor
 
     def __init__(self, policy: BasePolicy, vec_normalize: VecNormalize | None = None):
         super().__init__()
@@ -215,11 +223,12 @@ def export_onnx(
 
     from sb3_gr2po import __version__
 
-    policy = model.policy if isinstance(model, BaseAlgorithm) else model
-    actor = DeterministicActor(policy, vec_normalize).to("cpu").eval()
+    # A copy: exporting must not move the caller's (possibly CUDA) policy to the CPU.
+    policy = copy.deepcopy(model.policy if isinstance(model, BaseAlgorithm) else model)
     policy.set_training_mode(False)
+    actor = DeterministicActor(policy, vec_normalize).to("cpu").eval()
     dummy = tuple(
-        th.zeros((1, *space.shape), dtype=th.float32)
+        th.zeros((1, *(space.shape or ())), dtype=th.float32)
         for space in (
             policy.observation_space.spaces.values()
             if isinstance(policy.observation_space, spaces.Dict)
@@ -234,7 +243,7 @@ def export_onnx(
         th.onnx.export(
             actor,
             dummy,
-            buffer,
+            buffer,  # type: ignore[arg-type]
             dynamo=False,
             input_names=actor.input_names,
             output_names=[ACTION_OUTPUT],
