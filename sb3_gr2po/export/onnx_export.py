@@ -10,7 +10,6 @@ action; argmax for categorical actions). No pickled Python travels with it.
 
 from __future__ import annotations
 
-import copy
 import io
 import json
 import warnings
@@ -223,8 +222,11 @@ def export_onnx(
 
     from sb3_gr2po import __version__
 
-    # A copy: exporting must not move the caller's (possibly CUDA) policy to the CPU.
-    policy = copy.deepcopy(model.policy if isinstance(model, BaseAlgorithm) else model)
+    # A CPU copy, rebuilt as SB3's BaseModel.load does: exporting must not move the caller's
+    # (possibly CUDA) policy, and a deepcopy trips on the distribution's cached tensors.
+    source = model.policy if isinstance(model, BaseAlgorithm) else model
+    policy = type(source)(**source._get_constructor_parameters())
+    policy.load_state_dict(source.state_dict())
     policy.set_training_mode(False)
     actor = DeterministicActor(policy, vec_normalize).to("cpu").eval()
     dummy = tuple(
