@@ -1,0 +1,17 @@
+"""
+The zoo's wrapper-script route, for sessions without the start-up hook:
+``python -m zoo_plugins.record_video --algo gr2po ...`` is ``python -m rl_zoo3.record_video`` with GR2PO registered first.
+"""
+
+from zoo_plugins import register
+
+
+def main() -> None:
+    register()
+    from rl_zoo3.record_video import record_video
+
+    record_video()
+
+
+if __name__ == "__main__":
+    main()

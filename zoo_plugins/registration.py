@@ -1,0 +1,133 @@
+"""
+What registering GR2PO with RL Zoo means, step by step. Each step is idempotent and takes the zoo
+module it changes, so the import hook (``startup``) can run it right after that module executes,
+before any parser is built, and :func:`register_all` can run them all at once.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import importlib.resources
+import inspect
+import types
+from pathlib import Path
+from typing import Any
+
+ALGO = "gr2po"
+
+#: Heartbeat settings of RDB (PostgreSQL, SQLite, MySQL) Optuna storages of GR2PO studies: a worker
+#: killed mid-trial stops beating, and the next worker to ask for a trial marks it FAIL and
+#: re-enqueues its parameters once.
+HEARTBEAT_INTERVAL_S = 30
+GRACE_PERIOD_S = 90
+MAX_RETRY = 1
+
+
+def default_config_path() -> Path:
+    """
+    The package's own ``gr2po.yml``: the repository's ``hyperparams/`` folder, shipped in the wheel
+    as the data package ``zoo_plugins.hyperparams`` (and mapped to the source folder by an
+    editable install, hence ``importlib.resources`` rather than a path next to this file).
+    """
+    return Path(str(importlib.resources.files("zoo_plugins.hyperparams") / "gr2po.yml"))
+
+
+def register_algorithm(utils: types.ModuleType) -> None:
+    """Add GR2PO to ``rl_zoo3.utils.ALGOS`` in place: every ``from rl_zoo3.utils import ALGOS`` sees it."""
+    from sb3_gr2po import GR2PO
+
+    utils.ALGOS.setdefault(ALGO, GR2PO)
+
+
+def register_optuna(hyperparams_opt: types.ModuleType) -> None:
+    """Add GR2PO's Optuna sampler and its trial-to-hyperparameters converter."""
+    from zoo_plugins.hyperparams_opt import convert_gr2po_params, sample_gr2po_params
+
+    hyperparams_opt.HYPERPARAMS_SAMPLER.setdefault(ALGO, sample_gr2po_params)
+    hyperparams_opt.HYPERPARAMS_CONVERTER.setdefault(ALGO, convert_gr2po_params)
+
+
+class _OptunaWithHeartbeat(types.ModuleType):
+    """
+    ``optuna`` as ``rl_zoo3.exp_manager`` sees it: the same module, except that ``create_study`` of a
+    GR2PO study turns an RDB URL into an ``RDBStorage`` with heartbeat and retry of failed trials.
+    """
+
+    def __init__(self, optuna: types.ModuleType):
+        super().__init__(optuna.__name__, optuna.__doc__)
+        self._optuna = optuna
+        self.heartbeat = False  # switched on only while a GR2PO optimisation runs
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._optuna, name)
+
+    def create_study(self, *args: Any, storage: Any = None, **kwargs: Any) -> Any:
+        optuna = self._optuna
+        if self.heartbeat and isinstance(storage, str) and not storage.endswith(".log"):
+            storage = optuna.storages.RDBStorage(
+                storage,
+                heartbeat_interval=HEARTBEAT_INTERVAL_S,
+                grace_period=GRACE_PERIOD_S,
+                failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY),
+            )
+        return optuna.create_study(*args, storage=storage, **kwargs)
+
+
+def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
+    """
+    Three GR2PO-only changes to ``ExperimentManager`` (other algorithms are untouched):
+
+    - the default ``--conf-file`` is the package's ``gr2po.yml`` (the zoo would look in its own folder);
+    - Optuna trials sample the group size: ``n_envs`` is drawn before the trial's envs are made;
+    - Optuna studies on an RDB storage get heartbeats, so a killed worker's trial is failed and retried.
+    """
+    manager = exp_manager.ExperimentManager
+    if getattr(manager, "_gr2po_patched", False):
+        return
+    original_init, original_objective = manager.__init__, manager.objective
+    original_optimization = manager.hyperparameters_optimization
+    optuna_view = _OptunaWithHeartbeat(exp_manager.optuna)
+    exp_manager.optuna = optuna_view
+
+    init_signature = inspect.signature(original_init)
+
+    @functools.wraps(original_init)
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        original_init(self, *args, **kwargs)
+        arguments = init_signature.bind(self, *args, **kwargs).arguments
+        if arguments.get("algo") == ALGO and not arguments.get("config"):
+            self.config = str(default_config_path())
+
+    @functools.wraps(original_objective)
+    def objective(self: Any, trial: Any) -> float:
+        if self.algo != ALGO:
+            return original_objective(self, trial)
+        from zoo_plugins.hyperparams_opt import suggest_group_size
+
+        configured = self.n_envs
+        self.n_envs = suggest_group_size(trial)
+        try:
+            return original_objective(self, trial)
+        finally:
+            self.n_envs = configured
+
+    @functools.wraps(original_optimization)
+    def hyperparameters_optimization(self: Any) -> None:
+        optuna_view.heartbeat = self.algo == ALGO
+        try:
+            original_optimization(self)
+        finally:
+            optuna_view.heartbeat = False
+
+    manager.__init__ = __init__
+    manager.objective = objective
+    manager.hyperparameters_optimization = hyperparameters_optimization
+    manager._gr2po_patched = True
+
+
+def register_all() -> None:
+    """Import the zoo modules and run every step on them (the hook's work, done explicitly)."""
+    register_algorithm(importlib.import_module("rl_zoo3.utils"))
+    register_optuna(importlib.import_module("rl_zoo3.hyperparams_opt"))
+    patch_experiment_manager(importlib.import_module("rl_zoo3.exp_manager"))
