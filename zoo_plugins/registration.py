@@ -10,6 +10,8 @@ import functools
 import importlib
 import importlib.resources
 import inspect
+import os
+import re
 import types
 from pathlib import Path
 from typing import Any
@@ -18,10 +20,12 @@ ALGO = "gr2po"
 
 #: Heartbeat settings of RDB (PostgreSQL, SQLite, MySQL) Optuna storages of GR2PO studies: a worker
 #: killed mid-trial stops beating, and the next worker to ask for a trial marks it FAIL and
-#: re-enqueues its parameters once.
+#: re-enqueues its parameters once. Overridable (seconds) with SB3_GR2PO_HEARTBEAT_INTERVAL and
+#: SB3_GR2PO_HEARTBEAT_GRACE.
 HEARTBEAT_INTERVAL_S = 30
 GRACE_PERIOD_S = 90
 MAX_RETRY = 1
+CHECKPOINT = re.compile(r"rl_model_(\d+)_steps\.zip$")
 
 
 def default_config_path() -> Path:
@@ -67,29 +71,48 @@ class _OptunaWithHeartbeat(types.ModuleType):
         if self.heartbeat and isinstance(storage, str) and not storage.endswith(".log"):
             storage = optuna.storages.RDBStorage(
                 storage,
-                heartbeat_interval=HEARTBEAT_INTERVAL_S,
-                grace_period=GRACE_PERIOD_S,
-                failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY),
+                heartbeat_interval=int(os.environ.get("SB3_GR2PO_HEARTBEAT_INTERVAL", HEARTBEAT_INTERVAL_S)),
+                grace_period=int(os.environ.get("SB3_GR2PO_HEARTBEAT_GRACE", GRACE_PERIOD_S)),
+                heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY),
             )
         return optuna.create_study(*args, storage=storage, **kwargs)
 
 
+def checkpoint_vecnormalize(trained_agent: str) -> Path | None:
+    """
+    The VecNormalize statistics saved with a checkpoint ``.../rl_model_<N>_steps.zip`` by
+    ``CheckpointCallback(save_vecnormalize=True)``: ``.../rl_model_vecnormalize_<N>_steps.pkl``.
+
+    :param trained_agent: the zoo's ``-i`` argument
+    :return: that file, when both match and it exists
+    """
+    match = CHECKPOINT.search(trained_agent)
+    if match is None:
+        return None
+    stats = Path(trained_agent).with_name(f"rl_model_vecnormalize_{match.group(1)}_steps.pkl")
+    return stats if stats.is_file() else None
+
+
 def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
     """
-    Three GR2PO-only changes to ``ExperimentManager`` (other algorithms are untouched):
+    GR2PO-only changes to ``ExperimentManager`` (other algorithms are untouched):
 
     - the default ``--conf-file`` is the package's ``gr2po.yml`` (the zoo would look in its own folder);
     - Optuna trials sample the group size: ``n_envs`` is drawn before the trial's envs are made;
-    - Optuna studies on an RDB storage get heartbeats, so a killed worker's trial is failed and retried.
+    - Optuna studies on an RDB storage get heartbeats, so a killed worker's trial is failed and retried;
+    - ``--save-freq`` checkpoints carry their VecNormalize statistics, ``-i rl_model_<N>_steps.zip``
+      restores those statistics and continues the timestep count from ``N`` (the zoo would restart
+      the count at 0 and look for statistics only where a *finished* run writes them).
     """
     manager = exp_manager.ExperimentManager
     if getattr(manager, "_gr2po_patched", False):
         return
     original_init, original_objective = manager.__init__, manager.objective
     original_optimization = manager.hyperparameters_optimization
+    original_callbacks, original_normalize = manager.create_callbacks, manager._maybe_normalize
+    original_learn = manager.learn
     optuna_view = _OptunaWithHeartbeat(exp_manager.optuna)
     exp_manager.optuna = optuna_view
-
     init_signature = inspect.signature(original_init)
 
     @functools.wraps(original_init)
@@ -120,9 +143,42 @@ def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
         finally:
             optuna_view.heartbeat = False
 
+    @functools.wraps(original_callbacks)
+    def create_callbacks(self: Any) -> None:
+        original_callbacks(self)
+        if self.algo == ALGO:
+            for callback in self.callbacks:
+                if isinstance(callback, exp_manager.CheckpointCallback):
+                    callback.save_vecnormalize = True
+
+    @functools.wraps(original_normalize)
+    def _maybe_normalize(self: Any, env: Any, eval_env: bool) -> Any:
+        stats = checkpoint_vecnormalize(self.trained_agent) if self.algo == ALGO else None
+        if stats is None or not self.normalize:
+            return original_normalize(self, env, eval_env)
+        print(f"Loading the checkpoint's VecNormalize stats: {stats}")
+        env = exp_manager.VecNormalize.load(str(stats), env)
+        if eval_env:
+            env.training = False
+            env.norm_reward = False
+        return env
+
+    @functools.wraps(original_learn)
+    def learn(self: Any, model: Any) -> None:
+        if self.algo != ALGO or not self.continue_training:
+            return original_learn(self, model)
+        model.learn = functools.partial(type(model).learn, model, reset_num_timesteps=False)
+        try:
+            return original_learn(self, model)
+        finally:
+            del model.learn  # nothing of this wrapper may be saved with the model
+
     manager.__init__ = __init__
     manager.objective = objective
     manager.hyperparameters_optimization = hyperparameters_optimization
+    manager.create_callbacks = create_callbacks
+    manager._maybe_normalize = _maybe_normalize
+    manager.learn = learn
     manager._gr2po_patched = True
 
 

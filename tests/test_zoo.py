@@ -1,0 +1,315 @@
+"""RL Zoo and Optuna, through the real command lines, from a folder outside the repository."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import optuna
+import pytest
+from postgres_server import postgres_bin_dir, postgres_server
+
+from sb3_gr2po import GR2PO
+
+TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "gr2po"]
+
+
+def run(args, cwd, env_vars=None, timeout=300, check=True):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **(env_vars or {})}
+    result = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    if check and result.returncode != 0:
+        raise AssertionError(f"{args} failed ({result.returncode}):\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
+    return result
+
+
+def test_hook_registers_lazily_and_costs_nothing(tmp_path):
+    # Start-up imports neither the zoo nor torch; importing the zoo registers everything.
+    out = run(
+        [
+            sys.executable,
+            "-c",
+            (
+                "import sys; assert 'torch' not in sys.modules and 'rl_zoo3' not in sys.modules, sorted(sys.modules);"
+                "from rl_zoo3.utils import ALGOS; from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER as S, "
+                "HYPERPARAMS_CONVERTER as C; import rl_zoo3; assert rl_zoo3.ALGOS is ALGOS;"
+                "print(ALGOS['gr2po'].__name__, S['gr2po'].__name__, C['gr2po'].__name__)"
+            ),
+        ],
+        tmp_path,
+    )
+    assert out.stdout.split() == ["GR2PO", "sample_gr2po_params", "convert_gr2po_params"]
+    # The hook can be switched off; the wrapper route still works then.
+    out = run(
+        [sys.executable, "-c", "from rl_zoo3.utils import ALGOS; print('gr2po' in ALGOS)"],
+        tmp_path,
+        {"SB3_GR2PO_NO_ZOO_HOOK": "1"},
+    )
+    assert out.stdout.strip() == "False"
+    help_text = run([sys.executable, "-m", "zoo_plugins.train", "--help"], tmp_path, {"SB3_GR2PO_NO_ZOO_HOOK": "1"})
+    assert "gr2po" in help_text.stdout
+
+
+def test_cli_scripts_list_gr2po(tmp_path):
+    for args in (
+        ["-m", "rl_zoo3.enjoy", "--help"],
+        ["-m", "rl_zoo3.record_video", "--help"],
+        ["-m", "rl_zoo3.cli", "train", "--help"],
+    ):
+        assert "gr2po" in run([sys.executable, *args], tmp_path).stdout
+
+
+def test_train_then_enjoy(tmp_path):
+    out = run([*TRAIN, "--env", "CartPole-v1", "-n", "2048", "-f", "logs", "--eval-freq", "-1", "--seed", "0"], tmp_path)
+    assert "hyperparams/gr2po.yml" in out.stdout  # the package's own default config
+    run_dir = tmp_path / "logs" / "gr2po" / "CartPole-v1_1"
+    model = GR2PO.load(run_dir / "CartPole-v1.zip")
+    assert model.num_timesteps == 2048 and model.n_envs == 16
+    out = run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.enjoy",
+            "--algo",
+            "gr2po",
+            "--env",
+            "CartPole-v1",
+            "-f",
+            "logs",
+            "-n",
+            "300",
+            "--no-render",
+        ],
+        tmp_path,
+    )
+    assert "Loading latest experiment, id=1" in out.stdout
+
+
+def test_optimize_sqlite_and_trial_id(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    run(
+        [
+            *TRAIN,
+            "--env",
+            "CartPole-v1",
+            "-n",
+            "1024",
+            "-optimize",
+            "--n-trials",
+            "3",
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--storage",
+            storage,
+            "--study-name",
+            "s",
+            "-f",
+            "logs",
+            "--no-optim-plots",
+        ],
+        tmp_path,
+    )
+    study = optuna.load_study(study_name="s", storage=storage)
+    assert len(study.trials) == 3 and all(t.state.name == "COMPLETE" for t in study.trials)
+    assert {"n_envs", "n_steps_pow", "advantage_clip", "target_kl"} <= set(study.trials[0].params)
+    assert list((tmp_path / "logs" / "gr2po").glob("report_CartPole-v1_3-trials-1024-random-none_*.csv"))
+    # a trial converts back to hyperparameters and trains
+    trial = study.trials[1]
+    out = run(
+        [
+            *TRAIN,
+            "--env",
+            "CartPole-v1",
+            "-n",
+            "256",
+            "--storage",
+            storage,
+            "--study-name",
+            "s",
+            "--trial-id",
+            "1",
+            "-f",
+            "logs2",
+            "--eval-freq",
+            "-1",
+        ],
+        tmp_path,
+    )
+    assert "Loading hyperparameters from" in out.stdout
+    model = GR2PO.load(next((tmp_path / "logs2" / "gr2po").glob("CartPole-v1_*")) / "CartPole-v1.zip")
+    assert model.n_envs == trial.params["n_envs"] and model.n_steps == 2 ** trial.params["n_steps_pow"]
+    assert model.advantage_clip == trial.params["advantage_clip"]
+
+
+def wait_for(predicate, timeout, process=None):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if predicate():
+            return True
+        if process is not None and process.poll() is not None:
+            raise AssertionError(f"process ended early:\n{process.stdout.read()[-3000:]}")
+        time.sleep(0.25)
+    return False
+
+
+def test_sigkill_then_resume_from_checkpoint(tmp_path):
+    args = [
+        *TRAIN,
+        "--env",
+        "Pendulum-v1",
+        "-f",
+        "logs",
+        "--eval-freq",
+        "-1",
+        "--seed",
+        "0",
+        "--hyperparams",
+        "normalize:True",
+        "n_envs:4",
+        "n_steps:64",
+        "batch_size:256",
+    ]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore"}
+    process = subprocess.Popen(
+        [*args, "-n", "1000000", "--save-freq", "512"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    run_dir = tmp_path / "logs" / "gr2po" / "Pendulum-v1_1"
+    try:
+        assert wait_for(lambda: len(list(run_dir.glob("rl_model_vecnormalize_*_steps.pkl"))) >= 2, 120, process)
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+    assert not (run_dir / "Pendulum-v1.zip").exists()  # it really died mid-run
+    checkpoints = sorted(run_dir.glob("rl_model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
+    latest = checkpoints[-1]
+    steps = int(latest.stem.split("_")[-2])
+    assert steps >= 1024 and (run_dir / f"rl_model_vecnormalize_{steps}_steps.pkl").exists()
+
+    out = run([*args, "-n", "512", "-i", str(latest)], tmp_path)
+    assert "checkpoint's VecNormalize stats" in out.stdout
+    resumed_dir = tmp_path / "logs" / "gr2po" / "Pendulum-v1_2"
+    assert GR2PO.load(resumed_dir / "Pendulum-v1.zip").num_timesteps == steps + 512
+    import pickle
+
+    with open(run_dir / f"rl_model_vecnormalize_{steps}_steps.pkl", "rb") as f:
+        at_checkpoint = pickle.load(f).obs_rms.count
+    with open(resumed_dir / "Pendulum-v1" / "vecnormalize.pkl", "rb") as f:
+        after = pickle.load(f).obs_rms.count
+    assert after >= at_checkpoint + 512  # statistics continued, not restarted
+
+
+needs_postgres = pytest.mark.skipif(
+    postgres_bin_dir() is None,
+    reason="PostgreSQL server binaries (initdb, pg_ctl) not installed: apt-get install postgresql (.ci/run does)",
+)
+
+
+@needs_postgres
+def test_two_workers_share_a_postgres_study(tmp_path):
+    with postgres_server() as url:
+        args = [
+            *TRAIN,
+            "--env",
+            "CartPole-v1",
+            "-n",
+            "1024",
+            "-optimize",
+            "--n-trials",
+            "2",
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--storage",
+            url,
+            "--study-name",
+            "shared",
+            "--no-optim-plots",
+        ]
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore"}
+        optuna.create_study(storage=url, study_name="shared", direction="maximize")  # avoid a creation race
+        workers = [
+            subprocess.Popen(
+                [*args, "-f", f"logs{i}"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+            )
+            for i in range(2)
+        ]
+        outputs = [w.communicate(timeout=300)[0] for w in workers]
+        assert all(w.returncode == 0 for w in workers), outputs
+        study = optuna.load_study(study_name="shared", storage=url)
+        assert sorted(t.state.name for t in study.trials) == ["COMPLETE"] * 4
+
+
+@needs_postgres
+def test_killed_worker_leaves_the_study_usable(tmp_path):
+    with postgres_server() as url:
+        env_vars = {"SB3_GR2PO_HEARTBEAT_INTERVAL": "1", "SB3_GR2PO_HEARTBEAT_GRACE": "3"}
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **env_vars}
+        common = [
+            *TRAIN,
+            "--env",
+            "CartPole-v1",
+            "-optimize",
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--storage",
+            url,
+            "--study-name",
+            "faulty",
+            "--no-optim-plots",
+        ]
+        victim = subprocess.Popen(
+            [*common, "-n", "2000000", "--n-trials", "1", "-f", "logs_a"],
+            cwd=tmp_path,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+
+        def running() -> bool:
+            try:
+                study = optuna.load_study(study_name="faulty", storage=url)
+            except KeyError:
+                return False
+            return any(t.state.name == "RUNNING" for t in study.trials)
+
+        try:
+            assert wait_for(running, 120, victim)
+            time.sleep(2)
+        finally:
+            victim.send_signal(signal.SIGKILL)
+            victim.wait()
+        time.sleep(4)  # past the grace period: the victim's trial is stale
+        run([*common, "-n", "1024", "--n-trials", "2", "-f", "logs_b"], tmp_path, env_vars)
+        states = [t.state.name for t in optuna.load_study(study_name="faulty", storage=url).trials]
+        assert states.count("FAIL") == 1 and states.count("COMPLETE") >= 2, states
