@@ -112,7 +112,7 @@ def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
     original_callbacks, original_normalize = manager.create_callbacks, manager._maybe_normalize
     original_learn = manager.learn
     optuna_view = _OptunaWithHeartbeat(exp_manager.optuna)
-    exp_manager.optuna = optuna_view
+    exp_manager.optuna = optuna_view  # type: ignore[attr-defined]
     init_signature = inspect.signature(original_init)
 
     @functools.wraps(original_init)

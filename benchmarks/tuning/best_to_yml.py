@@ -13,9 +13,8 @@ best = study.best_trial
 hyperparams = convert_gr2po_params(best.params)
 policy_kwargs = hyperparams.pop("policy_kwargs")
 activation = policy_kwargs["activation_fn"].__name__
-hyperparams["policy_kwargs"] = (
-    f"dict(net_arch={policy_kwargs['net_arch']}, activation_fn=nn.{activation}, log_std_init={policy_kwargs['log_std_init']:.3f})"
-)
+net_arch, log_std_init = policy_kwargs["net_arch"], policy_kwargs["log_std_init"]
+hyperparams["policy_kwargs"] = f"dict(net_arch={net_arch}, activation_fn=nn.{activation}, log_std_init={log_std_init:.3f})"
 states = [t.state.name for t in study.trials]
 print(
     f"# study {study_name}: trial {best.number} of {len(study.trials)} "

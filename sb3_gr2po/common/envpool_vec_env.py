@@ -1,0 +1,162 @@
+"""
+An SB3 ``VecEnv`` over EnvPool (the paper's sampler), with SB3's episode-end semantics.
+
+EnvPool steps all envs in C++ threads, but it resets a finished env on the *next* step (that step's
+action is ignored and its reward is 0). SB3 expects the step that ends an episode to return the
+*new* episode's first observation, the last one in ``infos[i]["terminal_observation"]``, and
+``infos[i]["TimeLimit.truncated"]`` for time limits. This adapter resets the finished envs
+immediately (``reset(env_ids)``, only on steps where some env finished), so every transition the
+learner sees is real and no step is wasted on a silent reset.
+
+``step_async`` sends the actions to EnvPool's threads and returns at once; ``step_wait`` receives.
+
+Requires the optional ``envpool`` package (``pip install "sb3-gr2po[envpool]"``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecMonitor
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+
+
+def _float32_box(space: spaces.Box) -> spaces.Box:
+    return spaces.Box(space.low.astype(np.float32), space.high.astype(np.float32), space.shape, np.float32)
+
+
+class EnvPoolVecEnv(VecEnv):
+    """
+    :param env_id: an EnvPool task id (``envpool.list_all_envs()``), e.g. ``"Hopper-v5"``
+    :param num_envs: number of envs (the GR2PO group size)
+    :param seed: EnvPool seed (env ``i`` gets ``seed + i``)
+    :param num_threads: EnvPool worker threads (default: EnvPool's, one per core up to ``num_envs``)
+    :param envpool_kwargs: further keyword arguments of ``envpool.make`` (e.g. ``max_episode_steps``)
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        num_envs: int,
+        seed: int = 0,
+        num_threads: int | None = None,
+        **envpool_kwargs: Any,
+    ):
+        try:
+            import envpool
+        except ImportError as error:  # pragma: no cover - exercised only without the extra
+            raise ImportError('EnvPoolVecEnv needs envpool: pip install "sb3-gr2po[envpool]"') from error
+        self.env_id = env_id
+        self._envpool = envpool
+        self._make_kwargs = dict(envpool_kwargs)
+        if num_threads is not None:
+            self._make_kwargs["num_threads"] = num_threads
+        self._seed = seed
+        self.pool = self._make_pool(num_envs, seed)
+        observation_space = self.pool.observation_space
+        action_space = self.pool.action_space
+        # float32, as SB3 and gymnasium's MuJoCo envs use (EnvPool reports float64 spaces).
+        if isinstance(observation_space, spaces.Box):
+            observation_space = _float32_box(observation_space)
+        if isinstance(action_space, spaces.Box):
+            action_space = _float32_box(action_space)
+        self.render_mode = None
+        self._pending_seed: int | None = None
+        self._actions: np.ndarray | None = None
+        super().__init__(num_envs, observation_space, action_space)
+
+    def _make_pool(self, num_envs: int, seed: int) -> Any:
+        return self._envpool.make(self.env_id, env_type="gymnasium", num_envs=num_envs, seed=seed, **self._make_kwargs)
+
+    def reset(self) -> VecEnvObs:
+        if self._pending_seed is not None:
+            self.pool.close()
+            self.pool = self._make_pool(self.num_envs, self._pending_seed)
+            self._seed, self._pending_seed = self._pending_seed, None
+        observations, info = self.pool.reset()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._observations(observations, info["env_id"])
+
+    def _observations(self, observations: np.ndarray, env_ids: np.ndarray) -> np.ndarray:
+        ordered = np.empty((self.num_envs, *observations.shape[1:]), np.float32)
+        ordered[env_ids] = observations
+        return ordered
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.pool.send(np.asarray(actions), np.arange(self.num_envs, dtype=np.int32))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        observations, rewards, terminated, truncated, info = self.pool.recv()
+        env_ids = info["env_id"]
+        obs = self._observations(observations, env_ids)
+        reward = np.empty(self.num_envs, np.float32)
+        reward[env_ids] = rewards
+        done_term, done_trunc = np.empty(self.num_envs, bool), np.empty(self.num_envs, bool)
+        done_term[env_ids], done_trunc[env_ids] = terminated, truncated
+        dones = done_term | done_trunc
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            ended = np.flatnonzero(dones)
+            for i in ended:
+                infos[i]["terminal_observation"] = obs[i].copy()
+                # SB3's convention: a time limit that was not also a termination
+                infos[i]["TimeLimit.truncated"] = bool(done_trunc[i] and not done_term[i])
+            # Reset now (EnvPool would do it on the next step, ignoring that step's action).
+            first_obs, reset_info = self.pool.reset(ended.astype(np.int32))
+            obs[reset_info["env_id"]] = first_obs
+        return obs, reward, dones, infos
+
+    def close(self) -> None:
+        self.pool.close()
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """
+        EnvPool seeds at construction, so the pool is rebuilt with ``seed`` at the next ``reset()``
+        (SB3's semantics: seeds apply at the next reset). Env ``i`` gets ``seed + i``.
+        """
+        if seed is None:
+            return [None] * self.num_envs
+        self._pending_seed = int(seed)
+        return [int(seed) + i for i in range(self.num_envs)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """Attributes of the pool (shared by every env): ``spec``, ``render_mode``, ``config``, ..."""
+        if attr_name == "render_mode":
+            value: Any = None
+        elif attr_name == "spec":
+            value = self.pool.spec
+        else:
+            value = getattr(self.pool, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(f"EnvPool envs are C++ objects: cannot set {attr_name!r} on them")
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list:
+        raise AttributeError(f"EnvPool envs are C++ objects: no per-env method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+
+def make_envpool_vec_env(env_id: str, n_envs: int, seed: int = 0, monitor: bool = True, **kwargs: Any) -> VecEnv:
+    """
+    The EnvPool counterpart of ``make_vec_env``: an :class:`EnvPoolVecEnv` under ``VecMonitor``
+    (episode returns and lengths for the ``rollout/`` logs).
+
+    :param env_id: EnvPool task id
+    :param n_envs: number of envs
+    :param seed: seed of env 0 (env ``i`` gets ``seed + i``)
+    :param monitor: wrap in ``VecMonitor``
+    :param kwargs: further :class:`EnvPoolVecEnv` keyword arguments
+    :return: the VecEnv
+    """
+    env: VecEnv = EnvPoolVecEnv(env_id, n_envs, seed=seed, **kwargs)
+    return VecMonitor(env) if monitor else env
