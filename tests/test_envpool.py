@@ -1,0 +1,118 @@
+"""The EnvPool adapter against SB3's VecEnv contract, and EnvPool's tasks against gymnasium's."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+envpool = pytest.importorskip("envpool", reason="envpool not installed: pip install 'sb3-gr2po[envpool]' (.ci/run does)")
+
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
+from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
+
+from sb3_gr2po import GR2PO  # noqa: E402
+from sb3_gr2po.common.envpool_vec_env import EnvPoolVecEnv, make_envpool_vec_env  # noqa: E402
+
+
+def test_spaces_match_gymnasium():
+    for env_id in ("Hopper-v5", "HalfCheetah-v5", "Ant-v5", "Pendulum-v1"):
+        env = EnvPoolVecEnv(env_id, 2)
+        reference = gym.make(env_id)
+        assert env.observation_space.shape == reference.observation_space.shape
+        assert env.observation_space.dtype == np.float32
+        assert env.action_space == reference.action_space
+        assert env.reset().dtype == np.float32
+
+
+def test_terminal_observation_and_immediate_reset():
+    env = EnvPoolVecEnv("Hopper-v5", 3, seed=0)
+    env.reset()
+    action = np.full((3, 3), 0.9, np.float32)  # falls over within a few dozen steps
+    for _ in range(200):
+        obs, rewards, dones, infos = env.step(action)
+        if dones.any():
+            break
+    assert dones.any()
+    i = int(np.flatnonzero(dones)[0])
+    terminal = infos[i]["terminal_observation"]
+    assert terminal.shape == (11,) and not np.allclose(terminal, obs[i])
+    assert infos[i]["TimeLimit.truncated"] is False  # a fall is a termination
+    assert np.abs(obs[i][1:5]).max() < 0.1  # the returned obs starts the new episode (near the initial pose)
+    # the next step is a real transition, not EnvPool's silent reset (reward 0, action ignored)
+    _, rewards, _, _ = env.step(np.zeros((3, 3), np.float32))
+    assert rewards[i] != 0.0
+    assert all("terminal_observation" not in info for j, info in enumerate(infos) if not dones[j])
+
+
+def test_truncation_flags():
+    env = EnvPoolVecEnv("Pendulum-v1", 2, seed=0, max_episode_steps=10)
+    env.reset()
+    for step in range(10):
+        _, _, dones, infos = env.step(np.zeros((2, 1), np.float32))
+        assert dones.all() == (step == 9)
+    assert all(info["TimeLimit.truncated"] for info in infos)
+    assert all(info["terminal_observation"].shape == (3,) for info in infos)
+
+
+def rollout(env, steps=30):
+    env.reset()
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, env.num_envs, *env.action_space.shape)).astype(np.float32)
+    return np.stack([env.step(a)[0] for a in actions])
+
+
+def test_seeding_reproducible():
+    first, second = rollout(EnvPoolVecEnv("Hopper-v5", 2, seed=3)), rollout(EnvPoolVecEnv("Hopper-v5", 2, seed=3))
+    np.testing.assert_array_equal(first, second)
+    env = EnvPoolVecEnv("Hopper-v5", 2, seed=3)
+    assert env.seed(11) == [11, 12]
+    reseeded = rollout(env)
+    assert not np.array_equal(first, reseeded)
+    np.testing.assert_array_equal(reseeded, rollout(EnvPoolVecEnv("Hopper-v5", 2, seed=11)))
+
+
+def test_get_attr_and_env_method():
+    env = EnvPoolVecEnv("Hopper-v5", 2)
+    assert env.get_attr("render_mode") == [None, None]
+    assert env.env_is_wrapped(gym.Wrapper) == [False, False]
+    with pytest.raises(AttributeError):
+        env.env_method("render")
+
+
+def test_gr2po_trains_under_vec_normalize_with_episode_stats():
+    env = VecNormalize(make_envpool_vec_env("Hopper-v5", 8, seed=0))
+    model = GR2PO("MlpPolicy", env, n_steps=64, batch_size=256, n_epochs=2, seed=0)
+    model.learn(8 * 64 * 3)
+    assert len(model.ep_info_buffer) > 0 and env.obs_rms.count > 8 * 64 * 3
+    assert model.num_timesteps == 8 * 64 * 3
+
+
+def random_policy_returns(venv, n_episodes, seed):
+    rng = np.random.default_rng(seed)
+    venv.reset()
+    returns = []
+    shape = (venv.num_envs, *venv.action_space.shape)
+    while len(returns) < n_episodes:
+        _, _, _, infos = venv.step(rng.uniform(venv.action_space.low, venv.action_space.high, shape).astype(np.float32))
+        returns += [info["episode"]["r"] for info in infos if "episode" in info]
+    return np.array(returns[:n_episodes])
+
+
+@pytest.mark.parametrize("env_id", ["Hopper-v5", "Walker2d-v5", "InvertedPendulum-v5", "Reacher-v5"])
+def test_random_policy_reward_scale_matches_gymnasium(env_id):
+    """Mean random-policy episode return: EnvPool vs gymnasium within 4 standard errors (and 25 %)."""
+    a = random_policy_returns(make_envpool_vec_env(env_id, 8, seed=0), 200, 0)
+    b = random_policy_returns(make_vec_env(env_id, 8, seed=0), 200, 0)
+    standard_error = np.sqrt(a.var() / len(a) + b.var() / len(b))
+    assert abs(a.mean() - b.mean()) <= max(4 * standard_error, 0.25 * abs(b.mean())), (a.mean(), b.mean())
+
+
+@pytest.mark.slow
+def test_policy_trained_on_envpool_scores_alike_on_gymnasium():
+    env = make_envpool_vec_env("InvertedPendulum-v5", 8, seed=0)
+    # settings of the tuned gr2po.yml entry's neighbourhood (benchmarks/tuning)
+    model = GR2PO("MlpPolicy", env, n_steps=128, batch_size=256, learning_rate=2e-3, seed=0)
+    model.learn(30_720)
+    on_envpool, spread = evaluate_policy(model, make_envpool_vec_env("InvertedPendulum-v5", 1, seed=100), 20)
+    on_gymnasium, _ = evaluate_policy(model, make_vec_env("InvertedPendulum-v5", 1, seed=100), 20)
+    assert on_envpool > 100, "the policy must have learned for the comparison to mean anything"
+    assert abs(on_gymnasium - on_envpool) <= max(spread, 0.1 * on_envpool), (on_envpool, spread, on_gymnasium)
