@@ -116,3 +116,48 @@ def test_policy_trained_on_envpool_scores_alike_on_gymnasium():
     on_gymnasium, _ = evaluate_policy(model, make_vec_env("InvertedPendulum-v5", 1, seed=100), 20)
     assert on_envpool > 100, "the policy must have learned for the comparison to mean anything"
     assert abs(on_gymnasium - on_envpool) <= max(spread, 0.1 * on_envpool), (on_envpool, spread, on_gymnasium)
+
+
+def test_zoo_route_vec_env_wrapper(tmp_path):
+    import subprocess
+    import sys
+
+    config = tmp_path / "envpool.yml"
+    config.write_text(
+        "Hopper-v5:\n  n_envs: 8\n  n_timesteps: 1024\n  policy: 'MlpPolicy'\n  n_steps: 64\n  batch_size: 256\n"
+        "  normalize: true\n  vec_env_wrapper: sb3_gr2po.common.envpool_vec_env.replace_with_envpool\n"
+    )
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.train",
+            "--algo",
+            "gr2po",
+            "--env",
+            "Hopper-v5",
+            "-f",
+            "logs",
+            "--conf-file",
+            str(config),
+            "--eval-freq",
+            "-1",
+            "-n",
+            "1024",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    model = GR2PO.load(tmp_path / "logs" / "gr2po" / "Hopper-v5_1" / "Hopper-v5.zip")
+    assert model.num_timesteps == 1024
+
+
+def test_replace_with_envpool_keeps_size_and_seed():
+    from sb3_gr2po.common.envpool_vec_env import replace_with_envpool
+
+    env = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=3, seed=7))
+    assert env.num_envs == 3 and env.unwrapped._seed == 7
+    np.testing.assert_array_equal(env.reset(), EnvPoolVecEnv("Hopper-v5", 3, seed=7).reset())

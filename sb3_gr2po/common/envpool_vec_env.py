@@ -33,7 +33,7 @@ class EnvPoolVecEnv(VecEnv):
     """
     :param env_id: an EnvPool task id (``envpool.list_all_envs()``), e.g. ``"Hopper-v5"``
     :param num_envs: number of envs (the GR2PO group size)
-    :param seed: EnvPool seed (env ``i`` gets ``seed + i``)
+    :param seed: EnvPool seed (env ``i`` gets ``seed + i``; taken modulo the int32 range EnvPool accepts)
     :param num_threads: EnvPool worker threads (default: EnvPool's, one per core up to ``num_envs``)
     :param envpool_kwargs: further keyword arguments of ``envpool.make`` (e.g. ``max_episode_steps``)
     """
@@ -70,7 +70,9 @@ class EnvPoolVecEnv(VecEnv):
         super().__init__(num_envs, observation_space, action_space)
 
     def _make_pool(self, num_envs: int, seed: int) -> Any:
-        return self._envpool.make(self.env_id, env_type="gymnasium", num_envs=num_envs, seed=seed, **self._make_kwargs)
+        # EnvPool takes int32 seeds; SB3/the zoo draw seeds up to 2**32 - 1.
+        int32_seed = seed % (2**31 - num_envs)
+        return self._envpool.make(self.env_id, env_type="gymnasium", num_envs=num_envs, seed=int32_seed, **self._make_kwargs)
 
     def reset(self) -> VecEnvObs:
         if self._pending_seed is not None:
@@ -160,3 +162,25 @@ def make_envpool_vec_env(env_id: str, n_envs: int, seed: int = 0, monitor: bool 
     """
     env: VecEnv = EnvPoolVecEnv(env_id, n_envs, seed=seed, **kwargs)
     return VecMonitor(env) if monitor else env
+
+
+def replace_with_envpool(venv: VecEnv) -> VecEnv:
+    """
+    RL Zoo route: as the ``vec_env_wrapper`` hyperparameter, swap the zoo's ``DummyVecEnv`` for an
+    EnvPool one of the same task, size and seed::
+
+        Hopper-v5:
+          n_envs: 64
+          vec_env_wrapper: sb3_gr2po.common.envpool_vec_env.replace_with_envpool
+
+    The zoo builds its gymnasium envs first (a one-off cost), then this closes them.
+
+    :param venv: the VecEnv the zoo made (``make_vec_env`` of gymnasium envs)
+    :return: ``VecMonitor(EnvPoolVecEnv(...))`` with the same env id, ``num_envs`` and seed
+    """
+    spec = venv.get_attr("spec")[0]
+    # make_vec_env stores the seeds for the first reset (VecEnv.seed); env 0's is the base seed.
+    seed = venv._seeds[0] if getattr(venv, "_seeds", [None])[0] is not None else 0
+    num_envs = venv.num_envs
+    venv.close()
+    return make_envpool_vec_env(spec.id, num_envs, seed=int(seed))
