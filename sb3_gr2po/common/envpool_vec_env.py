@@ -180,7 +180,7 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
     """
     spec = venv.get_attr("spec")[0]
     # make_vec_env stores the seeds for the first reset (VecEnv.seed); env 0's is the base seed.
-    seed = venv._seeds[0] if getattr(venv, "_seeds", [None])[0] is not None else 0
+    first_seed = getattr(venv, "_seeds", [None])[0]
     num_envs = venv.num_envs
     venv.close()
-    return make_envpool_vec_env(spec.id, num_envs, seed=int(seed))
+    return make_envpool_vec_env(spec.id, num_envs, seed=0 if first_seed is None else int(first_seed))
