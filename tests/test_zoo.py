@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -17,9 +18,24 @@ from sb3_gr2po import GR2PO
 TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "gr2po"]
 
 
+def subprocess_env(extra=None):
+    return {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **(extra or {})}
+
+
+def optimize_command(storage, study_name, timesteps, trials, env_id="CartPole-v1"):
+    """A small, quick `-optimize` run: random sampler, no pruner, one 2-episode evaluation."""
+    return [*TRAIN, "--env", env_id, "-n", str(timesteps), "-optimize", "--n-trials", str(trials), "--n-jobs", "1",
+            "--sampler", "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "2",
+            "--storage", storage, "--study-name", study_name, "--no-optim-plots"]  # fmt: skip
+
+
+def start(args, cwd, env_vars=None):
+    return subprocess.Popen(args, cwd=cwd, env=subprocess_env(env_vars), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+
+
 def run(args, cwd, env_vars=None, timeout=300, check=True):
-    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **(env_vars or {})}
-    result = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    result = subprocess.run(args, cwd=cwd, env=subprocess_env(env_vars), capture_output=True, text=True, timeout=timeout)
     if check and result.returncode != 0:
         raise AssertionError(f"{args} failed ({result.returncode}):\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
     return result
@@ -89,62 +105,15 @@ def test_train_then_enjoy(tmp_path):
 
 def test_optimize_sqlite_and_trial_id(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    run(
-        [
-            *TRAIN,
-            "--env",
-            "CartPole-v1",
-            "-n",
-            "1024",
-            "-optimize",
-            "--n-trials",
-            "3",
-            "--n-jobs",
-            "1",
-            "--sampler",
-            "random",
-            "--pruner",
-            "none",
-            "--n-evaluations",
-            "1",
-            "--eval-episodes",
-            "2",
-            "--storage",
-            storage,
-            "--study-name",
-            "s",
-            "-f",
-            "logs",
-            "--no-optim-plots",
-        ],
-        tmp_path,
-    )
+    run([*optimize_command(storage, "s", 1024, 3), "-f", "logs"], tmp_path)
     study = optuna.load_study(study_name="s", storage=storage)
     assert len(study.trials) == 3 and all(t.state.name == "COMPLETE" for t in study.trials)
     assert {"n_envs", "n_steps_pow", "advantage_clip", "target_kl"} <= set(study.trials[0].params)
     assert list((tmp_path / "logs" / "gr2po").glob("report_CartPole-v1_3-trials-1024-random-none_*.csv"))
     # a trial converts back to hyperparameters and trains
     trial = study.trials[1]
-    out = run(
-        [
-            *TRAIN,
-            "--env",
-            "CartPole-v1",
-            "-n",
-            "256",
-            "--storage",
-            storage,
-            "--study-name",
-            "s",
-            "--trial-id",
-            "1",
-            "-f",
-            "logs2",
-            "--eval-freq",
-            "-1",
-        ],
-        tmp_path,
-    )
+    trial_args = ["--storage", storage, "--study-name", "s", "--trial-id", "1", "-f", "logs2", "--eval-freq", "-1"]
+    out = run([*TRAIN, "--env", "CartPole-v1", "-n", "256", *trial_args], tmp_path)
     assert "Loading hyperparameters from" in out.stdout
     model = GR2PO.load(next((tmp_path / "logs2" / "gr2po").glob("CartPole-v1_*")) / "CartPole-v1.zip")
     assert model.n_envs == trial.params["n_envs"] and model.n_steps == 2 ** trial.params["n_steps_pow"]
@@ -163,31 +132,9 @@ def wait_for(predicate, timeout, process=None):
 
 
 def test_sigkill_then_resume_from_checkpoint(tmp_path):
-    args = [
-        *TRAIN,
-        "--env",
-        "Pendulum-v1",
-        "-f",
-        "logs",
-        "--eval-freq",
-        "-1",
-        "--seed",
-        "0",
-        "--hyperparams",
-        "normalize:True",
-        "n_envs:4",
-        "n_steps:64",
-        "batch_size:256",
-    ]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore"}
-    process = subprocess.Popen(
-        [*args, "-n", "1000000", "--save-freq", "512"],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    args = [*TRAIN, "--env", "Pendulum-v1", "-f", "logs", "--eval-freq", "-1", "--seed", "0",
+            "--hyperparams", "normalize:True", "n_envs:4", "n_steps:64", "batch_size:256"]  # fmt: skip
+    process = start([*args, "-n", "1000000", "--save-freq", "512"], tmp_path)
     run_dir = tmp_path / "logs" / "gr2po" / "Pendulum-v1_1"
     try:
         assert wait_for(lambda: len(list(run_dir.glob("rl_model_vecnormalize_*_steps.pkl"))) >= 2, 120, process)
@@ -204,8 +151,6 @@ def test_sigkill_then_resume_from_checkpoint(tmp_path):
     assert "checkpoint's VecNormalize stats" in out.stdout
     resumed_dir = tmp_path / "logs" / "gr2po" / "Pendulum-v1_2"
     assert GR2PO.load(resumed_dir / "Pendulum-v1.zip").num_timesteps == steps + 512
-    import pickle
-
     with open(run_dir / f"rl_model_vecnormalize_{steps}_steps.pkl", "rb") as f:
         at_checkpoint = pickle.load(f).obs_rms.count
     with open(resumed_dir / "Pendulum-v1" / "vecnormalize.pkl", "rb") as f:
@@ -222,41 +167,10 @@ needs_postgres = pytest.mark.skipif(
 @needs_postgres
 def test_two_workers_share_a_postgres_study(tmp_path):
     with postgres_server() as url:
-        args = [
-            *TRAIN,
-            "--env",
-            "CartPole-v1",
-            "-n",
-            "1024",
-            "-optimize",
-            "--n-trials",
-            "2",
-            "--n-jobs",
-            "1",
-            "--sampler",
-            "random",
-            "--pruner",
-            "none",
-            "--n-evaluations",
-            "1",
-            "--eval-episodes",
-            "2",
-            "--storage",
-            url,
-            "--study-name",
-            "shared",
-            "--no-optim-plots",
-        ]
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore"}
-        optuna.create_study(storage=url, study_name="shared", direction="maximize")  # avoid a creation race
-        workers = [
-            subprocess.Popen(
-                [*args, "-f", f"logs{i}"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-            )
-            for i in range(2)
-        ]
-        outputs = [w.communicate(timeout=300)[0] for w in workers]
-        assert all(w.returncode == 0 for w in workers), outputs
+        optuna.create_study(storage=url, study_name="shared", direction="maximize")  # no creation race
+        workers = [start([*optimize_command(url, "shared", 1024, 2), "-f", f"logs{i}"], tmp_path) for i in range(2)]
+        outputs = [worker.communicate(timeout=300)[0] for worker in workers]
+        assert all(worker.returncode == 0 for worker in workers), outputs
         study = optuna.load_study(study_name="shared", storage=url)
         assert sorted(t.state.name for t in study.trials) == ["COMPLETE"] * 4
 
@@ -264,37 +178,8 @@ def test_two_workers_share_a_postgres_study(tmp_path):
 @needs_postgres
 def test_killed_worker_leaves_the_study_usable(tmp_path):
     with postgres_server() as url:
-        env_vars = {"SB3_GR2PO_HEARTBEAT_INTERVAL": "1", "SB3_GR2PO_HEARTBEAT_GRACE": "3"}
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **env_vars}
-        common = [
-            *TRAIN,
-            "--env",
-            "CartPole-v1",
-            "-optimize",
-            "--n-jobs",
-            "1",
-            "--sampler",
-            "random",
-            "--pruner",
-            "none",
-            "--n-evaluations",
-            "1",
-            "--eval-episodes",
-            "2",
-            "--storage",
-            url,
-            "--study-name",
-            "faulty",
-            "--no-optim-plots",
-        ]
-        victim = subprocess.Popen(
-            [*common, "-n", "2000000", "--n-trials", "1", "-f", "logs_a"],
-            cwd=tmp_path,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
+        heartbeat = {"SB3_GR2PO_HEARTBEAT_INTERVAL": "1", "SB3_GR2PO_HEARTBEAT_GRACE": "3"}
+        victim = start([*optimize_command(url, "faulty", 2_000_000, 1), "-f", "logs_a"], tmp_path, heartbeat)
 
         def running() -> bool:
             try:
@@ -310,6 +195,7 @@ def test_killed_worker_leaves_the_study_usable(tmp_path):
             victim.send_signal(signal.SIGKILL)
             victim.wait()
         time.sleep(4)  # past the grace period: the victim's trial is stale
-        run([*common, "-n", "1024", "--n-trials", "2", "-f", "logs_b"], tmp_path, env_vars)
+        run([*optimize_command(url, "faulty", 1024, 2), "-f", "logs_b"], tmp_path, heartbeat)
         states = [t.state.name for t in optuna.load_study(study_name="faulty", storage=url).trials]
-        assert states.count("FAIL") == 1 and states.count("COMPLETE") >= 2, states
+        # the victim's trial failed, its parameters were retried, and the study went on
+        assert states.count("FAIL") == 1 and states.count("COMPLETE") == 2, states

@@ -18,4 +18,17 @@ def register() -> None:
     register_all()
 
 
-__all__ = ["register"]
+def run_zoo_script(name: str) -> None:
+    """
+    Run ``python -m rl_zoo3.<name>`` in this process, GR2PO registered first: the zoo's
+    wrapper-script route (``python -m zoo_plugins.train|enjoy|record_video``).
+
+    :param name: ``train``, ``enjoy`` or ``record_video``
+    """
+    import runpy
+
+    register()
+    runpy.run_module(f"rl_zoo3.{name}", run_name="__main__", alter_sys=True)
+
+
+__all__ = ["register", "run_zoo_script"]
