@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -16,6 +17,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
+from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
@@ -239,11 +241,32 @@ class GR2PO(OnPolicyAlgorithm):
             self.policy.reset_noise(env.num_envs)
         callback.on_rollout_start()
 
+        sample_actions, blas_limit = self._action_sampler()
+        with blas_limit:
+            if not self._run_steps(env, callback, rollout_buffer, n_rollout_steps, sample_actions):
+                return False
+
+        self._check_rollout_finite(rollout_buffer)
+        rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
+        rollout_buffer.compute_returns_and_advantage()
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _run_steps(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: GroupReturnRolloutBuffer,
+        n_rollout_steps: int,
+        sample_actions: Callable[[np.ndarray | dict[str, np.ndarray]], np.ndarray],
+    ) -> bool:
+        """The per-step loop of :meth:`collect_rollouts`; ``False`` if a callback stopped it."""
         action_space = self.action_space
         clip_actions = isinstance(action_space, spaces.Box) and not self.policy.squash_output
         unscale_actions = isinstance(action_space, spaces.Box) and self.policy.squash_output
         resample_sde = self.use_sde and self.sde_sample_freq > 0
-        sample_actions = self._action_sampler()
 
         for n_steps in range(n_rollout_steps):
             if resample_sde and n_steps % self.sde_sample_freq == 0:
@@ -269,25 +292,25 @@ class GR2PO(OnPolicyAlgorithm):
             rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts)  # type: ignore[arg-type]
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
-
-        self._check_rollout_finite(rollout_buffer)
-        rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
-        rollout_buffer.compute_returns_and_advantage()
-
-        callback.update_locals(locals())
-        callback.on_rollout_end()
         return True
 
-    def _action_sampler(self) -> Callable[[np.ndarray | dict[str, np.ndarray]], np.ndarray]:
-        """The rollout's ``observations -> actions`` function: numpy for a CPU MLP Gaussian, else torch."""
+    def _action_sampler(self) -> tuple[Callable[[np.ndarray | dict[str, np.ndarray]], np.ndarray], AbstractContextManager]:
+        """
+        The rollout's ``observations -> actions`` function, numpy for a CPU MLP Gaussian, else
+        torch, and the context to run the rollout in: for numpy, BLAS limited to one thread. A
+        ``(n_envs, 64)`` matmul gains nothing from threads, and OpenBLAS's spinning workers would
+        compete with the env's own (EnvPool's threads, SubprocVecEnv's processes): measured on 2
+        cores with EnvPool and 512 envs, 2 BLAS threads made the rollout 40 % slower.
+        """
         if NumpyGaussianActor.supports(self.policy):
-            return NumpyGaussianActor(self.policy, self._action_noise_rng).sample  # type: ignore[return-value]
+            actor = NumpyGaussianActor(self.policy, self._action_noise_rng)
+            return actor.sample, threadpool_limits(limits=1, user_api="blas")  # type: ignore[return-value]
 
         def sample_with_torch(observations: np.ndarray | dict[str, np.ndarray]) -> np.ndarray:
             with th.no_grad():
                 return self.policy.sample_actions(obs_as_tensor(observations, self.device)).cpu().numpy()
 
-        return sample_with_torch
+        return sample_with_torch, nullcontext()
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """
