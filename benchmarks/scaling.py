@@ -2,9 +2,12 @@
 Throughput scaling with the group size N: GR2PO and SB3 PPO training fps and the raw stepping rate,
 for DummyVecEnv, SubprocVecEnv and EnvPool, plus the rollout buffer's memory.
 
-Settings are identical for every cell: Hopper-v5, T = n_steps = 64, batch_size = T·N/4 (4
-minibatches per epoch whatever N), 5 epochs, 64×64 actor, target_kl=None, one torch thread, seed 0.
-Each cell times whole rollouts+updates (at least --min-transitions) after one warm-up rollout.
+Every cell does the same work per transition: Hopper-v5, a rollout of T·N = 8192 transitions
+(T = n_steps = 8192 / N: 1024 steps at N = 8, 8 at N = 1024), batch_size 2048 (4 minibatches), 5
+epochs, 64×64 actor, target_kl=None, one torch thread, seed 0. So the update costs the same per
+transition everywhere and what changes with N is the rollout: the per-step overhead spread over N
+envs, and the VecEnv itself. Each cell times whole rollouts+updates (at least --min-transitions)
+after one warm-up rollout.
 
     python benchmarks/scaling.py --out benchmarks/results/scaling.csv --plot benchmarks/results/scaling.png
 """
@@ -54,20 +57,18 @@ def raw_fps(env: VecEnv, transitions: int) -> float:
     return steps * env.num_envs / (time.perf_counter() - start)
 
 
-def train_fps(algo: type, env: VecEnv, n_steps: int, transitions: int) -> tuple[float, int]:
-    n = env.num_envs
+def train_fps(algo: type, env: VecEnv, rollout: int, transitions: int) -> tuple[float, int]:
     model = algo(
         "MlpPolicy",
         env,
-        n_steps=n_steps,
-        batch_size=n_steps * n // 4,
+        n_steps=rollout // env.num_envs,
+        batch_size=rollout // 4,
         n_epochs=5,
         target_kl=None,
         policy_kwargs=dict(net_arch=[64, 64]),
         device="cpu",
         seed=0,
     )
-    rollout = n_steps * n
     model.learn(rollout)  # warm-up
     timesteps = max(transitions // rollout, 1) * rollout
     start = time.perf_counter()
@@ -89,7 +90,7 @@ def main() -> None:
         default=32,
         help="largest N for SubprocVecEnv (one process per env: ~150 MB each on this 2-core machine)",
     )
-    parser.add_argument("--n-steps", type=int, default=64)
+    parser.add_argument("--rollout", type=int, default=8192, help="T·N, transitions per rollout")
     parser.add_argument("--min-transitions", type=int, default=32768)
     parser.add_argument("--out", default="benchmarks/results/scaling.csv")
     parser.add_argument("--plot", default=None)
@@ -105,8 +106,8 @@ def main() -> None:
             row: dict[str, object] = {"backend": backend, "n_envs": n}
             for label, measure in (
                 ("raw_fps", lambda env: raw_fps(env, args.min_transitions)),
-                ("gr2po", lambda env: train_fps(GR2PO, env, args.n_steps, args.min_transitions)),
-                ("ppo", lambda env: train_fps(PPO, env, args.n_steps, args.min_transitions)),
+                ("gr2po", lambda env: train_fps(GR2PO, env, args.rollout, args.min_transitions)),
+                ("ppo", lambda env: train_fps(PPO, env, args.rollout, args.min_transitions)),
             ):
                 env = BACKENDS[backend](args.env, n)
                 try:
@@ -129,7 +130,7 @@ def main() -> None:
                 writer.writeheader()
                 writer.writerows(rows)
     print(
-        f"# {args.env}, T={args.n_steps}, batch=T*N/4, 5 epochs, 64x64, torch {th.__version__}, "
+        f"# {args.env}, T*N={args.rollout}, batch={args.rollout // 4}, 5 epochs, 64x64, torch {th.__version__}, "
         f"{platform.machine()} {os.cpu_count()} cores"
     )
     if args.plot:
@@ -159,7 +160,7 @@ def plot(rows: list[dict], path: str, env_id: str) -> None:
     right.set_ylabel("GR2PO µs per transition (rollout + update)")
     left.legend(fontsize=7)
     right.legend(fontsize=7)
-    fig.suptitle(f"{env_id}: T=64, batch=T·N/4, 5 epochs, 64×64 actor, 1 torch thread, 2-core CPU")
+    fig.suptitle(f"{env_id}: T·N = 8192, batch 2048, 5 epochs, 64×64 actor, 1 torch thread, 2-core CPU")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

@@ -1,13 +1,131 @@
-# placeholder, replaced by tuned entries
+# GR2PO hyperparameters for RL Baselines3 Zoo (python -m rl_zoo3.train --algo gr2po --env ENV).
+#
+# TUNED entries come from Optuna studies run with benchmarks/tuning/tune.sh (TPE sampler, median
+# pruner, sampler seed 0, the zoo's own evaluation: 4 evaluations x 10 episodes per trial) on the
+# project's 2-core CPU machine. All trials are in benchmarks/tuning/studies.db; each env's report CSV
+# and best trial (converted by the zoo converter) are next to it. Budgets are SMALL (the "tuned at"
+# line): these values are the best found at that budget, n_timesteps is that budget, and they have
+# not been validated on longer runs or on held-out seeds. Studies ran without VecNormalize.
+# NOT TUNED entries say what they were derived from.
+
 default:
+  # not tuned: GR2PO's constructor defaults, smaller rollouts
   n_envs: 16
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   n_steps: 64
   batch_size: 256
+
+# tuned at 20k transitions, 16 trials (8 complete, 8 pruned); best trial 5: eval 500.0 (the maximum)
 CartPole-v1:
-  n_envs: 16
+  n_envs: 8
+  n_timesteps: !!float 2e4
+  policy: 'MlpPolicy'
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 0.0018728574852125367
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 2.1427023420364567e-07
+  target_kl: 0.1
+  gamma: 0.9952134173452422
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.385)"
+
+# tuned at 150k transitions, 16 trials (10 complete, 6 pruned); best trial 13: eval -137.1
+Pendulum-v1:
+  n_envs: 8
+  n_timesteps: !!float 1.5e5
+  policy: 'MlpPolicy'
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 20
+  learning_rate: 0.00022217879646398107
+  clip_range: 0.1
+  advantage_clip: 1.0
+  ent_coef: 3.6080951572955263e-06
+  target_kl: 0.1
+  gamma: 0.9998056343843269
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=0.386)"
+
+# tuned at 50k transitions, 16 trials (8 complete, 8 pruned); best trial 1: eval 1000.0 (the maximum)
+InvertedPendulum-v5:
+  n_envs: 8
   n_timesteps: !!float 5e4
   policy: 'MlpPolicy'
-  n_steps: 64
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 10
+  learning_rate: 0.0028075134263740196
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 4.5946332062881026e-08
+  target_kl: 0.1
+  gamma: 0.9998171590661542
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
+
+# tuned at 100k transitions, 12 trials (8 complete, 4 pruned); best trial 9: eval 6669.5
+InvertedDoublePendulum-v5:
+  n_envs: 8
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  learning_rate: 0.0008701874998466321
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 9.547639450398764e-05
+  target_kl: 0.1
+  gamma: 0.9948275467880092
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.634)"
+
+# tuned at 100k transitions, 12 trials (11 complete, 1 pruned); best trial 8: eval -6.05
+Reacher-v5:
+  n_envs: 64
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 32
+  batch_size: 512
+  n_epochs: 10
+  learning_rate: 0.0002592542510628944
+  clip_range: 0.4
+  advantage_clip: 5.0
+  ent_coef: 2.526869200609062e-08
+  target_kl: 0.02
+  gamma: 0.9987631579801891
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.158)"
+
+# tuned at 150k transitions, 12 trials (7 complete, 5 pruned); best trial 11: eval 39.7
+Swimmer-v5:
+  n_envs: 8
+  n_timesteps: !!float 1.5e5
+  policy: 'MlpPolicy'
+  n_steps: 512
+  batch_size: 2048
+  n_epochs: 1
+  learning_rate: 0.0015427147948359338
+  clip_range: 0.1
+  advantage_clip: 1.0
+  ent_coef: 1.4186250509019025e-07
+  target_kl: 0.1
+  gamma: 0.9588271102639405
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, log_std_init=-0.649)"
+
+# tuned at 150k transitions, 14 trials (7 complete, 7 pruned); best trial 5: eval 629.8
+Hopper-v5:
+  n_envs: 8
+  n_timesteps: !!float 1.5e5
+  policy: 'MlpPolicy'
+  n_steps: 128
   batch_size: 256
+  n_epochs: 10
+  learning_rate: 0.0018728574852125367
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 2.1427023420364567e-07
+  target_kl: 0.1
+  gamma: 0.9952134173452422
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.385)"
+
+# BATCH2_ENTRIES
