@@ -41,8 +41,12 @@ def main() -> None:
     record = {
         "command_args": vars(args),
         "eval_mean_return_per_seed": results,
-        "versions": {"sb3_gr2po": sb3_gr2po.__version__, "stable_baselines3": stable_baselines3.__version__,
-                     "torch": th.__version__, "python": platform.python_version()},  # fmt: skip
+        "versions": {
+            "sb3_gr2po": sb3_gr2po.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": th.__version__,
+            "python": platform.python_version(),
+        },
     }
     with open(args.out, "w") as handle:
         json.dump(record, handle, indent=2)
