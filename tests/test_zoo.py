@@ -11,9 +11,11 @@ import time
 
 import optuna
 import pytest
+import yaml
 from postgres_server import postgres_bin_dir, postgres_server
 
 from sb3_gr2po import GR2PO
+from zoo_plugins.registration import default_config_path
 
 TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "gr2po"]
 
@@ -82,7 +84,9 @@ def test_train_then_enjoy(tmp_path):
     assert "hyperparams/gr2po.yml" in out.stdout  # the package's own default config
     run_dir = tmp_path / "logs" / "gr2po" / "CartPole-v1_1"
     model = GR2PO.load(run_dir / "CartPole-v1.zip")
-    assert model.num_timesteps == 2048 and model.n_envs == 16
+    with open(default_config_path()) as handle:
+        entry = yaml.safe_load(handle)["CartPole-v1"]
+    assert model.num_timesteps == 2048 and model.n_envs == entry["n_envs"] and model.n_steps == entry["n_steps"]
     out = run(
         [
             sys.executable,
