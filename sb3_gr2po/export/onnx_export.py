@@ -182,10 +182,6 @@ class DeterministicActor(nn.Module):
         raise NotImplementedError(f"no deterministic ONNX head for {type(dist).__name__}")
 
 
-def _space_description(space: spaces.Space) -> str:
-    return repr(space)
-
-
 def _normalization_metadata(vec_normalize: VecNormalize | None) -> dict[str, Any]:
     if vec_normalize is None or not vec_normalize.norm_obs:
         return {"obs_normalization": "none"}
@@ -258,8 +254,8 @@ def export_onnx(
         "producer": "sb3-gr2po",
         "sb3_gr2po_version": __version__,
         "policy_class": type(policy).__name__,
-        "observation_space": _space_description(policy.observation_space),
-        "action_space": _space_description(policy.action_space),
+        "observation_space": repr(policy.observation_space),
+        "action_space": repr(policy.action_space),
         "inputs": json.dumps(actor.input_names),
         "normalization": json.dumps(_normalization_metadata(vec_normalize)),
         "deterministic": "true",
