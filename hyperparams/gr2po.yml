@@ -128,4 +128,88 @@ Hopper-v5:
   gamma: 0.9952134173452422
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.385)"
 
-# BATCH2_ENTRIES
+# tuned at 100k transitions, 10 trials (9 complete, 1 pruned); best trial 7: eval -0.1. GR2PO did
+# NOT learn to run at this budget (random policy: about -290; the best trial stands still): these
+# are the best of a weak study, not a recommendation.
+HalfCheetah-v5:
+  n_envs: 64
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 1
+  learning_rate: 0.0005452240308293152
+  clip_range: 0.2
+  advantage_clip: 5.0
+  ent_coef: 9.968931759977126e-05
+  target_kl: 0.1
+  gamma: 0.9998887862637554
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.817)"
+
+# tuned at 150k transitions, 10 trials (8 complete, 2 pruned); best trial 1: eval 321.3
+Walker2d-v5:
+  n_envs: 8
+  n_timesteps: !!float 1.5e5
+  policy: 'MlpPolicy'
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 10
+  learning_rate: 0.0028075134263740196
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 4.5946332062881026e-08
+  target_kl: 0.1
+  gamma: 0.9998171590661542
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
+
+# tuned at 100k transitions, 8 trials (7 complete, 1 pruned); best trial 7: eval -37.4
+Pusher-v5:
+  n_envs: 8
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 4.667572700589468e-05
+  clip_range: 0.3
+  advantage_clip: 2.0
+  ent_coef: 0.002181725444888674
+  target_kl: 0.02
+  gamma: 0.9998943813187566
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.159)"
+
+# tuned at 100k transitions, 6 trials (6 complete); best trial 5: eval 997.7. Caution: Ant-v5's
+# healthy reward alone gives about 1000 for surviving 1000 steps, and this trial's tiny learning
+# rate with 1 epoch barely moves the initial policy: the study found "don't fall", not locomotion.
+Ant-v5:
+  n_envs: 64
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 512
+  batch_size: 32768
+  n_epochs: 1
+  learning_rate: 1.0837723410493378e-05
+  clip_range: 0.2
+  advantage_clip: 5.0
+  ent_coef: 8.523942334024772e-07
+  target_kl: null
+  gamma: 0.9906038898326197
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=0.460)"
+
+# NOT TUNED (too slow to tune meaningfully on 2 cores): Walker2d-v5's tuned values, the closest
+# tuned task (bipedal), with 16 envs, VecNormalize and the zoo's usual 10M budget. Nothing measured.
+Humanoid-v5:
+  n_envs: 16
+  n_timesteps: !!float 1e7
+  policy: 'MlpPolicy'
+  normalize: true
+  n_steps: 512
+  batch_size: 2048
+  n_epochs: 10
+  learning_rate: 0.0028075134263740196
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 4.5946332062881026e-08
+  target_kl: 0.1
+  gamma: 0.9998171590661542
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
