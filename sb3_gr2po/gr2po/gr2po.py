@@ -299,8 +299,9 @@ class GR2PO(OnPolicyAlgorithm):
         The rollout's ``observations -> actions`` function, numpy for a CPU MLP Gaussian, else
         torch, and the context to run the rollout in: for numpy, BLAS limited to one thread. A
         ``(n_envs, 64)`` matmul gains nothing from threads, and OpenBLAS's spinning workers would
-        compete with the env's own (EnvPool's threads, SubprocVecEnv's processes): measured on 2
-        cores with EnvPool and 512 envs, 2 BLAS threads made the rollout 40 % slower.
+        compete with the env's own (EnvPool's threads, SubprocVecEnv's processes): with EnvPool,
+        512 envs and 2 cores, OpenBLAS's default threads make the rollout 1.46x slower
+        (benchmarks/blas_threads.py).
         """
         if NumpyGaussianActor.supports(self.policy):
             actor = NumpyGaussianActor(self.policy, self._action_noise_rng)
