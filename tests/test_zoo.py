@@ -171,7 +171,7 @@ needs_postgres = pytest.mark.skipif(
 @needs_postgres
 def test_two_workers_share_a_postgres_study(tmp_path):
     with postgres_server() as url:
-        optuna.create_study(storage=url, study_name="shared", direction="maximize")  # no creation race
+        # Both start at once on a fresh database: they race to create the schema and the study.
         workers = [start([*optimize_command(url, "shared", 1024, 2), "-f", f"logs{i}"], tmp_path) for i in range(2)]
         outputs = [worker.communicate(timeout=300)[0] for worker in workers]
         assert all(worker.returncode == 0 for worker in workers), outputs

@@ -12,6 +12,7 @@ import importlib.resources
 import inspect
 import os
 import re
+import time
 import types
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ ALGO = "gr2po"
 HEARTBEAT_INTERVAL_S = 30
 GRACE_PERIOD_S = 90
 MAX_RETRY = 1
+CREATE_ATTEMPTS = 6
 CHECKPOINT = re.compile(r"rl_model_(\d+)_steps\.zip$")
 
 
@@ -55,7 +57,9 @@ def register_optuna(hyperparams_opt: types.ModuleType) -> None:
 class _OptunaWithHeartbeat(types.ModuleType):
     """
     ``optuna`` as ``rl_zoo3.exp_manager`` sees it: the same module, except that ``create_study`` of a
-    GR2PO study turns an RDB URL into an ``RDBStorage`` with heartbeat and retry of failed trials.
+    GR2PO study turns an RDB URL into an ``RDBStorage`` with heartbeat and retry of failed trials,
+    and survives workers started at the same time on a fresh database (they race to create the
+    schema and the study: the losers retry and load what the winner created).
     """
 
     def __init__(self, optuna: types.ModuleType):
@@ -66,16 +70,29 @@ class _OptunaWithHeartbeat(types.ModuleType):
     def __getattr__(self, name: str) -> Any:
         return getattr(self._optuna, name)
 
+    def _rdb_storage(self, url: str) -> Any:
+        optuna = self._optuna
+        return optuna.storages.RDBStorage(
+            url,
+            heartbeat_interval=int(os.environ.get("SB3_GR2PO_HEARTBEAT_INTERVAL", HEARTBEAT_INTERVAL_S)),
+            grace_period=int(os.environ.get("SB3_GR2PO_HEARTBEAT_GRACE", GRACE_PERIOD_S)),
+            heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY),
+        )
+
     def create_study(self, *args: Any, storage: Any = None, **kwargs: Any) -> Any:
         optuna = self._optuna
-        if self.heartbeat and isinstance(storage, str) and not storage.endswith(".log"):
-            storage = optuna.storages.RDBStorage(
-                storage,
-                heartbeat_interval=int(os.environ.get("SB3_GR2PO_HEARTBEAT_INTERVAL", HEARTBEAT_INTERVAL_S)),
-                grace_period=int(os.environ.get("SB3_GR2PO_HEARTBEAT_GRACE", GRACE_PERIOD_S)),
-                heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY),
-            )
-        return optuna.create_study(*args, storage=storage, **kwargs)
+        if not (self.heartbeat and isinstance(storage, str) and not storage.endswith(".log")):
+            return optuna.create_study(*args, storage=storage, **kwargs)
+        from sqlalchemy.exc import SQLAlchemyError
+
+        for attempt in range(CREATE_ATTEMPTS):
+            try:
+                return optuna.create_study(*args, storage=self._rdb_storage(storage), **kwargs)
+            except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError):
+                if attempt == CREATE_ATTEMPTS - 1:
+                    raise
+                time.sleep(0.5 * (attempt + 1))  # another worker is creating the schema or the study
+        raise AssertionError("unreachable")
 
 
 def checkpoint_vecnormalize(trained_agent: str) -> Path | None:
