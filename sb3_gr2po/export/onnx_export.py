@@ -10,6 +10,7 @@ action; argmax for categorical actions). No pickled Python travels with it.
 
 from __future__ import annotations
 
+import importlib
 import io
 import json
 import warnings
@@ -33,6 +34,16 @@ from torch import nn
 from torch.nn import functional as F
 
 DEFAULT_OPSET = 17
+
+
+def _require(module: str) -> Any:
+    """Import an optional export dependency, or say which extra brings it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as error:
+        raise ImportError(f'{module} is needed for the ONNX export: pip install "sb3-gr2po[onnx]"') from error
+
+
 OBSERVATION_INPUT = "observation"
 ACTION_OUTPUT = "action"
 
@@ -214,7 +225,7 @@ def export_onnx(
     :param opset: ONNX opset version
     :return: the path written
     """
-    import onnx
+    onnx = _require("onnx")
 
     from sb3_gr2po import __version__
 
@@ -281,7 +292,7 @@ def ort_session(path: str | Path, threads: int = 1) -> Any:
     :param threads: intra-op threads
     :return: an ``onnxruntime.InferenceSession``
     """
-    import onnxruntime as ort
+    ort = _require("onnxruntime")
 
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
