@@ -18,7 +18,6 @@ import argparse
 import csv
 import os
 import platform
-import time
 import warnings
 from collections.abc import Callable
 
@@ -27,6 +26,7 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv
+from throughput import raw_stepping_fps, training_fps  # the same measurement as throughput.py
 
 from sb3_gr2po import GR2PO
 
@@ -46,15 +46,7 @@ BACKENDS["EnvPool"] = envpool_backend
 
 
 def raw_fps(env: VecEnv, transitions: int) -> float:
-    rng = np.random.default_rng(0)
-    low, high = env.action_space.low, env.action_space.high  # type: ignore[attr-defined]
-    shape = (env.num_envs, *env.action_space.shape)  # type: ignore[misc]
-    env.reset()
-    steps = max(transitions // env.num_envs, 20)
-    start = time.perf_counter()
-    for _ in range(steps):
-        env.step(rng.uniform(low, high, size=shape).astype(np.float32))
-    return steps * env.num_envs / (time.perf_counter() - start)
+    return raw_stepping_fps(env, max(transitions // env.num_envs, 20), np.random.default_rng(0))
 
 
 def train_fps(algo: type, env: VecEnv, rollout: int, transitions: int) -> tuple[float, int]:
@@ -70,10 +62,7 @@ def train_fps(algo: type, env: VecEnv, rollout: int, transitions: int) -> tuple[
         seed=0,
     )
     model.learn(rollout)  # warm-up
-    timesteps = max(transitions // rollout, 1) * rollout
-    start = time.perf_counter()
-    model.learn(timesteps, reset_num_timesteps=False)
-    fps = timesteps / (time.perf_counter() - start)
+    fps = training_fps(model, max(transitions // rollout, 1) * rollout)
     buffer = model.rollout_buffer
     memory = sum(v.nbytes for v in vars(buffer).values() if isinstance(v, np.ndarray))
     return fps, memory

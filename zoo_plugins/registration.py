@@ -85,14 +85,12 @@ class _OptunaWithHeartbeat(types.ModuleType):
             return optuna.create_study(*args, storage=storage, **kwargs)
         from sqlalchemy.exc import SQLAlchemyError
 
-        for attempt in range(CREATE_ATTEMPTS):
+        for attempt in range(CREATE_ATTEMPTS - 1):
             try:
                 return optuna.create_study(*args, storage=self._rdb_storage(storage), **kwargs)
             except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError):
-                if attempt == CREATE_ATTEMPTS - 1:
-                    raise
                 time.sleep(0.5 * (attempt + 1))  # another worker is creating the schema or the study
-        raise AssertionError("unreachable")
+        return optuna.create_study(*args, storage=self._rdb_storage(storage), **kwargs)  # last try raises
 
 
 def checkpoint_vecnormalize(trained_agent: str) -> Path | None:

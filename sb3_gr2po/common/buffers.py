@@ -9,7 +9,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import DictRolloutBuffer, RolloutBuffer
-from stable_baselines3.common.type_aliases import TensorDict
+from stable_baselines3.common.type_aliases import PyTorchObs, TensorDict
 
 from sb3_gr2po.common.advantages import (
     ADVANTAGE_ESTIMATORS,
@@ -19,13 +19,11 @@ from sb3_gr2po.common.advantages import (
     group_zscore,
 )
 
-TorchObs = th.Tensor | TensorDict
-
 
 class GroupRolloutBufferSamples(NamedTuple):
     """A minibatch: what the clipped surrogate of eq. (8) needs, and nothing of a critic."""
 
-    observations: TorchObs
+    observations: PyTorchObs
     actions: th.Tensor
     old_log_prob: th.Tensor
     advantages: th.Tensor
@@ -34,13 +32,13 @@ class GroupRolloutBufferSamples(NamedTuple):
 class FlatRollout(NamedTuple):
     """The rollout as flat ``(n_steps * n_envs, ...)`` tensors, in the buffer's ``(t, i)`` row-major order."""
 
-    observations: TorchObs
+    observations: PyTorchObs
     actions: th.Tensor
     log_probs: th.Tensor
     advantages: th.Tensor
 
 
-def index_observations(observations: TorchObs, index: th.Tensor | slice) -> TorchObs:
+def index_observations(observations: PyTorchObs, index: th.Tensor | slice) -> PyTorchObs:
     """
     :param observations: a batch of observations, a tensor or a dict of tensors
     :param index: rows to take
@@ -178,7 +176,7 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
                     first = (field, int(step), int(env_index))
         return first
 
-    def _flat_observations(self) -> TorchObs:
+    def _flat_observations(self) -> PyTorchObs:
         return self._observations_to_torch(self.observations)
 
     def _observations_to_torch(self, observations: np.ndarray) -> th.Tensor:
