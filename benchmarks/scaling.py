@@ -77,7 +77,7 @@ def main() -> None:
         "--subproc-max",
         type=int,
         default=32,
-        help="largest N for SubprocVecEnv (one process per env: ~150 MB each on this 2-core machine)",
+        help="largest N for SubprocVecEnv (one process per env, each importing gymnasium and MuJoCo)",
     )
     parser.add_argument("--rollout", type=int, default=8192, help="T·N, transitions per rollout")
     parser.add_argument("--min-transitions", type=int, default=32768)

@@ -1,5 +1,8 @@
 """The EnvPool adapter against SB3's VecEnv contract, and EnvPool's tasks against gymnasium's."""
 
+import sys
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -12,6 +15,9 @@ from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
 from sb3_gr2po import GR2PO  # noqa: E402
 from sb3_gr2po.common.envpool_vec_env import EnvPoolVecEnv, make_envpool_vec_env  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from envpool_fidelity import random_policy_returns  # noqa: E402  (the measurement behind docs/envpool.md)
 
 
 def test_spaces_match_gymnasium():
@@ -84,17 +90,6 @@ def test_gr2po_trains_under_vec_normalize_with_episode_stats():
     model.learn(8 * 64 * 3)
     assert len(model.ep_info_buffer) > 0 and env.obs_rms.count > 8 * 64 * 3
     assert model.num_timesteps == 8 * 64 * 3
-
-
-def random_policy_returns(venv, n_episodes, seed):
-    rng = np.random.default_rng(seed)
-    venv.reset()
-    returns = []
-    shape = (venv.num_envs, *venv.action_space.shape)
-    while len(returns) < n_episodes:
-        _, _, _, infos = venv.step(rng.uniform(venv.action_space.low, venv.action_space.high, shape).astype(np.float32))
-        returns += [info["episode"]["r"] for info in infos if "episode" in info]
-    return np.array(returns[:n_episodes])
 
 
 @pytest.mark.parametrize("env_id", ["Hopper-v5", "Walker2d-v5", "InvertedPendulum-v5", "Reacher-v5"])
