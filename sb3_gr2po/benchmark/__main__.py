@@ -1,0 +1,143 @@
+"""
+The benchmark runner: named suites of (env, algo, config, seed, budget), resumable, one CSV row per
+finished run, and a report generated from the CSVs alone.
+
+    python -m sb3_gr2po.benchmark list
+    python -m sb3_gr2po.benchmark run mujoco-1m --jobs 2
+    python -m sb3_gr2po.benchmark run mujoco-1m --only ppo/zoo --seeds 42 43
+    python -m sb3_gr2po.benchmark run mujoco-1m --storage postgresql://user@dbhost/bench   # on every machine
+    python -m sb3_gr2po.benchmark report
+
+Suites and configurations: ``sb3_gr2po/benchmark/suites.yml``. Protocol and results:
+``docs/benchmark.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sb3_gr2po.benchmark.configs import Run, load_suites
+from sb3_gr2po.benchmark.results import read_rows, suite_csv, write_atomic
+
+
+def _select(runs: list[Run], only: list[str] | None, envs: list[str] | None) -> list[Run]:
+    if only:
+        allowed = {tuple(item.split("/", 1)) if "/" in item else (item, None) for item in only}
+        runs = [run for run in runs if (run.algo, run.config) in allowed or (run.algo, None) in allowed]
+    if envs:
+        runs = [run for run in runs if run.env in envs]
+    return runs
+
+
+def _list(args: argparse.Namespace) -> int:
+    from sb3_gr2po.benchmark.runner import pending_runs
+
+    suites = load_suites()
+    for name, suite in suites.items():
+        if args.suite and name != args.suite:
+            continue
+        runs = suite.runs()
+        pending = pending_runs(suite, Path(args.results_dir), runs)
+        print(f"{name}: {suite.description}")
+        print(f"  {len(suite.envs)} envs x {len(suite.entries)} (algo, config) entries, {suite.budget:,} transitions a run")
+        for algo, config, seeds in suite.entries:
+            todo = sum(1 for run in pending if (run.algo, run.config) == (algo, config))
+            total = len(seeds) * len(suite.envs)
+            print(f"    {algo}/{config}: seeds {list(seeds)}: {total - todo} of {total} finished")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from sb3_gr2po.benchmark.runner import SuiteRunner
+
+    suites = load_suites()
+    if args.suite not in suites:
+        print(f"unknown suite {args.suite!r}; known: {sorted(suites)}", file=sys.stderr)
+        return 2
+    if args.jobs < 1:
+        print(f"--jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    suite = suites[args.suite]
+    runs = _select(suite.runs(args.seeds), args.only, args.envs)
+    runner = SuiteRunner(
+        suite, Path(args.results_dir), Path(args.work_dir), jobs=args.jobs, storage=args.storage, progress=not args.no_progress
+    )
+    failures = runner.run(runs)
+    if failures:
+        print(f"{len(failures)} run(s) failed: {failures}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    """Internal: one run, in its own process (the runner starts it)."""
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    suite = load_suites()[args.suite]
+    run = next(run for run in suite.runs() if run.run_id == args.run_id)
+    run_dir = Path(args.run_dir)
+    trainer = RunTrainer(suite, run, run_dir, threads=args.threads)
+    row = trainer.train()
+    if trainer.model is not None:
+        trainer.model.save(run_dir / "final.zip")
+        env = trainer.model.get_env()
+        if hasattr(env, "obs_rms"):
+            env.save(str(run_dir / "final_vecnormalize.pkl"))  # type: ignore[union-attr]
+    write_atomic(run_dir / "result.json", json.dumps({"row": row, "curve": trainer.curve}).encode())
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from sb3_gr2po.benchmark.report import write_report
+
+    suites = load_suites()
+    results_dir = Path(args.results_dir)
+    names = args.suites or [name for name in suites if read_rows(suite_csv(results_dir, name))]
+    path = write_report([suites[name] for name in names], results_dir, Path(args.out))
+    print(f"wrote {path}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_gr2po.benchmark", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--results-dir", default="benchmarks/results", help="suite CSVs and curves (default: %(default)s)")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    listing = commands.add_parser("list", help="suites, their grids and how much of each is finished")
+    listing.add_argument("suite", nargs="?")
+    listing.set_defaults(handler=_list)
+
+    run = commands.add_parser("run", help="run (or resume) what is left of a suite")
+    run.add_argument("suite")
+    run.add_argument("--seeds", type=int, nargs="+", help="only these seeds")
+    run.add_argument("--only", nargs="+", metavar="ALGO[/CONFIG]", help="only these algorithms/configurations")
+    run.add_argument("--envs", nargs="+", help="only these envs")
+    run.add_argument("--jobs", type=int, default=2, help="runs at a time on this machine (default: %(default)s)")
+    run.add_argument("--storage", help="Optuna RDB URL shared by every machine of the suite")
+    run.add_argument("--work-dir", default="benchmarks/runs", help="checkpoints of unfinished runs (default: %(default)s)")
+    run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    run.set_defaults(handler=_run)
+
+    train = commands.add_parser("_train", help=argparse.SUPPRESS)
+    train.add_argument("suite")
+    train.add_argument("run_id")
+    train.add_argument("--run-dir", required=True)
+    train.add_argument("--threads", type=int, default=1)
+    train.set_defaults(handler=_train)
+
+    report = commands.add_parser("report", help="write docs/benchmark.md and its figures from the CSVs")
+    report.add_argument("--out", default="docs/benchmark.md", help="(default: %(default)s)")
+    report.add_argument("--suites", nargs="+", help="these suites (default: every suite with rows)")
+    report.set_defaults(handler=_report)
+
+    args = parser.parse_args(argv)
+    return int(args.handler(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

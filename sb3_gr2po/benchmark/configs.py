@@ -1,0 +1,240 @@
+"""
+Suites and configurations of the benchmark: what a run *is*, fully resolved and hashed.
+
+A run is ``(suite, env, algo, config, seed, budget)``. :func:`resolve_config` turns ``(algo, config,
+env)`` into every setting that determines the training (sampler, number of envs, normalisation,
+and *all* constructor arguments, defaults included, plus the policy class's defaults), and
+:func:`config_hash` hashes that: a row made before a default changed no longer matches the
+configuration as shipped, and the report leaves it out.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import inspect
+import json
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+SUITES_FILE = Path(__file__).with_name("suites.yml")
+ALGOS = ("gr2po", "grpo", "ppo", "sac", "random")
+SAMPLERS = ("envpool", "gymnasium")
+# Constructor arguments that are not hyperparameters (they never enter the hash).
+_NOT_HYPERPARAMETERS = {"self", "policy", "env", "verbose", "seed", "device", "tensorboard_log", "_init_setup_model"}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One cell of a suite's grid."""
+
+    suite: str
+    env: str
+    algo: str
+    config: str
+    seed: int
+    budget: int
+
+    @property
+    def run_id(self) -> str:
+        """A file-name-safe, unique name of the run within its suite."""
+        return f"{self.env}__{self.algo}__{self.config}__seed{self.seed}__{self.budget}"
+
+    @property
+    def key(self) -> tuple[str, str, str, int, int]:
+        """What identifies a finished run in the CSV (with the config hash)."""
+        return (self.env, self.algo, self.config, self.seed, self.budget)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A named grid of runs with its evaluation protocol."""
+
+    name: str
+    description: str
+    envs: tuple[str, ...]
+    budget: int
+    entries: tuple[tuple[str, str, tuple[int, ...]], ...]  # (algo, config, seeds)
+    evaluations: int = 20
+    checkpoints: int = 10
+    eval_episodes: int = 10
+    normalize: dict[str, tuple[str, str]] | None = None
+
+    def runs(self, seeds: list[int] | None = None) -> list[Run]:
+        """
+        The grid in the order it is run: seed-major, so a suite stopped part-way has comparable
+        seeds of every (env, algo, config) rather than all seeds of a few.
+
+        :param seeds: only these seeds (each entry keeps its own seed list otherwise)
+        """
+        runs = []
+        all_seeds = sorted({seed for _, _, entry_seeds in self.entries for seed in entry_seeds})
+        for seed in all_seeds:
+            if seeds is not None and seed not in seeds:
+                continue
+            for algo, config, entry_seeds in self.entries:
+                if seed in entry_seeds:
+                    runs.extend(Run(self.name, env, algo, config, seed, self.budget) for env in self.envs)
+        return runs
+
+
+@cache
+def _suites_file(path: str) -> dict[str, Any]:
+    with open(path) as file:
+        return yaml.safe_load(file)
+
+
+def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
+    """
+    :param path: a suites YAML file (default: the package's ``suites.yml``)
+    :return: the suites by name
+    :raises ValueError: on an unknown algorithm or configuration, or a malformed entry
+    """
+    data = _suites_file(str(path))
+    suites = {}
+    for name, spec in data["suites"].items():
+        entries = []
+        for entry in spec["runs"]:
+            algo, config, seeds = entry["algo"], entry["config"], tuple(int(seed) for seed in entry["seeds"])
+            _config_spec(algo, config, str(path))  # fail on a typo when the suite is read, not mid-suite
+            entries.append((algo, config, seeds))
+        normalize = spec.get("normalize")
+        suites[name] = Suite(
+            name=name,
+            description=spec.get("description", ""),
+            envs=tuple(spec["envs"]),
+            budget=int(spec["budget"]),
+            entries=tuple(entries),
+            evaluations=int(spec.get("evaluations", 20)),
+            checkpoints=int(spec.get("checkpoints", 10)),
+            eval_episodes=int(spec.get("eval_episodes", 10)),
+            normalize=None if normalize is None else {k: (v[0], v[1]) for k, v in normalize.items()},
+        )
+    return suites
+
+
+def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE)) -> dict[str, Any]:
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    configs = _suites_file(path)["configs"].get(algo, {})
+    if config not in configs:
+        raise ValueError(f"unknown config {config!r} for algo {algo!r}; known: {sorted(configs)}")
+    spec = copy.deepcopy(configs[config])
+    if "like" in spec:  # inherit everything, then override the hyperparameters named here
+        base = _config_spec(*spec.pop("like"), path)
+        base["hyperparams"] = {**base.get("hyperparams", {}), **spec.pop("hyperparams", {})}
+        base.update(spec)
+        spec = base
+    return spec
+
+
+def algorithm_class(algo: str) -> type:
+    """The SB3 class that trains ``algo`` (``grpo`` is GR2PO with another estimator)."""
+    if algo in ("gr2po", "grpo"):
+        from sb3_gr2po.gr2po import GR2PO
+
+        return GR2PO
+    if algo == "ppo":
+        from stable_baselines3 import PPO
+
+        return PPO
+    if algo == "sac":
+        from stable_baselines3 import SAC
+
+        return SAC
+    raise ValueError(f"{algo!r} has no learning algorithm")
+
+
+def _signature_defaults(function: Any) -> dict[str, Any]:
+    return {
+        name: parameter.default
+        for name, parameter in inspect.signature(function).parameters.items()
+        if name not in _NOT_HYPERPARAMETERS and parameter.default is not inspect.Parameter.empty
+    }
+
+
+def _zoo_entry(algo: str, env_id: str) -> tuple[str, dict[str, Any]]:
+    """RL Zoo's published hyperparameters of ``algo`` for ``env_id`` (its -v4 entry for a -v5 id)."""
+    import rl_zoo3
+
+    with open(Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml") as file:
+        entries = yaml.safe_load(file)
+    for candidate in (env_id, env_id.replace("-v5", "-v4")):
+        if candidate in entries:
+            return candidate, dict(entries[candidate])
+    raise ValueError(f"RL Zoo publishes no {algo} hyperparameters for {env_id} (nor its -v4 version)")
+
+
+def resolve_config(algo: str, config: str, env_id: str) -> dict[str, Any]:
+    """
+    Every setting of a run, JSON-serialisable: ``sampler``, ``n_envs``, ``normalize`` (VecNormalize
+    keyword arguments or ``None``), ``policy``, ``hyperparams`` (all constructor arguments,
+    defaults included; ``policy_kwargs`` as the zoo's string) and ``policy_defaults``.
+
+    :param algo: one of :data:`ALGOS`
+    :param config: a configuration name of ``suites.yml``
+    :param env_id: the task
+    """
+    spec = _config_spec(algo, config)
+    if "zoo" in spec:
+        entry_name, entry = _zoo_entry(spec["zoo"], env_id)
+        normalize = entry.pop("normalize", False)
+        if isinstance(normalize, str):
+            normalize = eval(normalize)  # the zoo's own convention: "dict(norm_obs=True, norm_reward=False)"
+        if normalize is True:
+            normalize = {}
+        if isinstance(normalize, dict) and "gamma" in entry:
+            normalize = {**normalize, "gamma": entry["gamma"]}  # as the zoo: VecNormalize uses the agent's γ
+        spec = {
+            "sampler": "gymnasium",
+            "n_envs": int(entry.pop("n_envs", 1)),
+            "normalize": normalize if isinstance(normalize, dict) else None,
+            "policy": entry.pop("policy", "MlpPolicy"),
+            "hyperparams": {k: v for k, v in entry.items() if k != "n_timesteps"},
+            "zoo_entry": f"rl_zoo3/hyperparams/{spec['zoo']}.yml:{entry_name}",
+        }
+    spec.setdefault("policy", "MlpPolicy")
+    spec.setdefault("normalize", None)
+    spec.setdefault("hyperparams", {})
+    if spec["sampler"] not in SAMPLERS:
+        raise ValueError(f"sampler must be one of {SAMPLERS}, got {spec['sampler']!r}")
+    if algo == "random":
+        return {"algo": algo, **spec}
+    cls = algorithm_class(algo)
+    hyperparams = {**_signature_defaults(cls.__init__), **spec["hyperparams"]}
+    hyperparams.pop("n_envs", None)  # GR2PO's env-id convenience; the runner builds the VecEnv
+    if isinstance(hyperparams.get("policy_kwargs"), dict):
+        raise ValueError("policy_kwargs must be written as the zoo's string, e.g. \"dict(net_arch=[64, 64])\"")
+    policy_class = cls.policy_aliases[spec["policy"]] if isinstance(spec["policy"], str) else spec["policy"]
+    return {
+        "algo": algo,
+        **spec,
+        "hyperparams": hyperparams,
+        "policy_defaults": _signature_defaults(policy_class.__init__),
+    }
+
+
+def _canonical(value: Any) -> Any:
+    """JSON-able form of a resolved setting: classes and functions by their qualified name."""
+    if isinstance(value, dict):
+        return {str(key): _canonical(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(item) for item in value]
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    if isinstance(value, type) or callable(value):
+        return f"{getattr(value, '__module__', '?')}.{getattr(value, '__qualname__', repr(value))}"
+    return repr(value)
+
+
+def config_hash(resolved: dict[str, Any]) -> str:
+    """
+    :param resolved: the output of :func:`resolve_config`
+    :return: 12 hex digits of the SHA-256 of its canonical JSON
+    """
+    text = json.dumps(_canonical(resolved), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:12]

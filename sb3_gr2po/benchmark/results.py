@@ -1,0 +1,139 @@
+"""
+The benchmark's files: one CSV of finished runs per suite, one learning curve per run.
+
+``benchmarks/results/<suite>.csv`` gets one row per finished run, appended under an exclusive
+file lock and never twice for the same ``(env, algo, config, seed, timesteps, config_hash)``;
+``benchmarks/results/curves/<suite>/<run_id>.csv`` holds that run's curve.
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import io
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+FIELDS = (
+    "env",
+    "algo",
+    "config",
+    "config_hash",
+    "seed",
+    "timesteps",
+    "train_return",
+    "eval_return",
+    "eval_std",
+    "wall_s",
+    "fps",
+    "git_sha",
+    "versions",
+    "machine",
+)
+CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std")
+_INTS = {"seed", "timesteps"}
+_FLOATS = {"train_return", "eval_return", "eval_std", "wall_s", "fps"}
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then move it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as file:
+            file.write(data)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def suite_csv(results_dir: Path, suite: str) -> Path:
+    return results_dir / f"{suite}.csv"
+
+
+def curve_csv(results_dir: Path, suite: str, run_id: str) -> Path:
+    return results_dir / "curves" / suite / f"{run_id}.csv"
+
+
+def _parse(row: dict[str, str]) -> dict[str, Any]:
+    parsed: dict[str, Any] = dict(row)
+    for name in _INTS:
+        parsed[name] = int(row[name])
+    for name in _FLOATS:
+        parsed[name] = float(row[name])
+    return parsed
+
+
+def row_key(row: dict[str, Any]) -> tuple[str, str, str, int, int, str]:
+    return (row["env"], row["algo"], row["config"], int(row["seed"]), int(row["timesteps"]), row["config_hash"])
+
+
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """
+    :param path: a suite CSV
+    :return: its rows, numbers parsed (``[]`` if the file does not exist)
+    :raises ValueError: when the header is not the benchmark's schema
+    """
+    if not path.exists():
+        return []
+    with open(path, newline="") as file:
+        reader = csv.DictReader(file)
+        if tuple(reader.fieldnames or ()) != FIELDS:
+            raise ValueError(f"{path}: columns {reader.fieldnames} are not the benchmark schema {list(FIELDS)}")
+        return [_parse(row) for row in reader]
+
+
+@contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(f".{path.name}.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def append_row(path: Path, row: dict[str, Any]) -> bool:
+    """
+    Append ``row`` unless a row with the same key is already there (another worker finished the
+    same run, or a run re-reported after a crash between append and clean-up).
+
+    :return: whether the row was written
+    """
+    if set(row) != set(FIELDS):
+        raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
+    with _locked(path):
+        if any(row_key(existing) == row_key(row) for existing in read_rows(path)):
+            return False
+        new = not path.exists() or path.stat().st_size == 0
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=FIELDS, lineterminator="\n")
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+        with open(path, "a", newline="") as file:
+            file.write(buffer.getvalue())
+            file.flush()
+            os.fsync(file.fileno())
+        return True
+
+
+def write_curve(path: Path, curve: list[dict[str, Any]]) -> None:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=CURVE_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(curve)
+    write_atomic(path, buffer.getvalue().encode())
+
+
+def read_curve(path: Path) -> list[dict[str, float]]:
+    with open(path, newline="") as file:
+        return [{key: float(value) for key, value in row.items()} for row in csv.DictReader(file)]

@@ -1,0 +1,81 @@
+# Suites and named configurations of `python -m sb3_gr2po.benchmark`.
+#
+# A *configuration* is (algo, config name) -> how the run is built: the sampler (EnvPool or
+# gymnasium), the group size / number of envs, the observation/reward normalisation and the
+# constructor's keyword arguments. `hyperparams: {}` means the constructor's own defaults: the
+# runner resolves every default and hashes the result (`config_hash`), so a row made before a
+# default changed is recognisable as stale. `zoo: ppo` reads RL Zoo's published entry for the task.
+#
+# A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget.
+# Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
+
+configs:
+  gr2po:
+    default:
+      # The headline configuration as shipped: GR2PO's constructor defaults, on the paper's sampler,
+      # with running observation normalisation (frozen for evaluation). No reward normalisation:
+      # the per-index z-score (eq. 5) makes the advantages invariant to the reward scale.
+      sampler: envpool
+      n_envs: 16
+      normalize: {norm_obs: true, norm_reward: false}
+      hyperparams: {}
+  grpo:
+    default:
+      # The paper's GRPO baseline: GR2PO's headline configuration with the immediate reward
+      # z-scored per rollout index, everything else equal.
+      like: [gr2po, default]
+      hyperparams: {advantage_estimator: reward}
+  ppo:
+    same-sampler:
+      # SB3's PPO on GR2PO's sampler, group size, network and normalisation; PPO's usual rollout
+      # size (n_steps * n_envs = 2048, SB3's default) and minibatch (64, SB3's default).
+      like: [gr2po, default]
+      hyperparams:
+        n_steps: 128
+        batch_size: 64
+        policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+    zoo:
+      # RL Zoo's published PPO entry for the task (the -v4 entry for a -v5 task where the zoo has
+      # no -v5 one), on the zoo's sampler: gymnasium envs in a DummyVecEnv.
+      zoo: ppo
+  sac:
+    zoo:
+      zoo: sac
+  random:
+    uniform:
+      # Uniformly random actions: the low end of the normalised score.
+      sampler: gymnasium
+      n_envs: 1
+
+suites:
+  smoke:
+    description: "The runner's own end-to-end check (run by the test suite): seconds, not evidence."
+    envs: [Pendulum-v1]
+    budget: 20000
+    evaluations: 4
+    checkpoints: 4
+    eval_episodes: 10
+    runs:
+      - {algo: gr2po, config: default, seeds: [42, 43]}
+      - {algo: ppo, config: same-sampler, seeds: [42, 43]}
+
+  mujoco-1m:
+    description: "GR2PO against its GRPO baseline and PPO at 1M transitions on four MuJoCo tasks."
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
+    budget: 1000000
+    runs:
+      - {algo: random, config: uniform, seeds: [42, 43, 44, 45, 46]}
+      - {algo: gr2po, config: default, seeds: [42, 43, 44, 45, 46]}
+      - {algo: grpo, config: default, seeds: [42, 43, 44, 45, 46]}
+      - {algo: ppo, config: same-sampler, seeds: [42, 43, 44, 45, 46]}
+      - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
+    # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
+    normalize: {low: [random, uniform], high: [ppo, same-sampler]}
+
+  mujoco-long:
+    description: "GR2PO and PPO on the same sampler at 10M transitions."
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
+    budget: 10000000
+    runs:
+      - {algo: gr2po, config: default, seeds: [42, 43, 44]}
+      - {algo: ppo, config: same-sampler, seeds: [42, 43, 44]}

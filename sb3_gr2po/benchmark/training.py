@@ -1,0 +1,324 @@
+"""
+One benchmark run: build the sampler and the model from a resolved configuration, train with
+periodic deterministic evaluation and atomic checkpoints, resume from the last checkpoint, and
+return the run's CSV row.
+
+Evaluation protocol (every algorithm alike): gymnasium's own env (not the training sampler), 5
+envs, ``eval_episodes`` episodes, deterministic actions, under the training run's VecNormalize
+statistics copied and frozen (``training=False``, rewards not normalised). ``train_return`` is the
+mean of the last 100 completed training episodes (the paper's training return).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.utils import safe_mean
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from sb3_gr2po.benchmark.configs import Run, Suite, algorithm_class, config_hash, resolve_config
+from sb3_gr2po.benchmark.results import CURVE_FIELDS, write_atomic
+
+EVAL_ENVS = 5
+EVAL_SEED_OFFSET = 10_000
+
+
+def make_train_env(resolved: dict[str, Any], env_id: str, seed: int, threads: int) -> VecEnv:
+    """The training VecEnv (under VecMonitor/Monitor for episode statistics), not yet normalised."""
+    if resolved["sampler"] == "envpool":
+        from sb3_gr2po.common.envpool_vec_env import make_envpool_vec_env
+
+        return make_envpool_vec_env(env_id, resolved["n_envs"], seed=seed, num_threads=threads)
+    return make_vec_env(env_id, n_envs=resolved["n_envs"], seed=seed)
+
+
+def make_eval_env(env_id: str, seed: int, train_env: VecEnv) -> VecEnv:
+    """gymnasium's env under the training statistics, frozen (a copy, refreshed before each evaluation)."""
+    env = make_vec_env(env_id, n_envs=EVAL_ENVS, seed=seed + EVAL_SEED_OFFSET)
+    if isinstance(train_env, VecNormalize):
+        env = VecNormalize(env, training=False, norm_obs=train_env.norm_obs, norm_reward=False, clip_obs=train_env.clip_obs)
+    return env
+
+
+def _policy_kwargs(text: str | None) -> dict[str, Any] | None:
+    if text is None:
+        return None
+    from torch import nn  # noqa: F401  (names the zoo's strings use: nn.ReLU, ...)
+
+    return eval(text)  # the zoo's convention for policy_kwargs in YAML
+
+
+def build_model(resolved: dict[str, Any], env: VecEnv, seed: int) -> BaseAlgorithm:
+    """A fresh model of the resolved configuration (schedules written as the zoo's ``lin_<value>``)."""
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    hyperparams = dict(resolved["hyperparams"])
+    hyperparams["policy_kwargs"] = _policy_kwargs(hyperparams.get("policy_kwargs"))
+    # The zoo's own conversion of "lin_3e-4" strings into schedules (it refuses None, so strings only).
+    schedules = {key: value for key, value in hyperparams.items() if isinstance(value, str) and key != "policy_kwargs"}
+    hyperparams.update(ExperimentManager._preprocess_schedules(schedules))
+    cls = algorithm_class(resolved["algo"])
+    return cls(resolved["policy"], env, seed=seed, device="cpu", verbose=0, **hyperparams)
+
+
+class _UniformPolicy:
+    """``predict`` of uniformly random actions, for :func:`evaluate_policy`."""
+
+    def __init__(self, env: VecEnv, seed: int):
+        self.action_space = env.action_space
+        self.action_space.seed(seed)
+        self.num_envs = env.num_envs
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False) -> Any:
+        return np.stack([self.action_space.sample() for _ in range(self.num_envs)]), None
+
+
+class BenchmarkCallback(BaseCallback):
+    """
+    Every ``eval_every`` transitions: evaluate, append a learning-curve row, checkpoint (every
+    ``checkpoint_every``); every few seconds: write the progress file the runner's display reads.
+    Training wall time excludes evaluation and checkpointing.
+    """
+
+    def __init__(self, trainer: RunTrainer):
+        super().__init__()
+        self.trainer = trainer
+        self._last_progress = 0.0
+
+    def _on_step(self) -> bool:
+        trainer = self.trainer
+        if self.num_timesteps >= trainer.next_eval:
+            trainer.evaluate_point(self.num_timesteps)
+        now = time.monotonic()
+        if now - self._last_progress > 2.0:
+            self._last_progress = now
+            trainer.write_progress(self.num_timesteps)
+        return True
+
+
+class RunTrainer:
+    """
+    Trains one run in ``run_dir`` (checkpoint, VecNormalize statistics, curve and state live there).
+
+    :param suite: the run's suite (evaluation and checkpoint schedule)
+    :param run: the run
+    :param run_dir: the run's working folder
+    :param threads: torch threads and EnvPool threads of this run
+    """
+
+    def __init__(self, suite: Suite, run: Run, run_dir: Path, threads: int = 1):
+        self.suite, self.run, self.run_dir, self.threads = suite, run, run_dir, threads
+        self.resolved = resolve_config(run.algo, run.config, run.env)
+        self.config_hash = config_hash(self.resolved)
+        self.eval_every = max(1, run.budget // suite.evaluations)
+        self.checkpoint_every = max(1, run.budget // suite.checkpoints)
+        self.next_eval = self.eval_every
+        self.next_checkpoint = self.checkpoint_every
+        self.curve: list[dict[str, Any]] = []
+        self.wall_before = 0.0  # training seconds of earlier, interrupted attempts
+        self.excluded = 0.0  # seconds spent evaluating/checkpointing in this attempt
+        self.started = time.monotonic()
+        self.model: BaseAlgorithm | None = None
+        self.eval_env: VecEnv | None = None
+
+    # -- files ---------------------------------------------------------------------------------
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.run_dir / "checkpoint.zip"
+
+    @property
+    def state_path(self) -> Path:
+        return self.run_dir / "state.json"
+
+    def wall_s(self) -> float:
+        return self.wall_before + (time.monotonic() - self.started) - self.excluded
+
+    def write_progress(self, timesteps: int) -> None:
+        text = json.dumps({"timesteps": int(timesteps), "budget": self.run.budget, "wall_s": self.wall_s()})
+        write_atomic(self.run_dir / "progress.json", text.encode())
+
+    def _load_state(self) -> dict[str, Any] | None:
+        if not (self.state_path.exists() and self.checkpoint_path.exists()):
+            return None
+        state = json.loads(self.state_path.read_text())
+        return state if state.get("config_hash") == self.config_hash else None
+
+    # -- training ------------------------------------------------------------------------------
+    def train(self) -> dict[str, Any]:
+        """Train (or resume) to the budget; return the finished run's CSV row."""
+        th.set_num_threads(self.threads)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        run, resolved = self.run, self.resolved
+        if run.algo == "random":
+            return self._random_row()
+
+        state = self._load_state()
+        # A resumed attempt gets fresh env seeds: replaying the first attempt's episodes would bias it.
+        env_seed = run.seed if state is None else run.seed + int(state["timesteps"])
+        env = make_train_env(resolved, run.env, env_seed, self.threads)
+        cls = algorithm_class(run.algo)
+        if state is None:
+            if resolved["normalize"] is not None:
+                env = VecNormalize(env, **resolved["normalize"])
+            model = build_model(resolved, env, run.seed)
+        else:
+            env = VecNormalize.load(str(self.run_dir / "vecnormalize.pkl"), env) if resolved["normalize"] is not None else env
+            model = cls.load(self.checkpoint_path, env=env, device="cpu")
+            if (self.run_dir / "replay_buffer.pkl").exists() and hasattr(model, "load_replay_buffer"):
+                model.load_replay_buffer(self.run_dir / "replay_buffer.pkl")
+            self.curve = state["curve"]
+            self.wall_before = float(state["wall_s"])
+            self.next_eval = (model.num_timesteps // self.eval_every + 1) * self.eval_every
+            self.next_checkpoint = (model.num_timesteps // self.checkpoint_every + 1) * self.checkpoint_every
+        self.model = model
+        self.eval_env = make_eval_env(run.env, run.seed, model.get_env())  # type: ignore[arg-type]
+        self.started, self.excluded = time.monotonic(), 0.0
+
+        remaining = run.budget - model.num_timesteps
+        if remaining > 0:
+            model.learn(remaining, callback=BenchmarkCallback(self), reset_num_timesteps=state is None)
+        wall_s = self.wall_s()
+        if not self.curve or self.curve[-1]["timesteps"] != model.num_timesteps:
+            self._append_curve(model.num_timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
+        last = self.curve[-1]
+        final = (float(last["eval_return"]), float(last["eval_std"]))
+        return self._row(self._train_return(), final, wall_s, model.num_timesteps)
+
+    def _train_return(self) -> float:
+        assert self.model is not None
+        buffer = self.model.ep_info_buffer or []
+        return float(safe_mean([info["r"] for info in buffer])) if len(buffer) > 0 else float("nan")
+
+    def _evaluate(self, episodes: int) -> tuple[float, float]:
+        assert self.model is not None and self.eval_env is not None
+        train_env = self.model.get_env()
+        if isinstance(train_env, VecNormalize) and isinstance(self.eval_env, VecNormalize):
+            self.eval_env.obs_rms = train_env.obs_rms.copy()  # frozen: training=False never updates it
+        mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=episodes, deterministic=True)
+        return float(mean), float(std)  # type: ignore[arg-type]
+
+    def _append_curve(self, timesteps: int, wall_s: float, evaluation: tuple[float, float]) -> None:
+        row = {
+            "timesteps": int(timesteps),
+            "wall_s": round(wall_s, 2),
+            "train_return": self._train_return(),
+            "eval_return": evaluation[0],
+            "eval_std": evaluation[1],
+        }
+        assert set(row) == set(CURVE_FIELDS)
+        self.curve.append(row)
+
+    def evaluate_point(self, timesteps: int) -> None:
+        """The callback's periodic work: a curve point, and a checkpoint when one is due."""
+        start = time.monotonic()
+        wall_s = self.wall_s()
+        self._append_curve(timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
+        self.next_eval = (timesteps // self.eval_every + 1) * self.eval_every
+        if timesteps >= self.next_checkpoint:
+            self.checkpoint(timesteps, wall_s)
+            self.next_checkpoint = (timesteps // self.checkpoint_every + 1) * self.checkpoint_every
+        self.excluded += time.monotonic() - start
+
+    def checkpoint(self, timesteps: int, wall_s: float) -> None:
+        """
+        Model, normalisation statistics (and SAC's replay buffer), then the state that points at
+        them, each written to a temporary file and moved into place: an interrupted checkpoint
+        leaves the previous one whole.
+        """
+        assert self.model is not None
+        model = self.model
+        tmp = self.run_dir / "checkpoint.tmp.zip"
+        model.save(tmp)
+        env = model.get_env()
+        if isinstance(env, VecNormalize):
+            env.save(str(self.run_dir / "vecnormalize.tmp.pkl"))
+        if hasattr(model, "save_replay_buffer"):
+            model.save_replay_buffer(self.run_dir / "replay_buffer.tmp.pkl")
+        # The state is moved last: until then the previous checkpoint's files are what it names.
+        for name in ("checkpoint.zip", "vecnormalize.pkl", "replay_buffer.pkl"):
+            tmp_file = self.run_dir / name.replace(".", ".tmp.", 1)
+            if tmp_file.exists():
+                os.replace(tmp_file, self.run_dir / name)
+        state = {"config_hash": self.config_hash, "timesteps": int(timesteps), "wall_s": wall_s, "curve": self.curve}
+        write_atomic(self.state_path, json.dumps(state).encode())
+
+    # -- rows ------------------------------------------------------------------------------------
+    def _random_row(self) -> dict[str, Any]:
+        """Uniformly random actions on the evaluation env: no training, so train = eval return."""
+        env = make_vec_env(self.run.env, n_envs=EVAL_ENVS, seed=self.run.seed + EVAL_SEED_OFFSET)
+        policy = _UniformPolicy(env, self.run.seed)
+        mean, std = evaluate_policy(policy, env, n_eval_episodes=self.suite.eval_episodes)  # type: ignore[arg-type]
+        evaluation = (float(mean), float(std))  # type: ignore[arg-type]
+        self.curve = [{"timesteps": 0, "wall_s": 0.0, "train_return": evaluation[0], "eval_return": evaluation[0], "eval_std": evaluation[1]}]
+        return self._row(evaluation[0], evaluation, 0.0, 0)
+
+    def _row(self, train_return: float, evaluation: tuple[float, float], wall_s: float, timesteps: int) -> dict[str, Any]:
+        run = self.run
+        return {
+            "env": run.env,
+            "algo": run.algo,
+            "config": run.config,
+            "config_hash": self.config_hash,
+            "seed": run.seed,
+            "timesteps": run.budget,
+            "train_return": round(train_return, 3),
+            "eval_return": round(evaluation[0], 3),
+            "eval_std": round(evaluation[1], 3),
+            "wall_s": round(wall_s, 1),
+            "fps": round(timesteps / wall_s, 1) if wall_s > 0 else 0.0,
+            "git_sha": git_sha(),
+            "versions": versions(),
+            "machine": machine(self.threads),
+        }
+
+
+def git_sha() -> str:
+    """The commit of the code that ran (``+dirty`` when the package had uncommitted changes)."""
+    package = Path(__file__).resolve().parents[1]
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "--short=10", "HEAD"], cwd=package, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(package)], cwd=package, capture_output=True, text=True)
+        return sha + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def versions() -> str:
+    """The versions that determine a result, ``name=version`` separated by spaces."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    names = ["sb3-gr2po", "stable-baselines3", "torch", "gymnasium", "mujoco", "envpool", "numpy"]
+    parts = [f"python={platform.python_version()}"]
+    for name in names:
+        try:
+            parts.append(f"{name}={version(name)}")
+        except PackageNotFoundError:
+            continue
+    return " ".join(parts)
+
+
+def machine(threads: int) -> str:
+    """CPU model, core count and this run's thread count."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}; {os.cpu_count()} cores; {threads} thread(s) per run"
