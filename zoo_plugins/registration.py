@@ -12,7 +12,6 @@ import importlib.resources
 import inspect
 import os
 import re
-import time
 import types
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,6 @@ ALGO = "gr2po"
 HEARTBEAT_INTERVAL_S = 30
 GRACE_PERIOD_S = 90
 MAX_RETRY = 1
-CREATE_ATTEMPTS = 6
 CHECKPOINT = re.compile(r"rl_model_(\d+)_steps\.zip$")
 
 
@@ -70,27 +68,18 @@ class _OptunaWithHeartbeat(types.ModuleType):
     def __getattr__(self, name: str) -> Any:
         return getattr(self._optuna, name)
 
-    def _rdb_storage(self, url: str) -> Any:
-        optuna = self._optuna
-        return optuna.storages.RDBStorage(
-            url,
+    def create_study(self, *args: Any, storage: Any = None, **kwargs: Any) -> Any:
+        from sb3_gr2po.common import optuna_storage
+
+        if not (self.heartbeat and isinstance(storage, str) and not storage.endswith(".log")):
+            return self._optuna.create_study(*args, storage=storage, **kwargs)
+        rdb = optuna_storage.rdb_storage(
+            storage,
             heartbeat_interval=int(os.environ.get("SB3_GR2PO_HEARTBEAT_INTERVAL", HEARTBEAT_INTERVAL_S)),
             grace_period=int(os.environ.get("SB3_GR2PO_HEARTBEAT_GRACE", GRACE_PERIOD_S)),
-            heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY),
+            max_retry=MAX_RETRY,
         )
-
-    def create_study(self, *args: Any, storage: Any = None, **kwargs: Any) -> Any:
-        optuna = self._optuna
-        if not (self.heartbeat and isinstance(storage, str) and not storage.endswith(".log")):
-            return optuna.create_study(*args, storage=storage, **kwargs)
-        from sqlalchemy.exc import SQLAlchemyError
-
-        for attempt in range(CREATE_ATTEMPTS - 1):
-            try:
-                return optuna.create_study(*args, storage=self._rdb_storage(storage), **kwargs)
-            except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError):
-                time.sleep(0.5 * (attempt + 1))  # another worker is creating the schema or the study
-        return optuna.create_study(*args, storage=self._rdb_storage(storage), **kwargs)  # last try raises
+        return optuna_storage.create_study(*args, storage=rdb, **kwargs)
 
 
 def checkpoint_vecnormalize(trained_agent: str) -> Path | None:

@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from sb3_gr2po.benchmark.configs import Run, load_suites
+from sb3_gr2po.benchmark.configs import SUITES_FILE, Run, load_suites
 from sb3_gr2po.benchmark.results import read_rows, suite_csv, write_atomic
 
 
@@ -35,7 +35,7 @@ def _select(runs: list[Run], only: list[str] | None, envs: list[str] | None) -> 
 def _list(args: argparse.Namespace) -> int:
     from sb3_gr2po.benchmark.runner import pending_runs
 
-    suites = load_suites()
+    suites = load_suites(args.suites_file)
     for name, suite in suites.items():
         if args.suite and name != args.suite:
             continue
@@ -53,7 +53,7 @@ def _list(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from sb3_gr2po.benchmark.runner import SuiteRunner
 
-    suites = load_suites()
+    suites = load_suites(args.suites_file)
     if args.suite not in suites:
         print(f"unknown suite {args.suite!r}; known: {sorted(suites)}", file=sys.stderr)
         return 2
@@ -76,7 +76,7 @@ def _train(args: argparse.Namespace) -> int:
     """Internal: one run, in its own process (the runner starts it)."""
     from sb3_gr2po.benchmark.training import RunTrainer
 
-    suite = load_suites()[args.suite]
+    suite = load_suites(args.suites_file)[args.suite]
     run = next(run for run in suite.runs() if run.run_id == args.run_id)
     run_dir = Path(args.run_dir)
     trainer = RunTrainer(suite, run, run_dir, threads=args.threads)
@@ -93,7 +93,7 @@ def _train(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from sb3_gr2po.benchmark.report import write_report
 
-    suites = load_suites()
+    suites = load_suites(args.suites_file)
     results_dir = Path(args.results_dir)
     names = args.suites or [name for name in suites if read_rows(suite_csv(results_dir, name))]
     path = write_report([suites[name] for name in names], results_dir, Path(args.out))
@@ -106,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m sb3_gr2po.benchmark", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--results-dir", default="benchmarks/results", help="suite CSVs and curves (default: %(default)s)")
+    parser.add_argument("--suites-file", default=str(SUITES_FILE), help="suites and configurations (default: the package's)")
     commands = parser.add_subparsers(dest="command", required=True)
 
     listing = commands.add_parser("list", help="suites, their grids and how much of each is finished")

@@ -17,9 +17,12 @@ import json
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 SUITES_FILE = Path(__file__).with_name("suites.yml")
 ALGOS = ("gr2po", "grpo", "ppo", "sac", "random")
@@ -63,6 +66,7 @@ class Suite:
     checkpoints: int = 10
     eval_episodes: int = 10
     normalize: dict[str, tuple[str, str]] | None = None
+    source: str = str(SUITES_FILE)  # the YAML file the suite and its configurations come from
 
     def runs(self, seeds: list[int] | None = None) -> list[Run]:
         """
@@ -71,7 +75,7 @@ class Suite:
 
         :param seeds: only these seeds (each entry keeps its own seed list otherwise)
         """
-        runs = []
+        runs: list[Run] = []
         all_seeds = sorted({seed for _, _, entry_seeds in self.entries for seed in entry_seeds})
         for seed in all_seeds:
             if seeds is not None and seed not in seeds:
@@ -113,6 +117,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             checkpoints=int(spec.get("checkpoints", 10)),
             eval_episodes=int(spec.get("eval_episodes", 10)),
             normalize=None if normalize is None else {k: (v[0], v[1]) for k, v in normalize.items()},
+            source=str(path),
         )
     return suites
 
@@ -125,14 +130,15 @@ def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE)) -> dict[s
         raise ValueError(f"unknown config {config!r} for algo {algo!r}; known: {sorted(configs)}")
     spec = copy.deepcopy(configs[config])
     if "like" in spec:  # inherit everything, then override the hyperparameters named here
-        base = _config_spec(*spec.pop("like"), path)
+        like_algo, like_config = spec.pop("like")
+        base = _config_spec(like_algo, like_config, path)
         base["hyperparams"] = {**base.get("hyperparams", {}), **spec.pop("hyperparams", {})}
         base.update(spec)
         spec = base
     return spec
 
 
-def algorithm_class(algo: str) -> type:
+def algorithm_class(algo: str) -> type[BaseAlgorithm]:
     """The SB3 class that trains ``algo`` (``grpo`` is GR2PO with another estimator)."""
     if algo in ("gr2po", "grpo"):
         from sb3_gr2po.gr2po import GR2PO
@@ -169,17 +175,18 @@ def _zoo_entry(algo: str, env_id: str) -> tuple[str, dict[str, Any]]:
     raise ValueError(f"RL Zoo publishes no {algo} hyperparameters for {env_id} (nor its -v4 version)")
 
 
-def resolve_config(algo: str, config: str, env_id: str) -> dict[str, Any]:
+def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUITES_FILE) -> dict[str, Any]:
     """
-    Every setting of a run, JSON-serialisable: ``sampler``, ``n_envs``, ``normalize`` (VecNormalize
+    Every setting of a run (what :func:`config_hash` hashes): ``sampler``, ``n_envs``, ``normalize`` (VecNormalize
     keyword arguments or ``None``), ``policy``, ``hyperparams`` (all constructor arguments,
     defaults included; ``policy_kwargs`` as the zoo's string) and ``policy_defaults``.
 
     :param algo: one of :data:`ALGOS`
     :param config: a configuration name of ``suites.yml``
     :param env_id: the task
+    :param source: the suites YAML file that defines the configuration
     """
-    spec = _config_spec(algo, config)
+    spec = _config_spec(algo, config, str(source))
     if "zoo" in spec:
         entry_name, entry = _zoo_entry(spec["zoo"], env_id)
         normalize = entry.pop("normalize", False)
@@ -205,16 +212,16 @@ def resolve_config(algo: str, config: str, env_id: str) -> dict[str, Any]:
     if algo == "random":
         return {"algo": algo, **spec}
     cls = algorithm_class(algo)
-    hyperparams = {**_signature_defaults(cls.__init__), **spec["hyperparams"]}
+    hyperparams = {**_signature_defaults(cls), **spec["hyperparams"]}
     hyperparams.pop("n_envs", None)  # GR2PO's env-id convenience; the runner builds the VecEnv
     if isinstance(hyperparams.get("policy_kwargs"), dict):
-        raise ValueError("policy_kwargs must be written as the zoo's string, e.g. \"dict(net_arch=[64, 64])\"")
+        raise ValueError('policy_kwargs must be written as the zoo\'s string, e.g. "dict(net_arch=[64, 64])"')
     policy_class = cls.policy_aliases[spec["policy"]] if isinstance(spec["policy"], str) else spec["policy"]
     return {
         "algo": algo,
         **spec,
         "hyperparams": hyperparams,
-        "policy_defaults": _signature_defaults(policy_class.__init__),
+        "policy_defaults": _signature_defaults(policy_class),
     }
 
 

@@ -16,6 +16,7 @@ interrupted one restarts from its last checkpoint in ``<work_dir>/<suite>/<run_i
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import json
 import os
@@ -24,7 +25,6 @@ import subprocess
 import sys
 import threading
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,6 +34,7 @@ from optuna.trial import TrialState
 
 from sb3_gr2po.benchmark.configs import Run, Suite, config_hash, resolve_config
 from sb3_gr2po.benchmark.results import append_row, curve_csv, read_rows, row_key, suite_csv, write_curve
+from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
 
 HEARTBEAT_S = 60
 GRACE_S = 300
@@ -56,18 +57,13 @@ def make_storage(url: str | None) -> optuna.storages.BaseStorage:
     """
     if url is None:
         return optuna.storages.InMemoryStorage()
-    callback_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None) or optuna.storages.RetryFailedTrialCallback
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        callback = callback_class(max_retry=MAX_RETRY)
-        key = "heartbeat_stale_trial_callback" if callback_class.__name__.startswith("RetryHeartbeat") else "failed_trial_callback"
-        return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S, **{key: callback})
+    return rdb_storage(url, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S, max_retry=MAX_RETRY)
 
 
 def current_hashes(suite: Suite) -> dict[tuple[str, str, str], str]:
     """``(env, algo, config) -> config_hash`` of the configurations as they ship now."""
     return {
-        (env, algo, config): config_hash(resolve_config(algo, config, env))
+        (env, algo, config): config_hash(resolve_config(algo, config, env, suite.source))
         for algo, config, _ in suite.entries
         for env in suite.envs
     }
@@ -82,10 +78,8 @@ def pending_runs(suite: Suite, results_dir: Path, runs: list[Run]) -> list[Run]:
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
     """Linux: the child gets SIGKILL when the runner dies, so no orphan keeps training a run."""
-    try:
+    with contextlib.suppress(OSError):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
 
 
 @dataclass
@@ -125,7 +119,7 @@ class SuiteRunner:
         :return: the ids of the runs that failed
         """
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-        study = optuna.create_study(
+        study = create_study(
             study_name=study_name(self.suite),
             storage=make_storage(self.storage),
             load_if_exists=True,
@@ -138,9 +132,7 @@ class SuiteRunner:
         print(f"{self.suite.name}: {len(runs) - len(pending)} of {len(runs)} runs already finished, {queued} newly queued")
         if self._waiting(study):
             self._overall = self._bar(total=self._total, desc=f"{self.suite.name} runs", position=0)
-            study.optimize(
-                self._objective, n_jobs=self.jobs, callbacks=[self._stop_when_drained], catch=(RunFailedError,)
-            )
+            study.optimize(self._objective, n_jobs=self.jobs, callbacks=[self._stop_when_drained], catch=(RunFailedError,))
             self._overall.close()
         self.sync_rows(study)
         return self.failures
@@ -178,7 +170,7 @@ class SuiteRunner:
             other.number != trial.number
             and other.user_attrs.get("run") == run_id
             and other.user_attrs.get("config_hash") == run_hash
-            and (other.state == TrialState.COMPLETE or other.state == TrialState.RUNNING and other.number < trial.number)
+            and (other.state == TrialState.COMPLETE or (other.state == TrialState.RUNNING and other.number < trial.number))
             for other in trial.study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.RUNNING))
         )
         if duplicate:  # two workers enqueued the same run at the same moment: the earlier trial runs it
@@ -202,6 +194,8 @@ class SuiteRunner:
             sys.executable,
             "-m",
             "sb3_gr2po.benchmark",
+            "--suites-file",
+            self.suite.source,
             "_train",
             self.suite.name,
             run.run_id,
@@ -214,12 +208,12 @@ class SuiteRunner:
         env = {**os.environ, "OMP_NUM_THREADS": str(self.threads), "OPENBLAS_NUM_THREADS": str(self.threads)}
         with self._lock:
             slot = self._free_slot()
-        bar = self._bar(total=run.budget, desc=f"{run.env} {run.algo}/{run.config} s{run.seed}", position=slot + 1, leave=False)
+        bar = self._bar(
+            total=run.budget, desc=f"{run.env} {run.algo}/{run.config} s{run.seed}", position=slot + 1, leave=False
+        )
         try:
             with open(run_dir / "log.txt", "ab") as log:
-                process = subprocess.Popen(
-                    command, stdout=log, stderr=subprocess.STDOUT, env=env, preexec_fn=_die_with_parent
-                )
+                process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, preexec_fn=_die_with_parent)
                 while process.poll() is None:
                     time.sleep(1.0)
                     self._show_progress(bar, run_dir)
@@ -230,7 +224,9 @@ class SuiteRunner:
         result = run_dir / "result.json"
         if process.returncode != 0 or not result.exists():
             tail = (run_dir / "log.txt").read_text(errors="replace").splitlines()[-15:]
-            message = f"{run.run_id} failed (exit {process.returncode}); last lines of {run_dir / 'log.txt'}:\n" + "\n".join(tail)
+            message = f"{run.run_id} failed (exit {process.returncode}); last lines of {run_dir / 'log.txt'}:\n" + "\n".join(
+                tail
+            )
             self.failures.append(run.run_id)
             print(message, file=sys.stderr)
             raise RunFailedError(message)

@@ -33,6 +33,7 @@ from sb3_gr2po.benchmark.results import CURVE_FIELDS, write_atomic
 
 EVAL_ENVS = 5
 EVAL_SEED_OFFSET = 10_000
+SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")  # the zoo writes these as "lin_<value>"
 
 
 def make_train_env(resolved: dict[str, Any], env_id: str, seed: int, threads: int) -> VecEnv:
@@ -62,13 +63,13 @@ def _policy_kwargs(text: str | None) -> dict[str, Any] | None:
 
 def build_model(resolved: dict[str, Any], env: VecEnv, seed: int) -> BaseAlgorithm:
     """A fresh model of the resolved configuration (schedules written as the zoo's ``lin_<value>``)."""
-    from rl_zoo3.exp_manager import ExperimentManager
-
     hyperparams = dict(resolved["hyperparams"])
     hyperparams["policy_kwargs"] = _policy_kwargs(hyperparams.get("policy_kwargs"))
-    # The zoo's own conversion of "lin_3e-4" strings into schedules (it refuses None, so strings only).
-    schedules = {key: value for key, value in hyperparams.items() if isinstance(value, str) and key != "policy_kwargs"}
-    hyperparams.update(ExperimentManager._preprocess_schedules(schedules))
+    schedules = {key: hyperparams[key] for key in SCHEDULES if isinstance(hyperparams.get(key), str)}
+    if schedules:  # the zoo's own conversion of "lin_3e-4" strings (it refuses None, so strings only)
+        from rl_zoo3.exp_manager import ExperimentManager
+
+        hyperparams.update(ExperimentManager._preprocess_schedules(schedules))
     cls = algorithm_class(resolved["algo"])
     return cls(resolved["policy"], env, seed=seed, device="cpu", verbose=0, **hyperparams)
 
@@ -120,7 +121,7 @@ class RunTrainer:
 
     def __init__(self, suite: Suite, run: Run, run_dir: Path, threads: int = 1):
         self.suite, self.run, self.run_dir, self.threads = suite, run, run_dir, threads
-        self.resolved = resolve_config(run.algo, run.config, run.env)
+        self.resolved = resolve_config(run.algo, run.config, run.env, suite.source)
         self.config_hash = config_hash(self.resolved)
         self.eval_every = max(1, run.budget // suite.evaluations)
         self.checkpoint_every = max(1, run.budget // suite.checkpoints)
@@ -182,9 +183,12 @@ class RunTrainer:
             self.wall_before = float(state["wall_s"])
             self.next_eval = (model.num_timesteps // self.eval_every + 1) * self.eval_every
             self.next_checkpoint = (model.num_timesteps // self.checkpoint_every + 1) * self.checkpoint_every
+            print(f"resuming {run.run_id} from its checkpoint at {model.num_timesteps} transitions", flush=True)
         self.model = model
         self.eval_env = make_eval_env(run.env, run.seed, model.get_env())  # type: ignore[arg-type]
         self.started, self.excluded = time.monotonic(), 0.0
+        if state is None:  # the untrained policy: the curves start at 0
+            self.evaluate_point(0)
 
         remaining = run.budget - model.num_timesteps
         if remaining > 0:
@@ -198,7 +202,7 @@ class RunTrainer:
 
     def _train_return(self) -> float:
         assert self.model is not None
-        buffer = self.model.ep_info_buffer or []
+        buffer: Any = self.model.ep_info_buffer or []
         return float(safe_mean([info["r"] for info in buffer])) if len(buffer) > 0 else float("nan")
 
     def _evaluate(self, episodes: int) -> tuple[float, float]:
@@ -261,7 +265,15 @@ class RunTrainer:
         policy = _UniformPolicy(env, self.run.seed)
         mean, std = evaluate_policy(policy, env, n_eval_episodes=self.suite.eval_episodes)  # type: ignore[arg-type]
         evaluation = (float(mean), float(std))  # type: ignore[arg-type]
-        self.curve = [{"timesteps": 0, "wall_s": 0.0, "train_return": evaluation[0], "eval_return": evaluation[0], "eval_std": evaluation[1]}]
+        self.curve = [
+            {
+                "timesteps": 0,
+                "wall_s": 0.0,
+                "train_return": evaluation[0],
+                "eval_return": evaluation[0],
+                "eval_std": evaluation[1],
+            }
+        ]
         return self._row(evaluation[0], evaluation, 0.0, 0)
 
     def _row(self, train_return: float, evaluation: tuple[float, float], wall_s: float, timesteps: int) -> dict[str, Any]:
@@ -291,7 +303,9 @@ def git_sha() -> str:
         sha = subprocess.run(
             ["git", "rev-parse", "--short=10", "HEAD"], cwd=package, capture_output=True, text=True, check=True
         ).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(package)], cwd=package, capture_output=True, text=True)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", str(package)], cwd=package, capture_output=True, text=True
+        )
         return sha + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -1,0 +1,325 @@
+"""
+``docs/benchmark.md`` and its figures, generated from the suite CSVs and curves alone.
+
+Nothing here is typed by hand: re-running the report on the same files reproduces the page and
+the PNGs byte for byte (fixed bootstrap seed, sorted inputs, PNGs without time stamps). Rows whose
+``config_hash`` is not the configuration as shipped now are left out and counted.
+
+Statistics, as the field does them: per task, mean ± sample standard deviation over seeds; across
+tasks, the interquartile mean (IQM) and the mean of normalised scores, with 95 % stratified-
+bootstrap confidence intervals from ``rliable``; learning curves as the mean over seeds with a
+95 % t-interval band.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_gr2po.benchmark.configs import Suite
+from sb3_gr2po.benchmark.results import curve_csv, read_curve, read_rows, suite_csv, write_atomic
+from sb3_gr2po.benchmark.training import EVAL_ENVS
+
+BOOTSTRAP_REPS = 2000
+BOOTSTRAP_SEED = 0
+CURVE_POINTS = 50
+
+
+def _fmt(value: float) -> str:
+    if not math.isfinite(value):
+        return "–"
+    return f"{value:.0f}" if abs(value) >= 100 else f"{value:.1f}"
+
+
+def _mean_std(values: list[float]) -> str:
+    values = [value for value in values if math.isfinite(value)]
+    if not values:
+        return "–"
+    if len(values) == 1:
+        return _fmt(values[0])
+    return f"{_fmt(float(np.mean(values)))} ± {_fmt(float(np.std(values, ddof=1)))}"
+
+
+def _label(algo: str, config: str) -> str:
+    return f"{algo}/{config}"
+
+
+class SuiteResults:
+    """The current (non-stale) rows of one suite, grouped by ``(env, algo, config)``."""
+
+    def __init__(self, suite: Suite, results_dir: Path):
+        from sb3_gr2po.benchmark.runner import current_hashes
+
+        self.suite = suite
+        self.results_dir = results_dir
+        hashes = current_hashes(suite)
+        self.rows: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+        self.stale = 0
+        self.foreign = 0  # rows of a budget, env or configuration the suite no longer has
+        for row in read_rows(suite_csv(results_dir, suite.name)):
+            key = (row["env"], row["algo"], row["config"])
+            if key not in hashes or row["timesteps"] != suite.budget:
+                self.foreign += 1
+            elif row["config_hash"] != hashes[key]:
+                self.stale += 1
+            else:
+                self.rows[key].append(row)
+        for rows in self.rows.values():
+            rows.sort(key=lambda row: row["seed"])
+
+    @property
+    def labels(self) -> list[tuple[str, str]]:
+        """``(algo, config)`` in the suite's order, those with rows only."""
+        present = {(algo, config) for _, algo, config in self.rows}
+        return [(algo, config) for algo, config, _ in self.suite.entries if (algo, config) in present]
+
+    def mean_eval(self, env: str, algo: str, config: str) -> float | None:
+        rows = self.rows.get((env, algo, config))
+        return None if not rows else float(np.mean([row["eval_return"] for row in rows]))
+
+    def normalised(self) -> tuple[dict[str, np.ndarray], list[str], str] | None:
+        """
+        Per (algo, config): a ``(seeds, tasks)`` matrix of normalised eval returns,
+        ``(x - low) / (high - low)`` with the suite's low/high reference means per task, over the
+        tasks where both references exist and the seeds present on every one of them.
+
+        :return: the score matrices, the tasks used, and a note on what was left out; ``None``
+            without references
+        """
+        if self.suite.normalize is None:
+            return None
+        low, high = self.suite.normalize["low"], self.suite.normalize["high"]
+        tasks = [
+            env for env in self.suite.envs if self.mean_eval(env, *low) is not None and self.mean_eval(env, *high) is not None
+        ]
+        if not tasks:
+            return None
+        scores: dict[str, np.ndarray] = {}
+        notes = []
+        for algo, config in self.labels:
+            if (algo, config) == low:
+                continue
+            seed_sets = [{row["seed"] for row in self.rows.get((env, algo, config), [])} for env in tasks]
+            seeds = sorted(set.intersection(*seed_sets)) if seed_sets else []
+            if not seeds:
+                notes.append(f"{_label(algo, config)}: no seed finished on every task")
+                continue
+            matrix = np.empty((len(seeds), len(tasks)))
+            for j, env in enumerate(tasks):
+                by_seed = {row["seed"]: row["eval_return"] for row in self.rows[(env, algo, config)]}
+                lo, hi = self.mean_eval(env, *low), self.mean_eval(env, *high)
+                assert lo is not None and hi is not None
+                matrix[:, j] = [(by_seed[seed] - lo) / (hi - lo) for seed in seeds]
+            scores[_label(algo, config)] = matrix
+        return scores, tasks, "; ".join(notes)
+
+
+def aggregate_table(scores: dict[str, np.ndarray]) -> list[str]:
+    """Markdown rows: IQM and mean normalised score with 95 % stratified-bootstrap CIs (rliable)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    def aggregates(matrix: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(matrix), metrics.aggregate_mean(matrix)])
+
+    with warnings.catch_warnings():
+        # arch (rliable's bootstrap) deprecates the RandomState that rliable 1.2 passes it
+        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+        point, interval = rly.get_interval_estimates(
+            scores, aggregates, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
+        )
+    lines = ["| algo/config | runs per task | IQM [95 % CI] | mean [95 % CI] |", "|---|---|---|---|"]
+    for label in scores:
+        (iqm, mean), ci = point[label], interval[label]
+        lines.append(
+            f"| {label} | {scores[label].shape[0]} | {iqm:.2f} [{ci[0, 0]:.2f}, {ci[1, 0]:.2f}] "
+            f"| {mean:.2f} [{ci[0, 1]:.2f}, {ci[1, 1]:.2f}] |"
+        )
+    return lines
+
+
+def _band(curves: list[list[dict[str, float]]], x_key: str, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over seeds and the half-width of the 95 % t-interval of the mean, on ``grid``."""
+    from scipy import stats
+
+    values = np.array([np.interp(grid, [p[x_key] for p in curve], [p["eval_return"] for p in curve]) for curve in curves])
+    mean = values.mean(axis=0)
+    if len(curves) < 2:
+        return mean, np.zeros_like(mean)
+    half = stats.t.ppf(0.975, len(curves) - 1) * values.std(axis=0, ddof=1) / math.sqrt(len(curves))
+    return mean, half
+
+
+def plot_curves(results: SuiteResults, path: Path) -> bool:
+    """Eval return against transitions (top) and against training wall-clock (bottom), one column per task."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    suite = results.suite
+    learners = [(algo, config) for algo, config in results.labels if algo != "random"]
+    if not learners:
+        return False
+    fig, axes = plt.subplots(2, len(suite.envs), figsize=(4.2 * len(suite.envs), 6.4), squeeze=False)
+    for column, env in enumerate(suite.envs):
+        for algo, config in learners:
+            rows = results.rows.get((env, algo, config), [])
+            curves = []
+            for row in rows:
+                path_curve = curve_csv(results.results_dir, suite.name, _run_id(suite, row))
+                if path_curve.exists():
+                    curves.append(read_curve(path_curve))
+            if not curves:
+                continue
+            for row_axis, x_key in enumerate(("timesteps", "wall_s")):
+                end = min(curve[-1][x_key] for curve in curves)
+                grid = np.linspace(0.0, end, CURVE_POINTS)
+                mean, half = _band(curves, x_key, grid)
+                axis = axes[row_axis, column]
+                (line,) = axis.plot(grid, mean, label=f"{_label(algo, config)} ({len(curves)})")
+                axis.fill_between(grid, mean - half, mean + half, alpha=0.2, color=line.get_color())
+        axes[0, column].set_title(env)
+        axes[0, column].set_xlabel("transitions")
+        axes[1, column].set_xlabel("training wall-clock [s]")
+        for row_axis in range(2):
+            axes[row_axis, column].set_ylabel("deterministic eval return")
+            axes[row_axis, column].grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8, title="algo/config (seeds)", title_fontsize=8)
+    fig.suptitle(f"{suite.name}: mean over seeds, 95 % t-interval band", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # No time stamp or version in the PNG: the same CSVs give the same bytes.
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=80, metadata={"Software": None})
+    plt.close(fig)
+    tmp.replace(path)
+    return True
+
+
+def _run_id(suite: Suite, row: dict[str, Any]) -> str:
+    from sb3_gr2po.benchmark.configs import Run
+
+    return Run(suite.name, row["env"], row["algo"], row["config"], row["seed"], row["timesteps"]).run_id
+
+
+def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> list[str]:
+    suite = results.suite
+    seeds = sorted({seed for _, _, entry_seeds in suite.entries for seed in entry_seeds})
+    lines = [
+        f"## Suite `{suite.name}`",
+        "",
+        f"{suite.description} Budget: {suite.budget:,} transitions a run; seeds {seeds[0]}–{seeds[-1]}; "
+        f"evaluation every {suite.budget // suite.evaluations:,} transitions and at the end, "
+        f"{suite.eval_episodes} episodes each. Command: `python -m sb3_gr2po.benchmark run {suite.name}`.",
+        "",
+        f"Rows: {sum(len(rows) for rows in results.rows.values())} current"
+        + (
+            f", {results.stale} left out because their `config_hash` is not the configuration as shipped"
+            if results.stale
+            else ""
+        )
+        + (
+            f", {results.foreign} left out because the suite no longer has their env/configuration/budget"
+            if results.foreign
+            else ""
+        )
+        + ".",
+        "",
+    ]
+    normalised = results.normalised()
+    header = "| env | algo/config | seeds | eval return | train return | wall-clock [s] | transitions/s |"
+    if normalised is not None:
+        header += " normalised |"
+    lines += [header, "|" + "---|" * (header.count("|") - 1)]
+    for env in suite.envs:
+        for algo, config in results.labels:
+            rows = results.rows.get((env, algo, config), [])
+            expected = next(len(s) for a, c, s in suite.entries if (a, c) == (algo, config))
+            if not rows:
+                lines.append(f"| {env} | {_label(algo, config)} | 0/{expected} | | | | |" + (" |" if normalised else ""))
+                continue
+            learning = algo != "random"
+            cells = [
+                env,
+                _label(algo, config),
+                f"{len(rows)}/{expected}",
+                _mean_std([row["eval_return"] for row in rows]),
+                _mean_std([row["train_return"] for row in rows]) if learning else "",
+                _fmt(float(np.mean([row["wall_s"] for row in rows]))) if learning else "",
+                _fmt(float(np.mean([row["fps"] for row in rows]))) if learning else "",
+            ]
+            if normalised is not None:
+                scores, tasks, _ = normalised
+                label = _label(algo, config)
+                cells.append(f"{np.mean(scores[label][:, tasks.index(env)]):.2f}" if label in scores and env in tasks else "")
+            lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    if normalised is not None:
+        scores, tasks, note = normalised
+        low, high = suite.normalize["low"], suite.normalize["high"]  # type: ignore[index]
+        lines += [
+            f"**Across tasks** ({', '.join(tasks)}): normalised eval return, 0 = {_label(*low)} and "
+            f"1 = {_label(*high)} (their per-task means), {BOOTSTRAP_REPS} stratified-bootstrap resamples "
+            "(`rliable`). With fewer than 5 runs per task the intervals are rough.",
+            "",
+            *aggregate_table(scores),
+            "",
+        ]
+        if note:
+            lines += [f"Left out of the aggregate: {note}.", ""]
+    if figure is not None:
+        lines += [f"![{suite.name} learning curves]({figure.relative_to(out_dir).as_posix()})", ""]
+    return lines
+
+
+def _provenance(all_rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["Made with:", ""]
+    for field, title in (("versions", "versions"), ("machine", "machine"), ("git_sha", "commits")):
+        values = sorted({row[field] for row in all_rows})
+        lines.append(f"- {title}: " + "; ".join(f"`{value}`" for value in values))
+    return [*lines, ""]
+
+
+def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
+    """
+    :param suites: the suites to report, in page order
+    :param results_dir: where their CSVs and curves are
+    :param out: the Markdown page; figures go to ``<out folder>/img/benchmark-<suite>.png``
+    :return: ``out``
+    """
+    out_dir = out.parent
+    lines = [
+        "# Benchmark",
+        "",
+        "<!-- Generated by `python -m sb3_gr2po.benchmark report` from benchmarks/results/*.csv: do not edit. -->",
+        "",
+        "Every number on this page is computed from the per-seed rows in `benchmarks/results/<suite>.csv` "
+        "(curves in `benchmarks/results/curves/`), which `python -m sb3_gr2po.benchmark run <suite>` writes; "
+        "suites and configurations are defined in `sb3_gr2po/benchmark/suites.yml`.",
+        "",
+        "Protocol: *eval return* is the mean return of deterministic actions over the suite's evaluation "
+        f"episodes on gymnasium's own env ({EVAL_ENVS} envs, seeds apart from training), under the training "
+        "run's observation-normalisation statistics, frozen; *train return* is the mean of the last 100 "
+        "training episodes (the paper's training return); *wall-clock* is training time without evaluation. "
+        "Per task: mean ± sample standard deviation over seeds. Seeds 42–46 are the reported seeds and are "
+        "never used for tuning. Two runs share the machine's 2 cores, so wall-clock and transitions/s are "
+        "comparable within this page only.",
+        "",
+    ]
+    all_rows: list[dict[str, Any]] = []
+    for suite in suites:
+        results = SuiteResults(suite, results_dir)
+        all_rows += [row for rows in results.rows.values() for row in rows]
+        figure = out_dir / "img" / f"benchmark-{suite.name}.png"
+        drawn = plot_curves(results, figure)
+        lines += suite_section(results, figure if drawn else None, out_dir)
+    if all_rows:
+        lines += _provenance(all_rows)
+    write_atomic(out, ("\n".join(lines).rstrip() + "\n").encode())
+    return out

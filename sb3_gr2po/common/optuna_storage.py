@@ -1,0 +1,80 @@
+"""
+Optuna RDB storages shared by several workers: heartbeats, and a safe start on a fresh database.
+
+Used by the zoo integration (tuning studies) and the benchmark runner (its run queue). Workers that
+start at the same moment on a fresh database race to create the schema and the study; the losers
+get a unique-violation / "already exists" / "database is locked" error that succeeds on a second
+try, so exactly those are retried. Anything else (a bad URL, a missing driver, a read-only file)
+fails at once. Optuna is imported here only when a storage is made.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+CREATE_ATTEMPTS = 6
+
+
+def _transient(error: Exception) -> bool:
+    """Whether ``error`` is the concurrent-creation race (or a lock), which a retry resolves."""
+    from sqlalchemy.exc import IntegrityError, OperationalError, ProgrammingError
+
+    if isinstance(error, IntegrityError):
+        return True  # unique violation: another worker inserted the same schema row / study first
+    text = str(error).lower()
+    if isinstance(error, OperationalError):
+        return "locked" in text or "already exists" in text  # sqlite's lock, or its CREATE race
+    return isinstance(error, ProgrammingError) and "already exists" in text  # PostgreSQL's CREATE race
+
+
+def _retrying(make: Any, attempts: int = CREATE_ATTEMPTS) -> Any:
+    import optuna
+    from sqlalchemy.exc import SQLAlchemyError
+
+    for attempt in range(attempts):
+        try:
+            return make()
+        except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError) as error:
+            retry = isinstance(error, optuna.exceptions.DuplicatedStudyError) or _transient(error)
+            if not retry or attempt == attempts - 1:
+                raise
+            time.sleep(0.5 * (attempt + 1))  # another worker is creating the schema or the study
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def rdb_storage(url: str, heartbeat_interval: int, grace_period: int, max_retry: int) -> Any:
+    """
+    An ``RDBStorage`` whose workers beat every ``heartbeat_interval`` seconds; a trial whose worker
+    has been silent for ``grace_period`` seconds is marked FAIL by the next worker to start a trial,
+    and re-enqueued (``max_retry`` times at most) with the same parameters and user attributes.
+
+    :param url: SQLAlchemy URL (``sqlite:///file.db``, ``postgresql://user@host/db``, ...)
+    :param heartbeat_interval: seconds between heartbeats
+    :param grace_period: seconds of silence after which a running trial is stale
+    :param max_retry: how often a stale trial is re-enqueued
+    """
+    import optuna
+
+    # Optuna >= 4.9 names the callback for what it does; RetryFailedTrialCallback is its deprecated alias.
+    callback_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        callback: dict[str, Any]
+        if callback_class is None:  # pragma: no cover - Optuna < 4.9
+            callback = {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=max_retry)}
+        else:
+            callback = {"heartbeat_stale_trial_callback": callback_class(max_retry=max_retry)}
+        return _retrying(
+            lambda: optuna.storages.RDBStorage(
+                url, heartbeat_interval=heartbeat_interval, grace_period=grace_period, **callback
+            )
+        )
+
+
+def create_study(*args: Any, **kwargs: Any) -> Any:
+    """``optuna.create_study(*args, **kwargs)``, retried through the creation race (pass ``load_if_exists=True``)."""
+    import optuna
+
+    return _retrying(lambda: optuna.create_study(*args, **kwargs))

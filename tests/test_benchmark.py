@@ -1,0 +1,227 @@
+"""The benchmark runner end to end: suites -> runs -> CSV rows and curves -> report; resume; two workers."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from sb3_gr2po.benchmark.configs import SUITES_FILE, config_hash, load_suites, resolve_config
+from sb3_gr2po.benchmark.report import aggregate_table
+from sb3_gr2po.benchmark.results import FIELDS, append_row, read_rows
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _benchmark(*args: str, cwd: Path, check: bool = True, **kwargs) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "sb3_gr2po.benchmark", *args]
+    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=600, **kwargs)
+    if check:
+        assert result.returncode == 0, result.stdout + result.stderr
+    return result
+
+
+def _suites_file(tmp_path: Path, suites: dict) -> Path:
+    """The package's configurations with test suites."""
+    data = yaml.safe_load(SUITES_FILE.read_text())
+    data["suites"] = suites
+    path = tmp_path / "suites.yml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _row(**overrides) -> dict:
+    row = {field: "x" for field in FIELDS}
+    row.update(env="Hopper-v5", algo="gr2po", config="default", config_hash="abc", seed=42, timesteps=1000)
+    row.update(train_return=1.0, eval_return=2.0, eval_std=0.5, wall_s=3.0, fps=4.0)
+    row.update(overrides)
+    return row
+
+
+def test_config_hash_follows_the_resolved_defaults(tmp_path):
+    first = resolve_config("gr2po", "default", "Hopper-v5")
+    assert config_hash(first) == config_hash(resolve_config("gr2po", "default", "Hopper-v5"))
+    # every constructor default is part of the resolution: changing one must change the hash
+    assert first["hyperparams"]["n_steps"] == 256 and first["hyperparams"]["gamma"] == 0.99
+    changed = copy.deepcopy(first)
+    changed["hyperparams"]["gamma"] = 0.995
+    assert config_hash(changed) != config_hash(first)
+    # grpo is gr2po's configuration with one estimator swapped, nothing else
+    grpo = resolve_config("grpo", "default", "Hopper-v5")
+    assert {k for k in grpo["hyperparams"] if grpo["hyperparams"][k] != first["hyperparams"][k]} == {"advantage_estimator"}
+    assert (grpo["sampler"], grpo["n_envs"], grpo["normalize"]) == (first["sampler"], first["n_envs"], first["normalize"])
+    # the zoo's published PPO entry for the -v4 task, as the zoo converts it
+    zoo = resolve_config("ppo", "zoo", "Hopper-v5")
+    assert zoo["zoo_entry"].endswith("ppo.yml:Hopper-v4")
+    assert (zoo["n_envs"], zoo["hyperparams"]["batch_size"], zoo["normalize"]) == (1, 32, {"gamma": 0.999})
+
+
+def test_unknown_configuration_fails_when_the_suite_is_read(tmp_path):
+    path = _suites_file(
+        tmp_path, {"bad": {"envs": ["Pendulum-v1"], "budget": 10, "runs": [{"algo": "gr2po", "config": "nope", "seeds": [1]}]}}
+    )
+    with pytest.raises(ValueError, match="unknown config 'nope' for algo 'gr2po'"):
+        load_suites(path)
+
+
+def test_suite_order_is_seed_major():
+    suite = load_suites()["mujoco-1m"]
+    runs = suite.runs()
+    assert len(runs) == 4 * (5 + 5 + 5 + 5 + 3)
+    seeds = [run.seed for run in runs]
+    assert seeds == sorted(seeds)  # all of seed 42 first, so a partial suite compares like with like
+    assert len({run.run_id for run in runs}) == len(runs)
+
+
+def test_csv_schema_and_no_duplicate_rows(tmp_path):
+    path = tmp_path / "suite.csv"
+    assert append_row(path, _row())
+    assert not append_row(path, _row(eval_return=99.0))  # the same run (same key and hash) again
+    assert append_row(path, _row(config_hash="def"))  # the same run made with other defaults is a new row
+    rows = read_rows(path)
+    assert [row["config_hash"] for row in rows] == ["abc", "def"] and rows[0]["eval_return"] == 2.0
+    with pytest.raises(ValueError, match="columns"):
+        append_row(path, {"env": "Hopper-v5"})
+    (tmp_path / "other.csv").write_text("env,algo\nHopper-v5,gr2po\n")
+    with pytest.raises(ValueError, match="not the benchmark schema"):
+        read_rows(tmp_path / "other.csv")
+
+
+def test_aggregate_is_rliable_iqm_of_the_normalised_scores():
+    # 4 runs x 2 tasks: IQM = mean of the middle 50 % of all 8 scores (rliable's trimmed mean)
+    scores = {"a": np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0], [6.0, 70.0]])}
+    line = aggregate_table(scores)[2]
+    assert line.startswith("| a | 4 | 3.50 [")  # middle four of 0,1,2,3,4,5,6,70 -> (2+3+4+5)/4
+    assert "| 11.38 [" in line  # the plain mean, 91/8
+
+
+def test_smoke_suite_end_to_end(tmp_path):
+    """The package's smoke suite: runner -> CSV -> curves -> report, twice, with no change."""
+    results, work, out = tmp_path / "results", tmp_path / "runs", tmp_path / "docs" / "benchmark.md"
+    _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)
+    rows = read_rows(results / "smoke.csv")
+    suite = load_suites()["smoke"]
+    assert sorted((row["algo"], row["seed"]) for row in rows) == [("gr2po", 42), ("gr2po", 43), ("ppo", 42), ("ppo", 43)]
+    for row in rows:
+        assert row["timesteps"] == suite.budget and np.isfinite(row["eval_return"]) and row["fps"] > 0
+        assert row["config_hash"] == config_hash(resolve_config(row["algo"], row["config"], row["env"]))
+        run_id = f"{row['env']}__{row['algo']}__{row['config']}__seed{row['seed']}__{row['timesteps']}"
+        with open(results / "curves" / "smoke" / f"{run_id}.csv") as file:
+            curve = list(csv.DictReader(file))
+        assert int(curve[0]["timesteps"]) == 0 and int(curve[-1]["timesteps"]) >= suite.budget
+        # the row's eval return is the curve's final evaluation
+        assert float(curve[-1]["eval_return"]) == pytest.approx(row["eval_return"], abs=1e-3)
+        assert not (work / "smoke" / run_id / "checkpoint.zip").exists()  # cleaned once the row is in
+
+    again = _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)
+    assert "4 of 4 runs already finished, 0 newly queued" in again.stdout
+    assert len(read_rows(results / "smoke.csv")) == 4
+
+    _benchmark("--results-dir", str(results), "report", "--out", str(out), cwd=tmp_path)
+    page = out.read_text()
+    gr2po = [row["eval_return"] for row in rows if row["algo"] == "gr2po"]
+    expected = f"{np.mean(gr2po):.0f} ± {np.std(gr2po, ddof=1):.1f}" if abs(np.std(gr2po, ddof=1)) < 100 else None
+    assert "| Pendulum-v1 | gr2po/default | 2/2 |" in page
+    if expected is not None:
+        assert expected in page
+    figure = out.parent / "img" / "benchmark-smoke.png"
+    first = (page, figure.read_bytes())
+    _benchmark("--results-dir", str(results), "report", "--out", str(out), cwd=tmp_path)
+    assert (out.read_text(), figure.read_bytes()) == first  # byte for byte
+
+
+def test_killed_runner_resumes_from_the_last_checkpoint(tmp_path):
+    suites = _suites_file(
+        tmp_path,
+        {
+            "resume": {
+                "envs": ["Pendulum-v1"],
+                "budget": 163840,
+                "evaluations": 10,
+                "checkpoints": 10,
+                "eval_episodes": 2,
+                "runs": [{"algo": "gr2po", "config": "default", "seeds": [7]}],
+            }
+        },
+    )
+    results, work = tmp_path / "results", tmp_path / "runs"
+    args = [
+        "--suites-file",
+        str(suites),
+        "--results-dir",
+        str(results),
+        "run",
+        "resume",
+        "--work-dir",
+        str(work),
+        "--jobs",
+        "1",
+    ]
+    runner = subprocess.Popen(
+        [sys.executable, "-m", "sb3_gr2po.benchmark", *args], cwd=tmp_path, start_new_session=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    state_path = work / "resume" / "Pendulum-v1__gr2po__default__seed7__163840" / "state.json"
+    deadline = time.monotonic() + 300
+    while not (state_path.exists() and json.loads(state_path.read_text())["timesteps"] >= 32768):
+        assert runner.poll() is None and time.monotonic() < deadline, "the run ended before its second checkpoint"
+        time.sleep(0.2)
+    os.kill(runner.pid, signal.SIGKILL)  # the runner only: its child must die with it
+    runner.wait()
+    checkpointed = json.loads(state_path.read_text())["timesteps"]
+    assert not read_rows(results / "resume.csv")
+
+    resumed = _benchmark(*args, cwd=tmp_path)
+    assert "0 of 1 runs already finished" in resumed.stdout
+    log = (state_path.parent / "log.txt").read_text()
+    resumed_at = int(log.split("from its checkpoint at ")[1].split()[0])
+    assert resumed_at >= checkpointed  # lost at most one checkpoint interval
+    assert read_rows(results / "resume.csv")[0]["timesteps"] == 163840
+    with open(results / "curves" / "resume" / "Pendulum-v1__gr2po__default__seed7__163840.csv") as file:
+        timesteps = [int(point["timesteps"]) for point in csv.DictReader(file)]
+    assert timesteps == sorted(set(timesteps)) and timesteps[0] == 0 and timesteps[-1] >= 163840
+    assert len(read_rows(results / "resume.csv")) == 1
+
+
+def test_two_workers_share_one_queue(tmp_path):
+    """Two 'machines' (own results and work folders) on one sqlite storage: each run trained once."""
+    suites = _suites_file(
+        tmp_path,
+        {
+            "shared": {
+                "envs": ["Pendulum-v1"],
+                "budget": 8192,
+                "evaluations": 2,
+                "checkpoints": 2,
+                "eval_episodes": 2,
+                "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2, 3, 4]}],
+            }
+        },
+    )
+    storage = f"sqlite:///{tmp_path / 'queue.db'}"
+    workers = []
+    for name in ("a", "b"):
+        args = ["--suites-file", str(suites), "--results-dir", str(tmp_path / name / "results"), "run", "shared"]
+        args += ["--work-dir", str(tmp_path / name / "runs"), "--jobs", "1", "--storage", storage]
+        workers.append((args, subprocess.Popen([sys.executable, "-m", "sb3_gr2po.benchmark", *args], cwd=tmp_path,
+                                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))  # fmt: skip
+    for _, worker in workers:
+        output = worker.communicate(timeout=600)[0]
+        assert worker.returncode == 0, output
+    trained = {path.parent.name: path.parts[-5] for path in tmp_path.glob("*/runs/shared/*/result.json")}
+    assert len(trained) == 4 and len(list(tmp_path.glob("*/runs/shared/*/result.json"))) == 4  # no run twice
+    assert len(set(trained.values())) == 2  # and both workers took part
+    for args, _ in workers:  # a worker with nothing left to run copies the other's rows from the storage
+        _benchmark(*args, cwd=tmp_path)
+    for name in ("a", "b"):
+        assert sorted(row["seed"] for row in read_rows(tmp_path / name / "results" / "shared.csv")) == [1, 2, 3, 4]
