@@ -4,17 +4,20 @@ Train GR2PO from the command line on an embedded default (CartPole-v1, 50k trans
     python -m sb3_gr2po
     python -m sb3_gr2po --env Pendulum-v1 --timesteps 200000 --n-envs 32 --save pendulum.zip
 
-For tuned hyperparameters, logging folders and Optuna use RL Zoo (``docs/``).
+A progress bar while it trains, then a short summary; ``--verbose`` prints SB3's logger tables.
+For tuned hyperparameters, logging folders and Optuna use RL Zoo (``docs/zoo.md``).
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_gr2po import GR2PO
+from sb3_gr2po.common.mujoco_warnings import route_mujoco_warnings
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -28,9 +31,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--eval-episodes", type=int, default=10)
-    parser.add_argument("--save", default=None, help="write the trained model here (.zip)")
-    parser.add_argument("--verbose", type=int, default=1)
+    parser.add_argument("--save", default=None, help="write the trained model here (default: gr2po_<env>.zip)")
+    parser.add_argument("--verbose", action="store_true", help="print SB3's logger tables instead of a progress bar")
     args = parser.parse_args(argv)
+    route_mujoco_warnings()  # no MUJOCO_LOG.TXT in the working folder
 
     model = GR2PO(
         "MlpPolicy",
@@ -38,15 +42,22 @@ def main(argv: list[str] | None = None) -> None:
         n_steps=args.n_steps,
         batch_size=args.batch_size,
         seed=args.seed,
-        verbose=args.verbose,
+        verbose=1 if args.verbose else 0,
     )
-    model.learn(args.timesteps)
+    start = time.perf_counter()
+    model.learn(args.timesteps, progress_bar=not args.verbose)
+    seconds = time.perf_counter() - start
     eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000)
     mean, std = evaluate_policy(model, eval_env, n_eval_episodes=args.eval_episodes)
-    print(f"{args.env}: deterministic evaluation over {args.eval_episodes} episodes: {mean:.1f} +/- {std:.1f}")
-    if args.save:
-        model.save(args.save)
-        print(f"saved to {args.save}")
+    path = args.save or f"gr2po_{args.env.replace('/', '_')}.zip"
+    model.save(path)
+    print(
+        f"{args.env}: {model.num_timesteps:,} transitions in {seconds:.1f} s ({model.num_timesteps / seconds:,.0f}/s)\n"
+        f"deterministic evaluation over {args.eval_episodes} episodes: {mean:.1f} ± {std:.1f}\n"
+        f"model saved to {path}\n"
+        f"next: python -m sb3_gr2po --env Pendulum-v1 --timesteps 200000, "
+        f"or RL Zoo: python -m rl_zoo3.train --algo gr2po --env {args.env}"
+    )
 
 
 if __name__ == "__main__":

@@ -72,7 +72,7 @@ def postgres_server() -> Iterator[str]:
         "start",
     )
     try:
-        url = f"postgresql+psycopg2://postgres@127.0.0.1:{port}/postgres"
+        url = f"postgresql://postgres@127.0.0.1:{port}/postgres"  # the form docs/zoo.md documents
         deadline = time.time() + 30
         while time.time() < deadline:
             with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=1):

@@ -57,3 +57,43 @@ def reference_gae_constant_baseline(rewards, episode_starts, gamma, lam):
             running = delta + (0.0 if (t == n_steps - 1 or ended) else gamma * lam * running)
             adv[t][i] = running
     return adv
+
+
+def reference_gaussian_update(policy, observations, actions, advantages, *, lr, n_epochs, clip_range, ent_coef, target_kl):
+    """
+    The paper's eq. (6)-(8) update written out with ``torch.distributions.Normal`` (not the package's
+    closed forms): full-batch epochs of plain SGD on ``-mean(min(ρA, clip(ρ)A)) - β H̄``, with SB3's
+    KL rule (stop before the step of an epoch whose k3 KL exceeds 1.5 target_kl).
+
+    :return: the parameters after the update, and the KL of every epoch that was computed
+    """
+    import torch as th
+    from torch.distributions import Normal
+
+    params = dict(policy.named_parameters())
+
+    def log_prob_entropy():
+        mean = policy.action_net(policy.latent(observations))
+        dist = Normal(mean, policy.log_std.exp().expand_as(mean))
+        return dist.log_prob(actions).sum(-1), dist.entropy().sum(-1)
+
+    with th.no_grad():
+        old_log_prob, _ = log_prob_entropy()
+    kls = []
+    for _ in range(n_epochs):
+        log_prob, entropy = log_prob_entropy()
+        ratio = th.exp(log_prob - old_log_prob)
+        surrogate = ratio * advantages
+        if clip_range is not None:
+            surrogate = th.min(surrogate, th.clamp(ratio, 1 - clip_range, 1 + clip_range) * advantages)
+        action_dims = actions.shape[-1]
+        loss = -surrogate.mean() - ent_coef * (entropy / action_dims).mean()
+        kl = float(th.mean((ratio - 1) - (log_prob - old_log_prob)).detach())
+        kls.append(kl)
+        if target_kl is not None and kl > 1.5 * target_kl:
+            break
+        grads = th.autograd.grad(loss, list(params.values()))
+        with th.no_grad():
+            for param, grad in zip(params.values(), grads, strict=True):
+                param -= lr * grad
+    return {name: param.detach().clone() for name, param in params.items()}, kls

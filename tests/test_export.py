@@ -6,6 +6,7 @@ import pickle
 import numpy as np
 import onnx
 import pytest
+from envs import ShapedBoxEnv
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import (
     IdentityEnv,
@@ -53,8 +54,9 @@ def assert_parity(model, path, vec_normalize=None, n=37, atol=1e-5):
         lambda: IdentityEnv(4, ep_length=10),
         lambda: IdentityEnvMultiDiscrete(3, ep_length=10),
         lambda: IdentityEnvMultiBinary(3, ep_length=10),
+        ShapedBoxEnv,
     ],
-    ids=["Box", "Discrete", "MultiDiscrete", "MultiBinary"],
+    ids=["Box", "Discrete", "MultiDiscrete", "MultiBinary", "ShapedBox"],
 )
 def test_parity_every_action_space(tmp_path, env_fn):
     model = trained(make_vec_env(env_fn, n_envs=2, seed=0))

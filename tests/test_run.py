@@ -146,14 +146,25 @@ def test_no_clipping_ablation_and_schedules():
         seed=0,
         **SMALL,
     )
-    model.learn(64)
+    learning_rates = []
+
+    class LearningRates(BaseCallback):
+        def _on_rollout_start(self):
+            learning_rates.append(self.model.policy.optimizer.param_groups[0]["lr"])
+
+        def _on_step(self):
+            return True
+
+    model.learn(64, callback=LearningRates())
+    logged = model.logger.name_to_value
+    assert logged["train/clip_fraction"] == 0.0 and "train/clip_range" not in logged  # no ratio clipping at all
+    assert model.advantage_clip is None and model.rollout_buffer.advantage_clip_fraction == 0.0
+    # the schedule is evaluated at each update's progress remaining: 0.5 after the first of two rollouts, then 0
+    assert learning_rates == pytest.approx([1e-3, 1e-3 * 0.5])
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
     model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, clip_range=lambda p: 0.3 * p + 0.01, seed=0, **SMALL)
     model.learn(64)
-
-
-def test_batch_size_not_dividing_rollout():
-    model = GR2PO("MlpPolicy", "CartPole-v1", n_envs=3, n_steps=10, batch_size=7, n_epochs=1, seed=0)
-    model.learn(30)
+    assert model.logger.name_to_value["train/clip_range"] == pytest.approx(0.01)
 
 
 def test_kl_early_stopping_stops():

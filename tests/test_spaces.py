@@ -1,10 +1,12 @@
 """Every action space, Box/image/Dict observations, and the actor-only parameter set."""
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from gymnasium import spaces
+from envs import ShapedBoxEnv, TinyImageEnv
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import (
     IdentityEnv,
@@ -13,9 +15,11 @@ from stable_baselines3.common.envs import (
     IdentityEnvMultiDiscrete,
     SimpleMultiObsEnv,
 )
+from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_gr2po import GR2PO
-from sb3_gr2po.common.numpy_actor import NumpyGaussianActor
+from sb3_gr2po.common.distributions import FastDiagGaussianDistribution
+from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
 
 SMALL = dict(n_steps=16, batch_size=32, n_epochs=2, seed=0)
 
@@ -24,22 +28,49 @@ def vec(env_fn, n=2):
     return make_vec_env(env_fn, n_envs=n, seed=0)
 
 
-@pytest.mark.parametrize(
-    "env_fn",
-    [
-        lambda: IdentityEnvBox(ep_length=10),
-        lambda: IdentityEnv(4, ep_length=10),
-        lambda: IdentityEnvMultiDiscrete(3, ep_length=10),
-        lambda: IdentityEnvMultiBinary(3, ep_length=10),
-    ],
-    ids=["Box", "Discrete", "MultiDiscrete", "MultiBinary"],
-)
-def test_action_spaces(env_fn):
-    model = GR2PO("MlpPolicy", vec(env_fn), **SMALL)
-    model.learn(64)
+SPACES = [
+    lambda: IdentityEnvBox(ep_length=10),
+    ShapedBoxEnv,
+    lambda: IdentityEnv(4, ep_length=10),
+    lambda: IdentityEnvMultiDiscrete(3, ep_length=10),
+    lambda: IdentityEnvMultiBinary(3, ep_length=10),
+]
+SPACE_IDS = ["Box", "ShapedBox", "Discrete", "MultiDiscrete", "MultiBinary"]
+
+
+@pytest.mark.parametrize("env_fn", SPACES, ids=SPACE_IDS)
+def test_action_shapes_are_sb3_ppo_shapes(env_fn):
+    """predict, the rollout's env actions and the stored actions have exactly the shapes PPO gives."""
+    model = GR2PO("MlpPolicy", vec(env_fn, n=3), n_steps=16, batch_size=24, n_epochs=2, seed=0)
+    ppo = PPO("MlpPolicy", vec(env_fn, n=3), n_steps=16, batch_size=24, n_epochs=1, seed=0)
+    seen = []
+
+    class Probe(BaseCallback):
+        def _on_step(self):
+            seen.append((self.locals["actions"].shape, self.locals["clipped_actions"].shape))
+            return True
+
+    model.learn(48, callback=Probe())
+    ppo.learn(48, callback=Probe())
+    gr2po_shapes, ppo_shapes = seen[: len(seen) // 2], seen[len(seen) // 2 :]
+    assert gr2po_shapes[0] == ppo_shapes[0] and len(set(gr2po_shapes)) == 1
+    # SB3's layout: (n_steps, n_envs, action_dim); PPO's buffer is flattened in place by its get()
+    assert model.rollout_buffer.actions.shape == (16, 3, *ppo.rollout_buffer.actions.shape[1:])
     obs = model.env.reset()
-    actions, _ = model.predict(obs, deterministic=True)
-    assert model.env.action_space.contains(actions[0].astype(model.env.action_space.dtype))
+    for batch in (obs, obs[0]):
+        actions, _ = model.predict(batch, deterministic=False)
+        expected, _ = ppo.predict(batch, deterministic=False)
+        assert actions.shape == expected.shape and actions.dtype == expected.dtype
+
+
+def test_shaped_box_actions_learn():
+    """Box(2, 2) actions: the whole path (rollout, clipping, buffer, update, predict) with SB3's shapes."""
+    model = GR2PO("MlpPolicy", vec(ShapedBoxEnv, n=8), n_steps=20, batch_size=160, learning_rate=3e-3, seed=0)
+    before = evaluate_policy(model, vec(ShapedBoxEnv, n=1), n_eval_episodes=5)[0]
+    model.learn(8 * 20 * 25)
+    after = evaluate_policy(model, vec(ShapedBoxEnv, n=1), n_eval_episodes=5)[0]
+    # a random policy scores about -20 * 4 * (1/3 + 0.21) = -44; the learnt mean must close most of the gap
+    assert after > max(before, -44.0) / 2, (before, after)
 
 
 def test_dict_observations():
@@ -47,18 +78,6 @@ def test_dict_observations():
     model.learn(64)
     assert isinstance(model.rollout_buffer.observations, dict)
     assert model.rollout_buffer.observations["vec"].shape[:2] == (16, 2)
-
-
-class TinyImageEnv(gym.Env):
-    observation_space = spaces.Box(0, 255, (36, 36, 1), np.uint8)
-    action_space = spaces.Discrete(2)
-
-    def reset(self, seed=None, options=None):
-        super().reset(seed=seed)
-        return self.observation_space.sample(), {}
-
-    def step(self, action):
-        return self.observation_space.sample(), float(action), bool(self.np_random.random() < 0.1), False, {}
 
 
 def test_image_observations_cnn_policy():
@@ -86,17 +105,34 @@ def test_no_critic_parameters_and_both_net_arch_forms():
     assert sum(p.numel() for p in a.policy.parameters()) == (3 * 32 + 32) + (32 * 32 + 32) + (32 + 1) + 1
 
 
-def test_numpy_rollout_actor_matches_torch_mean():
-    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, policy_kwargs=dict(net_arch=[16, 8]), **SMALL)
-    actor = NumpyGaussianActor(model.policy, np.random.default_rng(0))
-    actor.std[:] = 0.0  # the deterministic part: the Gaussian mean
-    obs = np.random.default_rng(1).normal(size=(5, 3))
+def test_numpy_rollout_actor_samples_the_policy_distribution():
+    """Mean and std per action dimension of 20,000 numpy draws against the policy's Gaussian."""
+    model = GR2PO("MlpPolicy", vec(ShapedBoxEnv), policy_kwargs=dict(net_arch=[16, 8], log_std_init=-0.5), **SMALL)
     with th.no_grad():
-        expected = model.policy.get_distribution(th.as_tensor(obs, dtype=th.float32)).mode().numpy()
-    np.testing.assert_allclose(actor.sample(obs), expected, rtol=1e-5, atol=1e-6)
+        model.policy.log_std.copy_(th.tensor([-1.0, -0.5, 0.0, 0.3]))  # a different std per dimension
+    actor = NumpyGaussianActor(model.policy, np.random.default_rng(0))
+    obs = np.random.default_rng(1).uniform(-1, 1, size=(1, 4)).astype(np.float32)
+    draws = np.concatenate([actor.sample(np.repeat(obs, 1000, axis=0)) for _ in range(20)])
+    assert draws.shape == (20_000, 2, 2)
+    with th.no_grad():
+        dist = model.policy.get_distribution(th.as_tensor(obs))
+        mean, std = dist.mode().numpy().reshape(2, 2), model.policy.log_std.exp().numpy().reshape(2, 2)
+    n = draws.shape[0]
+    # 5 standard errors: a mean or std off by a few percent (a wrong scale, a missing noise term) fails
+    np.testing.assert_array_less(np.abs(draws.mean(axis=0) - mean), 5 * std / np.sqrt(n))
+    np.testing.assert_array_less(np.abs(draws.std(axis=0, ddof=1) - std), 5 * std / np.sqrt(2 * n))
     relu = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, policy_kwargs=dict(activation_fn=th.nn.ReLU), **SMALL)
     assert NumpyGaussianActor.supports(relu.policy)
     assert not NumpyGaussianActor.supports(GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, use_sde=True, **SMALL).policy)
+
+
+def test_learn_takes_the_numpy_path(monkeypatch):
+    calls = []
+    original = NumpyGaussianActor.sample
+    monkeypatch.setattr(NumpyGaussianActor, "sample", lambda self, obs: calls.append(obs.shape) or original(self, obs))
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, **SMALL)
+    model.learn(64)
+    assert calls == [(2, 3)] * 32  # every rollout step sampled in numpy
 
 
 @pytest.mark.parametrize(
@@ -110,17 +146,33 @@ def test_numpy_rollout_actor_matches_torch_mean():
 def test_entropy_is_averaged_over_action_dims(env_fn, dims):
     model = GR2PO("MlpPolicy", vec(env_fn), **SMALL)
     assert model.policy.entropy_dims == dims
-    obs = th.as_tensor(np.stack([model.observation_space.sample() for _ in range(4)]), dtype=th.float32)
-    dist = model.policy.get_distribution(obs)
-    _, entropy = model.policy.evaluate_actions(obs, dist.get_actions())
-    th.testing.assert_close(entropy, dist.entropy())  # summed, as SB3; the loss divides by entropy_dims
+
+
+def test_entropy_loss_divides_by_the_action_dims():
+    """The logged entropy loss is -H/dims: -(log σ + ½ + ½ log 2π) for σ constant over 4 dims (not 4x that)."""
+    model = GR2PO(
+        "MlpPolicy", vec(ShapedBoxEnv), learning_rate=1e-12, ent_coef=0.1, policy_kwargs=dict(log_std_init=-0.7), **SMALL
+    )
+    model.learn(32)
+    expected = -(-0.7 + 0.5 + 0.5 * np.log(2 * np.pi))
+    assert model.logger.name_to_value["train/entropy_loss"] == pytest.approx(expected, abs=1e-6)
 
 
 def test_fast_gaussian_log_prob_matches_sb3_distribution():
-    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, policy_kwargs=dict(log_std_init=-0.7), **SMALL)
-    obs = th.randn(9, 3)
-    actions = th.randn(9, 1) * 2
+    model = GR2PO("MlpPolicy", vec(ShapedBoxEnv), policy_kwargs=dict(log_std_init=-0.7), **SMALL)
+    obs = th.randn(9, 4)
+    actions = th.randn(9, 4) * 2
     log_prob, entropy = model.policy.evaluate_actions(obs, actions)
-    dist = model.policy.get_distribution(obs)
-    th.testing.assert_close(log_prob, dist.log_prob(actions))
-    th.testing.assert_close(entropy, dist.entropy())
+    fast = model.policy.get_distribution(obs)
+    assert isinstance(fast, FastDiagGaussianDistribution)
+    with th.no_grad():
+        mean = model.policy.action_net(model.policy.latent(obs))
+    reference = DiagGaussianDistribution(4).proba_distribution(mean, model.policy.log_std)  # SB3's, via torch Normal
+    th.testing.assert_close(log_prob, reference.log_prob(actions))
+    th.testing.assert_close(entropy, reference.entropy())
+    th.testing.assert_close(fast.mode(), reference.mode())
+    th.testing.assert_close(fast.distribution.stddev, reference.distribution.stddev)  # code reading .distribution works
+    th.manual_seed(0)
+    samples = th.stack([fast.sample() for _ in range(4000)])
+    th.testing.assert_close(samples.mean(0), mean, atol=0.05, rtol=0)
+    th.testing.assert_close(samples.std(0), reference.distribution.stddev, atol=0.03, rtol=0)

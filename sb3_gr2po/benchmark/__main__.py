@@ -21,6 +21,7 @@ from pathlib import Path
 
 from sb3_gr2po.benchmark.configs import SUITES_FILE, Run, load_suites
 from sb3_gr2po.benchmark.results import read_rows, suite_csv, write_atomic
+from sb3_gr2po.common.mujoco_warnings import route_mujoco_warnings
 
 
 def _select(runs: list[Run], only: list[str] | None, envs: list[str] | None) -> list[Run]:
@@ -137,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     report.set_defaults(handler=_report)
 
     args = parser.parse_args(argv)
+    route_mujoco_warnings()  # once per message on stderr, no MUJOCO_LOG.TXT in the working folder
     return int(args.handler(args))
 
 

@@ -214,6 +214,9 @@ def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUI
     cls = algorithm_class(algo)
     hyperparams = {**_signature_defaults(cls), **spec["hyperparams"]}
     hyperparams.pop("n_envs", None)  # GR2PO's env-id convenience; the runner builds the VecEnv
+    if algo in ("gr2po", "grpo") and hyperparams.get("batch_size") is None:
+        # the value GR2PO's batch_size=None resolves to, so the hash names the minibatch actually used
+        hyperparams["batch_size"] = cls.default_batch_size(hyperparams["n_steps"] * spec["n_envs"])  # type: ignore[attr-defined]
     if isinstance(hyperparams.get("policy_kwargs"), dict):
         raise ValueError('policy_kwargs must be written as the zoo\'s string, e.g. "dict(net_arch=[64, 64])"')
     policy_class = cls.policy_aliases[spec["policy"]] if isinstance(spec["policy"], str) else spec["policy"]

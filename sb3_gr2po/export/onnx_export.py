@@ -178,7 +178,7 @@ class DeterministicActor(nn.Module):
         head = policy.action_net(latent)
         dist = policy.action_dist
         if isinstance(dist, (DiagGaussianDistribution, StateDependentNoiseDistribution)):
-            action = head  # the Gaussian's mean
+            action = head.reshape((-1, *(self.action_space.shape or ())))  # the Gaussian's mean, shaped as predict's
             if policy.squash_output:
                 return self.low + 0.5 * (th.tanh(action) + 1.0) * (self.high - self.low)
             if self.uniform_bounds is not None:  # one Clip node instead of Min + Max

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from typing import Any, ClassVar, TypeVar
@@ -21,11 +22,15 @@ from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
-from sb3_gr2po.common.numpy_actor import NumpyGaussianActor
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
+from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
 from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActorPolicy
 
 SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
+#: ``batch_size=None`` takes the largest divisor of the rollout size up to this.
+DEFAULT_MAX_BATCH_SIZE = 1024
+#: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
+BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps")
 
 
 class GR2PO(OnPolicyAlgorithm):
@@ -43,7 +48,11 @@ class GR2PO(OnPolicyAlgorithm):
         registered env id, from which a ``DummyVecEnv`` of ``n_envs`` envs is built
     :param learning_rate: learning rate, a constant or a schedule of the progress remaining (1 to 0)
     :param n_steps: rollout length ``T`` per env (a rollout holds ``n_steps * n_envs`` transitions)
-    :param batch_size: minibatch size, in ``[1, n_steps * n_envs]``
+    :param batch_size: minibatch size, in ``[1, n_steps * n_envs]``; ``None`` (default) adapts it to
+        the rollout: the largest divisor of ``n_steps * n_envs`` that is at most 1024 (1024 for the
+        default 256 x 16 rollout, the whole rollout when it holds fewer than 1024 transitions). A
+        ``batch_size`` that does not divide the rollout is allowed, with a warning (as PPO): the
+        last minibatch of each epoch is then smaller.
     :param n_epochs: passes over the rollout per update
     :param gamma: discount factor γ of the Monte-Carlo return (eq. 3), in [0, 1]
     :param clip_range: ratio clip ε of the surrogate (eq. 8), a constant or a schedule;
@@ -63,7 +72,9 @@ class GR2PO(OnPolicyAlgorithm):
     :param sde_sample_freq: with gSDE, sample a new noise matrix every n steps (-1: once per rollout)
     :param rollout_buffer_class: rollout buffer class; by default :class:`GroupReturnRolloutBuffer`
         (or its Dict variant)
-    :param rollout_buffer_kwargs: extra keyword arguments of the rollout buffer
+    :param rollout_buffer_kwargs: extra keyword arguments of the rollout buffer (GR2PO's own
+        ``advantage_estimator``, ``advantage_clip`` and ``normalize_eps`` are refused here: pass them
+        as arguments of GR2PO)
     :param stats_window_size: episodes averaged in the ``rollout/`` logs
     :param tensorboard_log: tensorboard log folder (``None``: no tensorboard)
     :param policy_kwargs: keyword arguments of the policy (``net_arch=[64, 64]`` or ``dict(pi=[...])``)
@@ -87,7 +98,7 @@ class GR2PO(OnPolicyAlgorithm):
         env: GymEnv | str,
         learning_rate: float | Schedule = 3e-4,
         n_steps: int = 256,
-        batch_size: int = 1024,
+        batch_size: int | None = None,
         n_epochs: int = 10,
         gamma: float = 0.99,
         clip_range: float | Schedule | None = 0.2,
@@ -115,7 +126,14 @@ class GR2PO(OnPolicyAlgorithm):
             # Checked before any env is built, so a typo costs nothing.
             check_int("n_steps", n_steps, 1)
             check_int("n_epochs", n_epochs, 1)
-            check_int("batch_size", batch_size, 1)
+            if batch_size is not None:
+                check_int("batch_size", batch_size, 1)
+            overridden = sorted(set(rollout_buffer_kwargs or {}) & set(BUFFER_ARGUMENTS))
+            if overridden:
+                raise ValueError(
+                    f"rollout_buffer_kwargs may not set {overridden}: they are GR2PO's own arguments "
+                    f"(GR2PO(..., {overridden[0]}=...)), which the buffer receives from the algorithm"
+                )
             check_float("gamma", gamma, 0.0, 1.0)
             check_float("gae_lambda", gae_lambda, 0.0, 1.0)
             check_schedule("learning_rate", learning_rate)
@@ -156,8 +174,19 @@ class GR2PO(OnPolicyAlgorithm):
             supported_action_spaces=(spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary),
         )
         if _init_setup_model and self.env is not None:
-            check_int("batch_size", batch_size, 1, n_steps * self.env.num_envs)
-        self.batch_size = batch_size
+            rollout_size = n_steps * self.env.num_envs
+            if batch_size is None:
+                batch_size = self.default_batch_size(rollout_size)
+            check_int("batch_size", batch_size, 1, rollout_size)
+            if rollout_size % batch_size:
+                warnings.warn(
+                    f"batch_size={batch_size} does not divide the rollout of n_steps * n_envs = {n_steps} * "
+                    f"{self.env.num_envs} = {rollout_size} transitions: every epoch ends with a minibatch of "
+                    f"{rollout_size % batch_size}. (Info: n_steps={n_steps}, n_envs={self.env.num_envs})",
+                    UserWarning,
+                    stacklevel=2,
+                )
+        self.batch_size: int = batch_size  # type: ignore[assignment]  # None only until load() sets the saved one
         self.n_epochs = n_epochs
         self.clip_range = clip_range
         self.advantage_clip = advantage_clip
@@ -167,6 +196,21 @@ class GR2PO(OnPolicyAlgorithm):
 
         if _init_setup_model:
             self._setup_model()
+
+    @staticmethod
+    def default_batch_size(rollout_size: int) -> int:
+        """
+        The minibatch size of ``batch_size=None``: the largest divisor of the rollout that is at most
+        :data:`DEFAULT_MAX_BATCH_SIZE`, so every minibatch of an epoch has the same size.
+
+        :param rollout_size: ``n_steps * n_envs``
+        """
+        return max(size for size in range(1, min(rollout_size, DEFAULT_MAX_BATCH_SIZE) + 1) if rollout_size % size == 0)
+
+    def _excluded_save_params(self) -> list[str]:
+        # The rollout's numpy noise generator: reseeded from ``seed`` at load (``_setup_model``), as
+        # SB3 treats its other generators; pickling it would only store state that is thrown away.
+        return [*super()._excluded_save_params(), "_action_noise_rng"]
 
     @staticmethod
     def _check_group(env: GymEnv | None) -> None:
@@ -271,7 +315,8 @@ class GR2PO(OnPolicyAlgorithm):
         for n_steps in range(n_rollout_steps):
             if resample_sde and n_steps % self.sde_sample_freq == 0:
                 self.policy.reset_noise(env.num_envs)
-            actions = sample_actions(self._last_obs)  # type: ignore[arg-type]
+            obs = self._last_obs  # callbacks read SB3's rollout locals; this is PPO's obs_tensor, as numpy
+            actions = sample_actions(obs)  # type: ignore[arg-type]
             clipped_actions = actions
             if clip_actions:
                 clipped_actions = np.clip(actions, action_space.low, action_space.high)  # type: ignore[attr-defined]
@@ -289,7 +334,7 @@ class GR2PO(OnPolicyAlgorithm):
                 ended = np.flatnonzero(dones)
                 self._update_info_buffer([infos[i] for i in ended], dones[ended])
 
-            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts)  # type: ignore[arg-type]
+            rollout_buffer.add(obs, actions, rewards, self._last_episode_starts)  # type: ignore[arg-type]
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
         return True
@@ -359,9 +404,9 @@ class GR2PO(OnPolicyAlgorithm):
         pg_losses: list[th.Tensor] = []
         entropy_losses: list[th.Tensor] = []
         clip_fractions: list[th.Tensor] = []
-        approx_kl_divs: list[th.Tensor] = []
         continue_training = True
         for epoch in range(self.n_epochs):
+            approx_kl_divs: list[th.Tensor] = []  # per epoch, as SB3's PPO: the logged KL is the last epoch's
             for rollout_data in self.rollout_buffer.get(self.batch_size):
                 log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, rollout_data.actions)
                 advantages = rollout_data.advantages  # the truncated group advantage, eq. (7)

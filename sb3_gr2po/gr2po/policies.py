@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 from functools import partial
 from typing import Any
@@ -31,7 +30,10 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-_HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+from sb3_gr2po.common.distributions import FastDiagGaussianDistribution
+
+#: torch >= 2.4 has a fused Adam kernel for CPU tensors.
+FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split("+")[0].split(".")[:2]) >= (2, 4)
 
 
 def actor_net_arch(net_arch: list[int] | dict[str, list[int]] | list[dict[str, list[int]]] | None) -> list[int] | None:
@@ -108,8 +110,11 @@ class ActorPolicy(BasePolicy):
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
         if optimizer_kwargs is None:
-            # eps as SB3's PPO; the fused kernel makes the small-minibatch update markedly cheaper.
-            optimizer_kwargs = {"eps": 1e-5, "fused": True} if optimizer_class == th.optim.Adam else {}
+            # eps as SB3's PPO; the fused kernel (CPU support since torch 2.4) makes the small-minibatch
+            # update markedly cheaper. Older torch gets the plain Adam.
+            optimizer_kwargs = {"eps": 1e-5} if optimizer_class == th.optim.Adam else {}
+            if optimizer_class == th.optim.Adam and FUSED_ADAM_ON_CPU:
+                optimizer_kwargs["fused"] = True
         if squash_output and not use_sde:
             raise ValueError("squash_output=True is only available with use_sde=True")
         if use_sde and not isinstance(action_space, spaces.Box):
@@ -142,6 +147,8 @@ class ActorPolicy(BasePolicy):
         # sum over them, so the loss divides by this.
         self.entropy_dims = get_action_dim(action_space)
         self.action_dist = make_proba_distribution(action_space, use_sde=use_sde, dist_kwargs=self.dist_kwargs)
+        if type(self.action_dist) is DiagGaussianDistribution:  # the same distribution, in closed form
+            self.action_dist = FastDiagGaussianDistribution(get_action_dim(action_space))
         self._build(lr_schedule)
 
     def _build(self, lr_schedule: Schedule) -> None:
@@ -229,17 +236,10 @@ class ActorPolicy(BasePolicy):
         Rollout hot path: one stochastic action per observation and nothing else (no log-probability:
         the policy is fixed during a rollout, so GR2PO computes those in one batched pass after it).
 
-        For the plain Gaussian, ``mean + std * ε`` is sampled directly: it is ``Normal(mean, std).sample()``
-        without the per-call cost of building and validating a ``torch.distributions.Normal``.
-
         :param obs: observation batch
         :return: actions, shaped like the action space, batch first
         """
-        latent_pi = self.latent(obs)
-        if isinstance(self.action_dist, DiagGaussianDistribution):
-            mean_actions = self.action_net(latent_pi)
-            return th.addcmul(mean_actions, th.randn_like(mean_actions), self.log_std.exp())
-        actions = self.distribution_from_latent(latent_pi).get_actions()
+        actions = self.get_distribution(obs).get_actions()
         return actions.reshape((-1, *self.action_space.shape))  # type: ignore[misc]
 
     def forward(self, obs: PyTorchObs, deterministic: bool = False) -> tuple[th.Tensor, th.Tensor]:
@@ -263,16 +263,7 @@ class ActorPolicy(BasePolicy):
         :return: log-likelihood of the actions and the distribution's entropy, summed over action
             dimensions as SB3 returns it (``None`` where it has no closed form: squashed gSDE)
         """
-        latent_pi = self.latent(obs)
-        if isinstance(self.action_dist, DiagGaussianDistribution):
-            # Closed forms of DiagGaussianDistribution's log_prob and entropy (sums over dimensions),
-            # without building a torch.distributions.Normal for every minibatch.
-            log_std = self.log_std
-            z = (actions - self.action_net(latent_pi)) * th.exp(-log_std)
-            log_prob = (-0.5 * z.square() - log_std).sum(dim=-1) - self.entropy_dims * _HALF_LOG_2PI
-            entropy = (log_std.sum() + self.entropy_dims * (0.5 + _HALF_LOG_2PI)).expand(log_prob.shape[0])
-            return log_prob, entropy
-        distribution = self.distribution_from_latent(latent_pi)
+        distribution = self.get_distribution(obs)  # the Gaussian's closed forms: common/distributions.py
         return distribution.log_prob(actions), distribution.entropy()
 
 

@@ -22,6 +22,8 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
+from sb3_gr2po.common.distributions import gaussian_sample
+
 if TYPE_CHECKING:
     from sb3_gr2po.gr2po.policies import ActorPolicy
 
@@ -54,6 +56,7 @@ class NumpyGaussianActor:
         assert len(self.layers) == len(self.activations), "expected Linear/activation pairs (SB3's create_mlp)"
         self.head = self._weights(policy.action_net)  # type: ignore[arg-type]
         self.std = policy.log_std.detach().exp().numpy().astype(np.float32)
+        self.action_shape: tuple[int, ...] = tuple(policy.action_space.shape or ())
 
     @staticmethod
     def _weights(linear: nn.Linear) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +85,7 @@ class NumpyGaussianActor:
     def sample(self, observations: np.ndarray) -> np.ndarray:
         """
         :param observations: ``(n_envs, *obs_shape)`` observations
-        :return: ``(n_envs, action_dim)`` float32 actions ``mean + std * ε``
+        :return: ``(n_envs, *action_shape)`` float32 actions ``μ + σ ε``, as ``ActorPolicy.sample_actions``
         """
         hidden = observations.reshape(observations.shape[0], -1).astype(np.float32)
         for (weight_t, bias), activation in zip(self.layers, self.activations, strict=False):
@@ -91,5 +94,5 @@ class NumpyGaussianActor:
             hidden = activation(hidden)
         mean = hidden @ self.head[0]
         mean += self.head[1]
-        mean += self.std * self.rng.standard_normal(mean.shape, dtype=np.float32)
-        return mean
+        actions = gaussian_sample(mean, self.std, self.rng.standard_normal(mean.shape, dtype=np.float32))
+        return actions.reshape((-1, *self.action_shape))

@@ -1,0 +1,173 @@
+"""Code written for SB3's PPO works with GR2PO: arguments, saved state, callbacks, modes, devices, learning."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from envs import ShapedBoxEnv
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.envs import IdentityEnv, IdentityEnvBox, IdentityEnvMultiBinary, IdentityEnvMultiDiscrete
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from sb3_gr2po import GR2PO
+from sb3_gr2po.common.mujoco_warnings import MuJoCoWarning, route_mujoco_warnings
+from sb3_gr2po.gr2po import policies
+
+
+def test_setting_only_n_steps_gives_a_working_model():
+    model = GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=2), n_steps=16)
+    assert model.batch_size == 32  # the whole rollout: it holds fewer than 1024 transitions
+    model.learn(64)
+    assert GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=16)).batch_size == 1024  # 256 * 16 / 4
+    assert GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=17)).batch_size == 544  # divides 4352
+    assert GR2PO.default_batch_size(1018) == 1018 and GR2PO.default_batch_size(2 * 2048) == 1024
+
+
+def test_a_batch_size_the_user_passed_is_checked_and_warned_about():
+    with pytest.raises(ValueError, match=r"batch_size must be an integer in \[1, 32\], got 64"):
+        GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=2), n_steps=16, batch_size=64)
+    with pytest.warns(UserWarning, match="batch_size=7 does not divide the rollout of .* 30 transitions"):
+        model = GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=3), n_steps=10, batch_size=7, n_epochs=1)
+    steps = []
+    step = model.policy.optimizer.step
+    model.policy.optimizer.step = lambda *args, **kwargs: steps.append(1) or step(*args, **kwargs)
+    model.learn(30)
+    assert len(steps) == 5  # ceil(30 / 7) minibatches, the last one of 2 transitions
+
+
+@pytest.mark.parametrize("name", ["advantage_clip", "normalize_eps", "advantage_estimator"])
+def test_rollout_buffer_kwargs_cannot_override_gr2po_arguments(name):
+    value = {"advantage_clip": 1.0, "normalize_eps": 1e-3, "advantage_estimator": "reward"}[name]
+    with pytest.raises(ValueError, match=f"rollout_buffer_kwargs may not set \\['{name}'\\]"):
+        GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, rollout_buffer_kwargs={name: value})
+
+
+def test_the_noise_generator_is_not_saved_and_is_reseeded_at_load(tmp_path):
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, seed=5)
+    model.learn(32)
+    model.save(tmp_path / "m.zip")
+    with zipfile.ZipFile(tmp_path / "m.zip") as archive:
+        data = json.loads(archive.read("data"))
+    assert "_action_noise_rng" not in data and "seed" in data
+    loaded = GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=2))
+    assert loaded._action_noise_rng.random() == np.random.default_rng(5).random()  # reseeded from `seed`
+
+
+def test_fused_adam_only_where_torch_has_it(monkeypatch):
+    env = make_vec_env("Pendulum-v1", n_envs=2)
+    assert GR2PO("MlpPolicy", env, n_steps=8).policy.optimizer.defaults.get("fused") is policies.FUSED_ADAM_ON_CPU
+    monkeypatch.setattr(policies, "FUSED_ADAM_ON_CPU", False)  # an older torch
+    model = GR2PO("MlpPolicy", env, n_steps=8)
+    assert not model.policy.optimizer.defaults.get("fused") and model.policy.optimizer.defaults["eps"] == 1e-5
+    model.learn(16)
+
+
+def test_callbacks_read_ppo_rollout_locals():
+    seen = {}
+
+    class Probe(BaseCallback):
+        def _on_step(self):
+            for key in ("obs", "actions", "clipped_actions", "new_obs", "rewards", "dones", "infos", "n_steps"):
+                seen.setdefault(key, self.locals[key])
+            return True
+
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=3, n_steps=8)
+    model.learn(24, callback=Probe())
+    assert seen["obs"].shape == (3, 3) and seen["actions"].shape == (3, 1) and seen["rewards"].shape == (3,)
+    assert len(seen["infos"]) == 3 and seen["n_steps"] == 0
+
+
+def test_load_with_another_group_size_then_learn(tmp_path):
+    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, seed=0).learn(32).save(tmp_path / "m.zip")
+    model = GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=6))
+    model.learn(96, reset_num_timesteps=False)
+    assert model.rollout_buffer.n_envs == 6 and model.rollout_buffer.advantages.shape == (16, 6)
+    assert model.batch_size == 32  # the saved value, still within the new rollout of 96
+    assert all(th.isfinite(p).all() for p in model.policy.parameters())
+
+
+class BatchNormDropoutExtractor(BaseFeaturesExtractor):
+    """As sb3-contrib's test_train_eval_mode: layers whose behaviour depends on the mode."""
+
+    def __init__(self, observation_space: gym.Space):
+        super().__init__(observation_space, 8)
+        self.net = nn.Sequential(
+            nn.Flatten(), nn.Linear(int(np.prod(observation_space.shape)), 8), nn.BatchNorm1d(8), nn.Dropout(0.5)
+        )
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.net(observations)
+
+
+def test_rollouts_and_predict_in_eval_mode_updates_in_train_mode():
+    kwargs = dict(features_extractor_class=BatchNormDropoutExtractor, net_arch=[8])
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, batch_size=16, policy_kwargs=kwargs, seed=0)
+    batch_norm = model.policy.features_extractor.net[2]
+    modes = []
+
+    class Probe(BaseCallback):
+        def _on_step(self):
+            modes.append(self.model.policy.training)
+            return True
+
+    start = batch_norm.num_batches_tracked.item()
+    model.learn(32, callback=Probe())
+    assert modes and not any(modes)  # every rollout step in eval mode
+    # batch-norm statistics move only in train(): 2 minibatches x 10 epochs per rollout (plus the log-prob pass: none)
+    assert batch_norm.num_batches_tracked.item() - start == 2 * 10 * 1
+    obs = np.random.default_rng(0).normal(size=(4, 3)).astype(np.float32)
+    first, _ = model.predict(obs, deterministic=True)
+    second, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(first, second)  # dropout off in predict
+
+
+@pytest.mark.skipif(not th.cuda.is_available(), reason="needs a CUDA GPU (runs wherever one is present)")
+def test_learns_on_cuda(tmp_path):
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=4, n_steps=32, device="cuda", seed=0)
+    model.learn(256)
+    assert next(model.policy.parameters()).is_cuda
+    model.save(tmp_path / "m.zip")
+    assert GR2PO.load(tmp_path / "m.zip", device="cpu").predict(np.zeros(3, np.float32))[0].shape == (1,)
+
+
+def test_no_mujoco_log_file_in_the_working_folder(tmp_path, monkeypatch):
+    """gymnasium's half_cheetah.xml uses the deprecated settotalmass; MuJoCo's warning must not become a file."""
+    monkeypatch.chdir(tmp_path)
+    assert route_mujoco_warnings()  # what conftest and the package's command-line tools do
+    with pytest.warns(MuJoCoWarning, match="settotalmass"):
+        env = gym.make("HalfCheetah-v5")
+    env.close()
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+# SB3's test_identity, one small identity env per action space, 20-step episodes, 8 envs, seed 0.
+# Reached with seeds 0-2 at these budgets: 20.0 on every discrete space, 19.7-20.0 on Box (eps 0.5),
+# -5.6 to -3.8 on the (2, 2) Box (untrained about -16); the thresholds sit below that, far above chance.
+IDENTITY = [
+    # (env, chance, threshold, budget)
+    (lambda: IdentityEnv(4, ep_length=20), 5.0, 18.0, 8192),
+    (lambda: IdentityEnvMultiDiscrete(3, ep_length=20), 20 / 9, 18.0, 8192),
+    (lambda: IdentityEnvMultiBinary(3, ep_length=20), 20 / 8, 18.0, 8192),
+    # P(|a - s| <= 0.5) for a, s uniform on [-1, 1] is 1 - 1.5² / 4
+    (lambda: IdentityEnvBox(eps=0.5, ep_length=20), 20 * (1 - 1.5**2 / 4), 18.0, 8192),
+    (ShapedBoxEnv, -16.0, -8.0, 16384),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "env_fn,chance,threshold,budget", IDENTITY, ids=["Discrete", "MultiDiscrete", "MultiBinary", "Box", "ShapedBox"]
+)
+def test_identity(env_fn, chance, threshold, budget):
+    model = GR2PO("MlpPolicy", make_vec_env(env_fn, n_envs=8, seed=0), n_steps=64, learning_rate=3e-3, seed=0)
+    model.learn(budget)
+    mean, _ = evaluate_policy(model, make_vec_env(env_fn, n_envs=1, seed=100), n_eval_episodes=10)
+    assert mean >= threshold > chance, mean
