@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -33,7 +34,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--save", default=None, help="write the trained model here (default: gr2po_<env>.zip)")
     parser.add_argument("--verbose", action="store_true", help="print SB3's logger tables instead of a progress bar")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (default: 1; 0 keeps PyTorch's default, one per core). A 64x64 actor gains "
+        "nothing from more, and loses much when another job shares the cores: benchmarks/torch_threads.py",
+    )
     args = parser.parse_args(argv)
+    if args.threads > 0:
+        th.set_num_threads(args.threads)
     route_mujoco_warnings()  # no MUJOCO_LOG.TXT in the working folder
 
     model = GR2PO(

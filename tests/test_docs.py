@@ -1,6 +1,8 @@
-"""The README's quick start runs as written."""
+"""The README's quick start runs as written, also in the environment the README's own install makes."""
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -17,3 +19,31 @@ def test_readme_quick_start_runs(tmp_path, monkeypatch):
     exec(compile(block.group(1), "README.md quick start", "exec"), namespace)
     assert (tmp_path / "gr2po_cartpole.zip").is_file()
     assert namespace["action"].shape == (16,)
+
+
+@pytest.mark.slow
+def test_readme_quick_start_runs_after_the_readmes_own_install(tmp_path):
+    """A fresh venv with only `pip install -e ".[mujoco]"` (torch first, as the README says): no test extras."""
+    root = README.parent
+    install = re.search(r'^pip install (-e "\.\[mujoco\]") && python -m sb3_gr2po$', README.read_text(), re.M)
+    assert install is not None, "README lost its install line"
+    block = re.search(r"## Quick start\n\n```python\n(.*?)```", README.read_text(), re.S)
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
+    # the README's PyTorch line fetches PyTorch's CPU wheel; CI's machine has it as a local file instead
+    subprocess.run([*pip, f"torch=={torch_version()}"], check=True, timeout=900)
+    subprocess.run([*pip, "-e", f"{root}[mujoco]"], check=True, timeout=900)
+    script = tmp_path / "quick_start.py"
+    script.write_text(block.group(1))
+    run = subprocess.run(
+        [str(venv / "bin" / "python"), str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert (tmp_path / "gr2po_cartpole.zip").is_file()
+
+
+def torch_version() -> str:
+    import torch
+
+    return torch.__version__.split("+")[0]

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch as th
+from reference import reference_clip, reference_gae_constant_baseline, reference_returns, reference_zscores
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
@@ -194,7 +195,17 @@ def test_dummy_vec_env_of_gym_envs():
 
 
 @pytest.mark.parametrize("estimator", ["return", "reward", "gae_group"])
-def test_every_estimator_trains(estimator):
-    model = GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, advantage_estimator=estimator, seed=0, **SMALL)
-    model.learn(64)
+def test_every_estimator_is_the_one_the_update_uses(estimator):
+    """The advantages train() saw are the named estimator's (the naive reference), not another's."""
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=3, advantage_estimator=estimator, seed=0, **SMALL)
+    model.learn(48)
+    buffer = model.rollout_buffer
+    rewards, starts = buffer.rewards.tolist(), buffer.episode_starts.tolist()
+    signal = {
+        "return": lambda: reference_returns(rewards, starts, model.gamma),
+        "reward": lambda: rewards,
+        "gae_group": lambda: reference_gae_constant_baseline(rewards, starts, model.gamma, model.gae_lambda),
+    }[estimator]()
+    expected = reference_clip(reference_zscores(signal, model.normalize_eps), model.advantage_clip)
+    np.testing.assert_allclose(buffer.advantages, np.array(expected), rtol=1e-5, atol=1e-5)
     assert all(th.isfinite(p).all() for p in model.policy.parameters())

@@ -102,6 +102,7 @@ def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
     GR2PO-only changes to ``ExperimentManager`` (other algorithms are untouched):
 
     - the default ``--conf-file`` is the package's ``gr2po.yml`` (the zoo would look in its own folder);
+    - MuJoCo's warnings become Python warnings, shown once each (not a line per env in MUJOCO_LOG.TXT);
     - Optuna trials sample the group size: ``n_envs`` is drawn before the trial's envs are made;
     - Optuna studies on an RDB storage get heartbeats, so a killed worker's trial is failed and retried;
     - ``--save-freq`` checkpoints carry their VecNormalize statistics, ``-i rl_model_<N>_steps.zip``
@@ -125,6 +126,10 @@ def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
         arguments = init_signature.bind(self, *args, **kwargs).arguments
         if arguments.get("algo") == ALGO and not arguments.get("config"):
             self.config = str(default_config_path())
+        if arguments.get("algo") == ALGO:
+            from sb3_gr2po.common.mujoco_warnings import route_mujoco_warnings
+
+            route_mujoco_warnings()  # MuJoCo's deprecation warnings once each, not on every env made
 
     @functools.wraps(original_objective)
     def objective(self: Any, trial: Any) -> float:
