@@ -44,3 +44,25 @@ def test_policy_save_load_alone(tmp_path):
     policy = type(model.policy).load(tmp_path / "policy.pth")
     obs = np.zeros((3, 3), np.float32)
     np.testing.assert_array_equal(policy.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+
+
+def test_a_failed_save_leaves_the_previous_file_whole(tmp_path, monkeypatch):
+    import stable_baselines3.common.base_class as base_class
+
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, seed=0)
+    path = tmp_path / "model.zip"
+    model.save(path)
+    good = path.read_bytes()
+
+    def half_written_then_fail(save_path, **kwargs):
+        with open(save_path, "wb") as file:
+            file.write(b"PK\x03\x04 truncated")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(base_class, "save_to_zip_file", half_written_then_fail)
+    with pytest.raises(OSError, match="disk full"):
+        model.save(path)
+    assert path.read_bytes() == good and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
+    monkeypatch.undo()
+    model.save(tmp_path / "no_suffix")  # SB3's convention: .zip is appended
+    assert GR2PO.load(tmp_path / "no_suffix.zip").n_steps == 16

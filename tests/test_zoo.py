@@ -136,30 +136,56 @@ def wait_for(predicate, timeout, process=None):
 
 
 def test_sigkill_then_resume_from_checkpoint(tmp_path):
-    args = [*TRAIN, "--env", "Pendulum-v1", "-f", "logs", "--eval-freq", "-1", "--seed", "0",
+    args = [*TRAIN, "--env", "Hopper-v5", "-f", "logs", "--eval-freq", "-1", "--seed", "0",
             "--hyperparams", "normalize:True", "n_envs:4", "n_steps:64", "batch_size:256"]  # fmt: skip
     process = start([*args, "-n", "1000000", "--save-freq", "512"], tmp_path)
-    run_dir = tmp_path / "logs" / "gr2po" / "Pendulum-v1_1"
+    run_dir = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
     try:
         assert wait_for(lambda: len(list(run_dir.glob("rl_model_vecnormalize_*_steps.pkl"))) >= 2, 120, process)
     finally:
         process.send_signal(signal.SIGKILL)
         process.wait()
-    assert not (run_dir / "Pendulum-v1.zip").exists()  # it really died mid-run
+    assert not (run_dir / "Hopper-v5.zip").exists()  # it really died mid-run
     checkpoints = sorted(run_dir.glob("rl_model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
     latest = checkpoints[-1]
     steps = int(latest.stem.split("_")[-2])
     assert steps >= 1024 and (run_dir / f"rl_model_vecnormalize_{steps}_steps.pkl").exists()
 
-    out = run([*args, "-n", "512", "-i", str(latest)], tmp_path)
+    # resumed with checkpoints and evaluations on: each save during the resumed run must work
+    resume = [arg for arg in args if arg not in ("--eval-freq", "-1")]
+    out = run(
+        [*resume, "-n", "512", "-i", str(latest), "--save-freq", "64", "--eval-freq", "64", "--eval-episodes", "1"], tmp_path
+    )
     assert "checkpoint's VecNormalize stats" in out.stdout
-    resumed_dir = tmp_path / "logs" / "gr2po" / "Pendulum-v1_2"
-    assert GR2PO.load(resumed_dir / "Pendulum-v1.zip").num_timesteps == steps + 512
+    resumed_dir = tmp_path / "logs" / "gr2po" / "Hopper-v5_2"
+    assert GR2PO.load(resumed_dir / "Hopper-v5.zip").num_timesteps == steps + 512
+    new_checkpoints = sorted(resumed_dir.glob("rl_model_*_steps.zip"))
+    assert len(new_checkpoints) >= 2 and all(GR2PO.load(path).num_timesteps > steps for path in new_checkpoints)
+    assert GR2PO.load(resumed_dir / "best_model.zip").num_timesteps > steps
     with open(run_dir / f"rl_model_vecnormalize_{steps}_steps.pkl", "rb") as f:
         at_checkpoint = pickle.load(f).obs_rms.count
-    with open(resumed_dir / "Pendulum-v1" / "vecnormalize.pkl", "rb") as f:
+    with open(resumed_dir / "Hopper-v5" / "vecnormalize.pkl", "rb") as f:
         after = pickle.load(f).obs_rms.count
     assert after >= at_checkpoint + 512  # statistics continued, not restarted
+
+
+def test_resume_without_normalisation_saves_checkpoints_and_best_models(tmp_path):
+    """The issue's command: the shipped yml (no VecNormalize), -i a checkpoint, --save-freq and evaluations on."""
+    args = [*TRAIN, "--env", "Hopper-v5", "-f", "logs", "--seed", "0", "--hyperparams", "n_envs:4", "n_steps:64"]
+    run([*args, "-n", "1024", "--save-freq", "128", "--eval-freq", "-1"], tmp_path)
+    first = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
+    checkpoint = first / "rl_model_512_steps.zip"
+    good = checkpoint.read_bytes()
+    run(
+        [*args, "-n", "1024", "-i", str(checkpoint), "--save-freq", "64", "--eval-freq", "64", "--eval-episodes", "1"],
+        tmp_path,
+    )
+    resumed = tmp_path / "logs" / "gr2po" / "Hopper-v5_2"
+    saved = sorted(resumed.glob("rl_model_*_steps.zip"))
+    assert len(saved) >= 4 and all(GR2PO.load(path).num_timesteps > 512 for path in saved)
+    assert GR2PO.load(resumed / "best_model.zip").num_timesteps > 512
+    assert GR2PO.load(resumed / "Hopper-v5.zip").num_timesteps == 512 + 1024
+    assert checkpoint.read_bytes() == good  # the checkpoint resumed from is untouched
 
 
 needs_postgres = pytest.mark.skipif(

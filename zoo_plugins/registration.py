@@ -6,6 +6,7 @@ before any parser is built, and :func:`register_all` can run them all at once.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import importlib.resources
@@ -176,11 +177,25 @@ def patch_experiment_manager(exp_manager: types.ModuleType) -> None:
     def learn(self: Any, model: Any) -> None:
         if self.algo != ALGO or not self.continue_training:
             return original_learn(self, model)
-        model.learn = functools.partial(type(model).learn, model, reset_num_timesteps=False)
+        # The zoo's learn(), with the one change it corrects: `-i` continues the timestep count
+        # (reset_num_timesteps=False). Nothing is set on the model: everything on it is saved with it
+        # (an instance attribute holding a bound learn() made every checkpoint save fail).
+        kwargs: dict[str, Any] = {"reset_num_timesteps": False}
+        if self.log_interval > -1:
+            kwargs["log_interval"] = self.log_interval
+        elif self.log_interval < -1:
+            kwargs["log_interval"] = None
+        if len(self.callbacks) > 0:
+            kwargs["callback"] = self.callbacks
         try:
-            return original_learn(self, model)
+            model.learn(self.n_timesteps, **kwargs)
+        except KeyboardInterrupt:
+            pass  # as the zoo: an interrupted run is still saved
         finally:
-            del model.learn  # nothing of this wrapper may be saved with the model
+            if len(self.callbacks) > 0:
+                self.callbacks[0].on_training_end()
+            with contextlib.suppress(EOFError):
+                model.env.close()
 
     manager.__init__ = __init__
     manager.objective = objective

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import io
+import os
+import pathlib
+import tempfile
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from contextlib import AbstractContextManager, nullcontext
 from typing import Any, ClassVar, TypeVar
 
@@ -206,6 +210,36 @@ class GR2PO(OnPolicyAlgorithm):
         :param rollout_size: ``n_steps * n_envs``
         """
         return max(size for size in range(1, min(rollout_size, DEFAULT_MAX_BATCH_SIZE) + 1) if rollout_size % size == 0)
+
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """
+        SB3's ``save``, atomic for a file path: the zip is written to a temporary file in the same
+        folder and moved into place only once complete, so a save that fails (or a process killed
+        mid-save) leaves the previous file whole instead of a truncated one.
+
+        :param path: where to save (``.zip`` is appended when there is no suffix, as SB3), or a file object
+        :param exclude: names of attributes to leave out, on top of the default ones
+        :param include: names of attributes to save that are left out by default
+        """
+        if isinstance(path, io.BufferedIOBase):
+            return super().save(path, exclude=exclude, include=include)
+        final = pathlib.Path(path)
+        if final.suffix == "":
+            final = final.with_suffix(".zip")  # SB3's open_path convention
+        final.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=".zip")
+        os.close(fd)
+        try:
+            super().save(tmp_name, exclude=exclude, include=include)
+            os.replace(tmp_name, final)
+        except BaseException:
+            pathlib.Path(tmp_name).unlink(missing_ok=True)
+            raise
 
     def _excluded_save_params(self) -> list[str]:
         # The rollout's numpy noise generator: reseeded from ``seed`` at load (``_setup_model``), as
