@@ -80,7 +80,7 @@ def test_non_finite_rollout_raises_before_any_update(what):
     envs = [lambda: gym.make("Pendulum-v1"), lambda: BadAfter(gym.make("Pendulum-v1"), 6, what)]
     model = GR2PO("MlpPolicy", DummyVecEnv(envs), n_steps=16, batch_size=32, seed=0)
     before = [p.detach().clone() for p in model.policy.parameters()]
-    step = 5 if what == "reward" else 6  # a NaN observation is stored with the *next* transition
+    step = 5  # refused on the step that returned it, before a NaN observation picks an action
     with pytest.raises(ValueError, match=f"non-finite {what} from env index 1 at rollout step {step}"):
         model.learn(64)
     assert all(th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=False))

@@ -138,8 +138,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         """
         del last_values, dones
         episode_ends = episode_ends_from_starts(self.episode_starts)
-        self.returns[:] = discounted_returns(self.rewards, episode_ends, self.gamma)
-        returns = self.returns.astype(np.float64)
+        returns = discounted_returns(self.rewards, episode_ends, self.gamma)
+        if not np.all(np.abs(returns) <= np.finfo(self.returns.dtype).max):  # also False on NaN
+            raise ValueError(
+                f"the discounted returns (eq. 3) do not fit the buffer's {self.returns.dtype} (largest |G| "
+                f"{np.nanmax(np.abs(returns)):.3g}): rescale the rewards, or lower gamma; no weight was changed"
+            )
+        self.returns[:] = returns
+        returns = self.returns.astype(np.float64)  # the stored values: advantages and logs agree with the buffer
         advantages, self.return_std = group_zscore(returns, self.normalize_eps)
         if self.advantage_estimator == "reward":
             advantages, _ = group_zscore(self.rewards, self.normalize_eps)

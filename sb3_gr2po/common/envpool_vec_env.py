@@ -24,6 +24,8 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from sb3_gr2po.common.validation import check_int
+
 
 def _float32_box(space: spaces.Box) -> spaces.Box:
     return spaces.Box(space.low.astype(np.float32), space.high.astype(np.float32), space.shape, np.float32)
@@ -50,8 +52,10 @@ class EnvPoolVecEnv(VecEnv):
             import envpool
         except ImportError as error:  # pragma: no cover - exercised only without the extra
             raise ImportError('EnvPoolVecEnv needs envpool: pip install "sb3-gr2po[envpool]"') from error
+        num_envs = check_int("num_envs", num_envs, 1)
         self.env_id = env_id
         self._envpool = envpool
+        self._closed = False
         self._make_kwargs = dict(envpool_kwargs)
         if num_threads is not None:
             self._make_kwargs["num_threads"] = num_threads
@@ -75,6 +79,7 @@ class EnvPoolVecEnv(VecEnv):
         return self._envpool.make(self.env_id, env_type="gymnasium", num_envs=num_envs, seed=int32_seed, **self._make_kwargs)
 
     def reset(self) -> VecEnvObs:
+        self._check_open("reset")
         if self._pending_seed is not None:
             self.pool.close()
             self.pool = self._make_pool(self.num_envs, self._pending_seed)
@@ -89,7 +94,13 @@ class EnvPoolVecEnv(VecEnv):
         return ordered
 
     def step_async(self, actions: np.ndarray) -> None:
-        self.pool.send(np.asarray(actions), np.arange(self.num_envs, dtype=np.int32))
+        # Checked here: EnvPool's C++ side answers a wrong shape with a failed CHECK and SIGABRT.
+        self._check_open("step")
+        actions = np.asarray(actions)
+        expected = (self.num_envs, *(self.action_space.shape or ()))
+        if actions.shape != expected:
+            raise ValueError(f"actions must have shape {expected} (one row per env), got {actions.shape}")
+        self.pool.send(actions, np.arange(self.num_envs, dtype=np.int32))
 
     def step_wait(self) -> VecEnvStepReturn:
         observations, rewards, terminated, truncated, info = self.pool.recv()
@@ -113,7 +124,13 @@ class EnvPoolVecEnv(VecEnv):
         return obs, reward, dones, infos
 
     def close(self) -> None:
-        self.pool.close()
+        if not self._closed:
+            self.pool.close()
+            self._closed = True
+
+    def _check_open(self, what: str) -> None:
+        if self._closed:
+            raise RuntimeError(f"cannot {what} a closed EnvPoolVecEnv ({self.env_id})")
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """
@@ -130,7 +147,7 @@ class EnvPoolVecEnv(VecEnv):
         if attr_name == "render_mode":
             value: Any = None
         elif attr_name == "spec":
-            value = self.pool.spec
+            value = gym.spec(self.env_id) if self.env_id in gym.registry else self.pool.spec  # gymnasium's, with .id
         else:
             value = getattr(self.pool, attr_name)
         return [value for _ in self._get_indices(indices)]

@@ -15,8 +15,11 @@ The exit status is non-zero when onnxruntime and ``predict`` disagree by more th
 from __future__ import annotations
 
 import argparse
+import os
 import pickle
 import sys
+import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -163,7 +166,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("give a model .zip, or --env (with -f) for an RL Zoo run")
         if not model_path.is_file():
             raise ExportError(f"model not found: {model_path}")
-        model = algorithm_class(args.algo).load(model_path, device="cpu")
+        try:
+            model = algorithm_class(args.algo).load(model_path, device="cpu")
+        except (zipfile.BadZipFile, EOFError, KeyError, ValueError) as error:
+            raise ExportError(f"{model_path} is not a readable {args.algo} model ({type(error).__name__}: {error})") from error
         vec_normalize = load_vec_normalize(stats_path) if stats_path is not None else None
         if vec_normalize is not None:
             try:
@@ -171,16 +177,31 @@ def main(argv: list[str] | None = None) -> int:
             except ValueError as error:
                 raise ExportError(f"{stats_path}: {error}") from error
         output = Path(args.output) if args.output else model_path.with_suffix(".onnx")
-        export_onnx(model, output, vec_normalize, opset=args.opset)
-        max_difference = verify(model, output, vec_normalize, n=args.n_verify)
-    except ExportError as failure:
+        if not output.parent.is_dir() or not os.access(output.parent, os.W_OK):
+            raise ExportError(f"cannot write {output}: {output.parent} is not a writable folder")
+        # Written beside the output and moved into place only once verified: a failed export leaves
+        # no .onnx behind (and an earlier good one untouched).
+        fd, tmp_name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.stem}.", suffix=".onnx")
+        os.close(fd)
+        tmp = Path(tmp_name)
+        try:
+            export_onnx(model, tmp, vec_normalize, opset=args.opset)
+            max_difference = verify(model, tmp, vec_normalize, n=args.n_verify)
+            if max_difference > args.atol:
+                print(
+                    f"MISMATCH: onnxruntime vs predict max |diff| = {max_difference:.3g} > atol {args.atol:g}; "
+                    f"{output} was not written",
+                    file=sys.stderr,
+                )
+                return 1
+            os.replace(tmp, output)
+        finally:
+            tmp.unlink(missing_ok=True)
+    except (ExportError, OSError) as failure:
         print(f"error: {failure}", file=sys.stderr)
         return 2
     normalization = f" with {stats_path}" if vec_normalize is not None else " (no observation normalisation)"
     print(f"wrote {output} from {model_path}{normalization}")
-    if max_difference > args.atol:
-        print(f"MISMATCH: onnxruntime vs predict max |diff| = {max_difference:.3g} > atol {args.atol:g}", file=sys.stderr)
-        return 1
     print(f"verified with onnxruntime on {args.n_verify} observations: max |diff| vs predict = {max_difference:.3g}")
     return 0
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import io
 import os
 import pathlib
@@ -21,7 +22,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS
@@ -35,6 +36,90 @@ SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
 DEFAULT_MAX_BATCH_SIZE = 1024
 #: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
 BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps")
+
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def _fits_float32(values: np.ndarray | dict[str, np.ndarray]) -> bool:
+    """Finite and within float32's range (the buffer's dtype); ``False`` on NaN. Integer arrays always fit."""
+    arrays = values.values() if isinstance(values, dict) else (values,)
+    return all(not np.issubdtype(array.dtype, np.floating) or bool(np.all(np.abs(array) <= FLOAT32_MAX)) for array in arrays)
+
+
+def _first_bad_env(observations: np.ndarray | dict[str, np.ndarray], rewards: np.ndarray | None) -> tuple[str, int] | None:
+    """``(field, env index)`` of the first value that does not fit float32, observations before rewards."""
+    fields = (
+        [(f"observation[{key!r}]", array) for key, array in observations.items()]
+        if isinstance(observations, dict)
+        else [("observation", observations)]
+    )
+    if rewards is not None:
+        fields.append(("reward", rewards))
+    for field, array in fields:
+        if np.issubdtype(array.dtype, np.floating):
+            rows = np.abs(array.reshape(array.shape[0], -1)) <= FLOAT32_MAX
+            bad = np.flatnonzero(~rows.all(axis=1))
+            if bad.size:
+                return field, int(bad[0])
+    return None
+
+
+def _normalization_statistics(vec_normalize: VecNormalize) -> dict[str, Any]:
+    """A copy of what one ``VecNormalize.step`` updates (a few small arrays)."""
+    obs_rms = vec_normalize.obs_rms
+    return {
+        "obs_rms": {key: rms.copy() for key, rms in obs_rms.items()} if isinstance(obs_rms, dict) else obs_rms.copy(),
+        "ret_rms": vec_normalize.ret_rms.copy(),
+        "returns": vec_normalize.returns.copy(),
+    }
+
+
+def _restore_normalization_statistics(vec_normalize: VecNormalize, statistics: dict[str, Any]) -> None:
+    vec_normalize.obs_rms = statistics["obs_rms"]
+    vec_normalize.ret_rms = statistics["ret_rms"]
+    vec_normalize.returns = statistics["returns"]
+
+
+def check_hyperparameters(rollout_size: int | None = None, **values: Any) -> dict[str, Any]:
+    """
+    Every hyperparameter check of GR2PO, in one place (construction and ``load`` both call it).
+
+    :param rollout_size: ``n_steps * n_envs`` when known, the upper bound of ``batch_size``
+    :param values: the hyperparameters, by name
+    :return: the values, numbers as Python ``int``/``float`` (numpy scalars are accepted, as PPO does)
+    :raises ValueError: naming the first bad parameter and its allowed range
+    """
+    checked = dict(values)
+    checked["n_steps"] = check_int("n_steps", values["n_steps"], 1)
+    checked["n_epochs"] = check_int("n_epochs", values["n_epochs"], 1)
+    if values["batch_size"] is not None:
+        checked["batch_size"] = check_int("batch_size", values["batch_size"], 1, rollout_size)
+    overridden = sorted(set(values["rollout_buffer_kwargs"] or {}) & set(BUFFER_ARGUMENTS))
+    if overridden:
+        raise ValueError(
+            f"rollout_buffer_kwargs may not set {overridden}: they are GR2PO's own arguments "
+            f"(GR2PO(..., {overridden[0]}=...)), which the buffer receives from the algorithm"
+        )
+    checked["gamma"] = check_float("gamma", values["gamma"], 0.0, 1.0, high_inclusive=True)
+    checked["gae_lambda"] = check_float("gae_lambda", values["gae_lambda"], 0.0, 1.0, high_inclusive=True)
+    check_schedule("learning_rate", values["learning_rate"])
+    check_schedule("clip_range", values["clip_range"], allow_none=True)
+    checked["advantage_clip"] = check_float(
+        "advantage_clip", values["advantage_clip"], 0.0, low_inclusive=False, allow_none=True
+    )
+    checked["normalize_eps"] = check_float("normalize_eps", values["normalize_eps"], 0.0, low_inclusive=False)
+    checked["ent_coef"] = check_float("ent_coef", values["ent_coef"], 0.0)
+    # inf is meaningful for these two: never stop early, never clip the gradient
+    checked["target_kl"] = check_float(
+        "target_kl", values["target_kl"], 0.0, low_inclusive=False, high_inclusive=True, allow_none=True
+    )
+    checked["max_grad_norm"] = check_float(
+        "max_grad_norm", values["max_grad_norm"], 0.0, low_inclusive=False, high_inclusive=True
+    )
+    if values["advantage_estimator"] not in ADVANTAGE_ESTIMATORS:
+        raise ValueError(f"advantage_estimator must be one of {ADVANTAGE_ESTIMATORS}, got {values['advantage_estimator']!r}")
+    return checked
 
 
 class GR2PO(OnPolicyAlgorithm):
@@ -127,30 +212,30 @@ class GR2PO(OnPolicyAlgorithm):
         _init_setup_model: bool = True,
     ):
         if _init_setup_model:
-            # Checked before any env is built, so a typo costs nothing.
-            check_int("n_steps", n_steps, 1)
-            check_int("n_epochs", n_epochs, 1)
-            if batch_size is not None:
-                check_int("batch_size", batch_size, 1)
-            overridden = sorted(set(rollout_buffer_kwargs or {}) & set(BUFFER_ARGUMENTS))
-            if overridden:
-                raise ValueError(
-                    f"rollout_buffer_kwargs may not set {overridden}: they are GR2PO's own arguments "
-                    f"(GR2PO(..., {overridden[0]}=...)), which the buffer receives from the algorithm"
-                )
-            check_float("gamma", gamma, 0.0, 1.0)
-            check_float("gae_lambda", gae_lambda, 0.0, 1.0)
-            check_schedule("learning_rate", learning_rate)
-            check_schedule("clip_range", clip_range, allow_none=True)
-            check_float("advantage_clip", advantage_clip, 0.0, low_inclusive=False, allow_none=True)
-            check_float("normalize_eps", normalize_eps, 0.0, low_inclusive=False)
-            check_float("ent_coef", ent_coef, 0.0)
-            check_float("target_kl", target_kl, 0.0, low_inclusive=False, allow_none=True)
-            check_float("max_grad_norm", max_grad_norm, 0.0, low_inclusive=False)
-            if advantage_estimator not in ADVANTAGE_ESTIMATORS:
-                raise ValueError(f"advantage_estimator must be one of {ADVANTAGE_ESTIMATORS}, got {advantage_estimator!r}")
+            # Checked before any env is built, so a typo costs nothing (and again in _setup_model,
+            # the one place that load() goes through too).
+            checked = check_hyperparameters(
+                n_steps=n_steps,
+                batch_size=batch_size,
+                n_epochs=n_epochs,
+                gamma=gamma,
+                gae_lambda=gae_lambda,
+                learning_rate=learning_rate,
+                clip_range=clip_range,
+                advantage_clip=advantage_clip,
+                normalize_eps=normalize_eps,
+                ent_coef=ent_coef,
+                target_kl=target_kl,
+                max_grad_norm=max_grad_norm,
+                advantage_estimator=advantage_estimator,
+                rollout_buffer_kwargs=rollout_buffer_kwargs,
+            )
+            n_steps, n_epochs, batch_size = checked["n_steps"], checked["n_epochs"], checked["batch_size"]
+            gamma, gae_lambda, advantage_clip = checked["gamma"], checked["gae_lambda"], checked["advantage_clip"]
+            normalize_eps, ent_coef, target_kl = checked["normalize_eps"], checked["ent_coef"], checked["target_kl"]
+            max_grad_norm = checked["max_grad_norm"]
             if isinstance(env, str):
-                check_int("n_envs", n_envs, 2)
+                n_envs = check_int("n_envs", n_envs, 2)
                 env = make_vec_env(env, n_envs=n_envs)
             self._check_group(env)
 
@@ -260,6 +345,29 @@ class GR2PO(OnPolicyAlgorithm):
             )
 
     def _setup_model(self) -> None:
+        if not issubclass(self.policy_class, ActorPolicy):
+            raise ValueError(
+                f"GR2PO cannot use the policy {self.policy_class.__name__}: a file saved by another algorithm "
+                f"(this one has an actor-critic or other policy) must be loaded with that algorithm, e.g. PPO.load()"
+            )
+        # Construction and load() both come here: hyperparameters given to load() are checked as at construction.
+        check_hyperparameters(
+            n_steps=self.n_steps,
+            batch_size=self.batch_size,
+            n_epochs=self.n_epochs,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            learning_rate=self.learning_rate,
+            clip_range=self.clip_range,
+            advantage_clip=self.advantage_clip,
+            normalize_eps=self.normalize_eps,
+            ent_coef=self.ent_coef,
+            target_kl=self.target_kl,
+            max_grad_norm=self.max_grad_norm,
+            advantage_estimator=self.advantage_estimator,
+            rollout_buffer_kwargs=self.rollout_buffer_kwargs,
+            rollout_size=self.n_steps * self.n_envs if self.n_envs >= 2 else None,
+        )
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
         if self.rollout_buffer_class is None:
@@ -345,6 +453,10 @@ class GR2PO(OnPolicyAlgorithm):
         clip_actions = isinstance(action_space, spaces.Box) and not self.policy.squash_output
         unscale_actions = isinstance(action_space, spaces.Box) and self.policy.squash_output
         resample_sde = self.use_sde and self.sde_sample_freq > 0
+        vec_normalize = (
+            self._vec_normalize_env if self._vec_normalize_env is not None and self._vec_normalize_env.training else None
+        )
+        self._refuse_non_finite(self._last_obs, None, 0, None)  # type: ignore[arg-type]  # e.g. a NaN from reset()
 
         for n_steps in range(n_rollout_steps):
             if resample_sde and n_steps % self.sde_sample_freq == 0:
@@ -357,7 +469,11 @@ class GR2PO(OnPolicyAlgorithm):
             elif unscale_actions:
                 clipped_actions = self.policy.unscale_action(actions)
 
+            statistics = _normalization_statistics(vec_normalize) if vec_normalize is not None else None
             new_obs, rewards, dones, infos = env.step(clipped_actions)
+            # Refused here, before the observation picks an action: NaN, inf, or beyond float32 (the buffer's dtype).
+            if not (_fits_float32(new_obs) and _fits_float32(rewards)):  # type: ignore[arg-type]
+                self._refuse_non_finite(new_obs, rewards, n_steps, statistics)  # type: ignore[arg-type]
             self.num_timesteps += env.num_envs
 
             callback.update_locals(locals())
@@ -401,6 +517,39 @@ class GR2PO(OnPolicyAlgorithm):
         super().set_random_seed(seed)
         self._action_noise_rng = np.random.default_rng(seed)
 
+    def _refuse_non_finite(
+        self,
+        observations: np.ndarray | dict[str, np.ndarray],
+        rewards: np.ndarray | None,
+        step: int,
+        statistics: dict[str, Any] | None,
+    ) -> None:
+        """
+        :raises ValueError: naming the env and step of a NaN/inf (or float32-overflowing) observation or
+            reward, after restoring the VecNormalize statistics of before that step
+        """
+        vec_normalize = self._vec_normalize_env
+        if statistics is None and _fits_float32(observations) and (rewards is None or _fits_float32(rewards)):
+            return
+        raw_observations, raw_rewards = observations, rewards
+        if vec_normalize is not None and statistics is not None:
+            # Normalisation spreads one env's NaN to every env (through the shared statistics): the
+            # unnormalised values say which env it came from.
+            raw_observations, raw_rewards = vec_normalize.get_original_obs(), vec_normalize.get_original_reward()
+        bad = _first_bad_env(raw_observations, raw_rewards) or _first_bad_env(observations, rewards)
+        if bad is None:
+            return
+        restored = ""
+        if vec_normalize is not None and statistics is not None:
+            _restore_normalization_statistics(vec_normalize, statistics)
+            restored = " and the VecNormalize statistics are those of before that step"
+        field, env_index = bad
+        raise ValueError(
+            f"non-finite {field} from env index {env_index} at rollout step {step} (NaN, inf, or beyond float32; "
+            f"around total timestep {self.num_timesteps}), refused before it was used: no weight was changed{restored}. "
+            "Check the environment (or wrap it with VecCheckNan to find the cause)."
+        )
+
     def _check_rollout_finite(self, rollout_buffer: GroupReturnRolloutBuffer) -> None:
         """:raises ValueError: on a NaN/inf reward or observation, before any weight is updated."""
         bad = rollout_buffer.first_non_finite()
@@ -432,8 +581,14 @@ class GR2PO(OnPolicyAlgorithm):
         clipped surrogate with entropy bonus (eq. 8), stopped early on the KL divergence.
         """
         self.policy.set_training_mode(True)
+        progress = self._current_progress_remaining
+        # Schedules are checked where they are used: a NaN or negative value part-way is refused.
+        check_schedule("learning_rate", self.lr_schedule, progress_remaining=progress)
+        check_schedule("clip_range", self.clip_range, allow_none=True, progress_remaining=progress)
+        # What the update may be undone to: a non-finite loss or gradient must not reach the weights.
+        before = (copy.deepcopy(self.policy.state_dict()), copy.deepcopy(self.policy.optimizer.state_dict()))
         self._update_learning_rate(self.policy.optimizer)
-        clip_range = None if self.clip_range is None else self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        clip_range = None if self.clip_range is None else self.clip_range(progress)  # type: ignore[operator]
 
         pg_losses: list[th.Tensor] = []
         entropy_losses: list[th.Tensor] = []
@@ -474,12 +629,17 @@ class GR2PO(OnPolicyAlgorithm):
 
                 self.policy.optimizer.zero_grad()
                 loss.backward()
-                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                grad_norm = th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                if not bool(th.isfinite(loss) & th.isfinite(grad_norm)):
+                    what = "loss" if not th.isfinite(loss) else "gradient"
+                    self._undo_update(before, f"non-finite {what} (loss {loss.item()}, gradient norm {grad_norm.item()})")
                 self.policy.optimizer.step()
 
             self._n_updates += 1
             if not continue_training:
                 break
+        if not all(bool(th.isfinite(param).all()) for param in self.policy.parameters()):
+            self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
 
         buffer = self.rollout_buffer
         self.logger.record("train/policy_gradient_loss", th.stack(pg_losses).mean().item())
@@ -495,6 +655,16 @@ class GR2PO(OnPolicyAlgorithm):
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         if clip_range is not None:
             self.logger.record("train/clip_range", clip_range)
+
+    def _undo_update(self, before: tuple[dict[str, Any], dict[str, Any]], reason: str) -> None:
+        """:raises ValueError: after restoring the weights and optimizer state of before the update."""
+        self.policy.load_state_dict(before[0])
+        self.policy.optimizer.load_state_dict(before[1])
+        raise ValueError(
+            f"{reason} in the update after {self.num_timesteps} transitions: the update was undone, the weights "
+            f"and optimizer state are those of before it. Check learning_rate, ent_coef, max_grad_norm and the "
+            f"scale of the observations and rewards."
+        )
 
     def learn(
         self: SelfGR2PO,
