@@ -81,11 +81,13 @@ def _restore_normalization_statistics(vec_normalize: VecNormalize, statistics: d
     vec_normalize.returns = statistics["returns"]
 
 
-def check_hyperparameters(rollout_size: int | None = None, **values: Any) -> dict[str, Any]:
+def check_hyperparameters(rollout_size: int | None = None, loading: bool = False, **values: Any) -> dict[str, Any]:
     """
     Every hyperparameter check of GR2PO, in one place (construction and ``load`` both call it).
 
     :param rollout_size: ``n_steps * n_envs`` when known, the upper bound of ``batch_size``
+    :param loading: checking what ``load`` set: a learning rate or clip range of 0 is then allowed
+        (RL Zoo's ``enjoy`` loads with ``learning_rate=0``; such a model predicts but does not move)
     :param values: the hyperparameters, by name
     :return: the values, numbers as Python ``int``/``float`` (numpy scalars are accepted, as PPO does)
     :raises ValueError: naming the first bad parameter and its allowed range
@@ -103,8 +105,16 @@ def check_hyperparameters(rollout_size: int | None = None, **values: Any) -> dic
         )
     checked["gamma"] = check_float("gamma", values["gamma"], 0.0, 1.0, high_inclusive=True)
     checked["gae_lambda"] = check_float("gae_lambda", values["gae_lambda"], 0.0, 1.0, high_inclusive=True)
-    check_schedule("learning_rate", values["learning_rate"])
-    check_schedule("clip_range", values["clip_range"], allow_none=True)
+    if loading:  # >= 0 and finite, as schedules are checked part-way (progress_remaining < 1)
+        for name in ("learning_rate", "clip_range"):
+            value = values[name]
+            if callable(value):
+                check_schedule(name, value, allow_none=True, progress_remaining=0.0)
+            else:
+                check_float(name, value, 0.0, allow_none=name == "clip_range")
+    else:
+        check_schedule("learning_rate", values["learning_rate"])
+        check_schedule("clip_range", values["clip_range"], allow_none=True)
     checked["advantage_clip"] = check_float(
         "advantage_clip", values["advantage_clip"], 0.0, low_inclusive=False, allow_none=True
     )
@@ -367,6 +377,7 @@ class GR2PO(OnPolicyAlgorithm):
             advantage_estimator=self.advantage_estimator,
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
             rollout_size=self.n_steps * self.n_envs if self.n_envs >= 2 else None,
+            loading=True,
         )
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
