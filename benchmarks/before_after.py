@@ -64,7 +64,8 @@ def main() -> None:
             for _ in range(args.rounds):
                 for name, tree in trees.items():
                     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
-                    output = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+                    command = [sys.executable, "-c", code]
+                    output = subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, check=True)
                     result = json.loads(output.stdout.strip().splitlines()[-1])
                     assert result["package"].startswith(str(tree)), result  # the worktree's code, not the installed one
                     rounds[name].append(result["fps"])
