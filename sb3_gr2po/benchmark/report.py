@@ -178,8 +178,9 @@ def plot_curves(results: SuiteResults, path: Path) -> bool:
             if not curves:
                 continue
             for row_axis, x_key in enumerate(("timesteps", "wall_s")):
-                end = min(curve[-1][x_key] for curve in curves)
-                grid = np.linspace(0.0, end, CURVE_POINTS)
+                # only where every seed has points: no extrapolation before the first or after the last
+                start, end = max(curve[0][x_key] for curve in curves), min(curve[-1][x_key] for curve in curves)
+                grid = np.linspace(start, end, CURVE_POINTS)
                 mean, half = _band(curves, x_key, grid)
                 axis = axes[row_axis, column]
                 (line,) = axis.plot(grid, mean, label=f"{_label(algo, config)} ({len(curves)})")
