@@ -1,4 +1,10 @@
-"""train() against a hand computation of eqs. (6)-(8): loss, gradient step, clipping, entropy, KL stop, logs."""
+"""
+train() against a hand computation of eqs. (6)-(8): loss, gradient step, clipping, entropy, KL stop, logs.
+
+The reference (tests/reference.py) uses torch.distributions.Normal and plain SGD, so a wrong sign, a
+missing clip, an entropy summed instead of averaged, a KL stop after the step instead of before it, or
+a KL logged as the mean over epochs each move the weights or the log away from it.
+"""
 
 from __future__ import annotations
 
