@@ -121,7 +121,7 @@ def test_smoke_suite_end_to_end(tmp_path):
         assert int(curve[0]["timesteps"]) == 0 and int(curve[-1]["timesteps"]) >= suite.budget
         # the row's eval return is the curve's final evaluation
         assert float(curve[-1]["eval_return"]) == pytest.approx(row["eval_return"], abs=1e-3)
-        assert not (work / "smoke" / run_id / "checkpoint.zip").exists()  # cleaned once the row is in
+        assert not list((work / "smoke" / run_id).glob("checkpoint-*"))  # cleaned once the row is in
 
     again = _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)
     assert "4 of 4 runs already finished, 0 newly queued" in again.stdout

@@ -94,6 +94,14 @@ def test_load_with_another_group_size_then_learn(tmp_path):
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
 
 
+def test_load_with_a_smaller_group_predicts_and_learn_says_why_not(tmp_path):
+    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=4, n_steps=16).save(tmp_path / "m.zip")  # batch_size 64
+    model = GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=2))  # evaluating: fine
+    assert model.predict(np.zeros((2, 3), np.float32))[0].shape == (2, 1)
+    with pytest.raises(ValueError, match=r"batch_size must be an integer in \[1, 32\], got 64"):
+        model.learn(32)
+
+
 class BatchNormDropoutExtractor(BaseFeaturesExtractor):
     """As sb3-contrib's test_train_eval_mode: layers whose behaviour depends on the mode."""
 

@@ -209,3 +209,12 @@ def test_every_estimator_is_the_one_the_update_uses(estimator):
     expected = reference_clip(reference_zscores(signal, model.normalize_eps), model.advantage_clip)
     np.testing.assert_allclose(buffer.advantages, np.array(expected), rtol=1e-5, atol=1e-5)
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
+
+
+def test_linear_schedules_survive_a_last_rollout_past_the_budget():
+    """SB3's progress goes below 0 when the last rollout overshoots; the zoo's lin_<value> must not go negative."""
+    model = GR2PO(
+        "MlpPolicy", "Pendulum-v1", n_envs=2, learning_rate=lambda p: 1e-3 * p, clip_range=lambda p: 0.2 * p, **SMALL
+    )
+    model.learn(40)  # two rollouts of 32: the second ends at progress 1 - 64/40 < 0
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0 and model._current_progress_remaining == 0.0

@@ -94,13 +94,19 @@ class SuiteResults:
         if self.suite.normalize is None:
             return None
         low, high = self.suite.normalize["low"], self.suite.normalize["high"]
-        tasks = [
-            env for env in self.suite.envs if self.mean_eval(env, *low) is not None and self.mean_eval(env, *high) is not None
-        ]
+        notes = []
+        tasks = []
+        for env in self.suite.envs:
+            lo, hi = self.mean_eval(env, *low), self.mean_eval(env, *high)
+            if lo is None or hi is None:
+                continue
+            if hi <= lo:  # the scale would flip or divide by zero: the task is left out, and said so
+                notes.append(f"{env}: {_label(*high)} ({_fmt(hi)}) is not above {_label(*low)} ({_fmt(lo)})")
+                continue
+            tasks.append(env)
         if not tasks:
             return None
         scores: dict[str, np.ndarray] = {}
-        notes = []
         for algo, config in self.labels:
             if (algo, config) == low:
                 continue
@@ -309,8 +315,8 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
         "run's observation-normalisation statistics, frozen; *train return* is the mean of the last 100 "
         "training episodes (the paper's training return); *wall-clock* is training time without evaluation. "
         "Per task: mean ± sample standard deviation over seeds. Seeds 42–46 are the reported seeds and are "
-        "never used for tuning. Two runs share the machine's 2 cores, so wall-clock and transitions/s are "
-        "comparable within this page only.",
+        "never used for tuning. Wall-clock and transitions/s depend on the machine and on how many runs "
+        "shared it (the machine line at the end gives the threads per run): compare them within this page only.",
         "",
     ]
     all_rows: list[dict[str, Any]] = []

@@ -16,7 +16,6 @@ interrupted one restarts from its last checkpoint in ``<work_dir>/<suite>/<run_i
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import json
 import os
@@ -34,6 +33,7 @@ from optuna.trial import TrialState
 
 from sb3_gr2po.benchmark.configs import Run, Suite, config_hash, resolve_config
 from sb3_gr2po.benchmark.results import append_row, curve_csv, read_rows, row_key, suite_csv, write_curve
+from sb3_gr2po.benchmark.training import remove_checkpoints
 from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
 
 HEARTBEAT_S = 60
@@ -76,10 +76,15 @@ def pending_runs(suite: Suite, results_dir: Path, runs: list[Run]) -> list[Run]:
     return [run for run in runs if (*run.key, hashes[(run.env, run.algo, run.config)]) not in done]
 
 
+_PRCTL: Any = None
+with contextlib.suppress(OSError):  # loaded here, in the parent: between fork and exec the child only calls it
+    _PRCTL = ctypes.CDLL("libc.so.6", use_errno=True).prctl
+
+
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
     """Linux: the child gets SIGKILL when the runner dies, so no orphan keeps training a run."""
-    with contextlib.suppress(OSError):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if _PRCTL is not None:
+        _PRCTL(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
 @dataclass
@@ -126,6 +131,11 @@ class SuiteRunner:
             sampler=optuna.samplers.RandomSampler(seed=0),  # never samples: every trial is enqueued
         )
         self.sync_rows(study)
+        if self.storage is not None:
+            # A worker killed mid-run left RUNNING trials: past the heartbeat's grace period they are failed
+            # and re-enqueued now (Optuna does it otherwise only when a new trial starts, and with nothing
+            # waiting none would). One killed less than GRACE_S ago is still RUNNING: run again later.
+            optuna.storages.fail_stale_trials(study)
         pending = pending_runs(self.suite, self.results_dir, runs)
         queued = self._enqueue(study, pending)
         self._total = len(pending)
@@ -166,6 +176,10 @@ class SuiteRunner:
         if run_id not in runs:  # a trial the queue did not make (queue drained under a race)
             trial.study.stop()
             raise optuna.TrialPruned("no queued run")
+        run = runs[run_id]
+        if run_hash != current_hashes(self.suite)[(run.env, run.algo, run.config)]:
+            # queued before a default changed: the run is queued again under the current configuration
+            raise optuna.TrialPruned(f"{run_id} was queued with an older configuration")
         duplicate = any(
             other.number != trial.number
             and other.user_attrs.get("run") == run_id
@@ -175,7 +189,6 @@ class SuiteRunner:
         )
         if duplicate:  # two workers enqueued the same run at the same moment: the earlier trial runs it
             raise optuna.TrialPruned(f"{run_id} is run by another trial")
-        run = runs[run_id]
         row, curve = self._train_in_child(run)
         trial.set_user_attr("row", row)
         trial.set_user_attr("curve", curve)
@@ -238,7 +251,8 @@ class SuiteRunner:
         write_curve(curve_csv(self.results_dir, self.suite.name, run.run_id), curve)
         append_row(suite_csv(self.results_dir, self.suite.name), row)
         run_dir = self.run_dir(run)
-        for name in ("checkpoint.zip", "vecnormalize.pkl", "replay_buffer.pkl", "state.json", "progress.json"):
+        remove_checkpoints(run_dir)
+        for name in ("state.json", "progress.json"):
             (run_dir / name).unlink(missing_ok=True)
         with self._lock:
             self._finished += 1
@@ -255,10 +269,10 @@ class SuiteRunner:
             row, curve, run_id = trial.user_attrs.get("row"), trial.user_attrs.get("curve"), trial.user_attrs.get("run")
             if row is None or run_id is None:
                 continue
-            path = curve_csv(self.results_dir, self.suite.name, run_id)
-            if curve is not None and not path.exists():
-                write_curve(path, curve)
-            written += append_row(suite_csv(self.results_dir, self.suite.name), row)
+            if append_row(suite_csv(self.results_dir, self.suite.name), row):
+                written += 1
+                if curve is not None:  # the curve of the row just written (a stale run's curve is replaced)
+                    write_curve(curve_csv(self.results_dir, self.suite.name, run_id), curve)
         return written
 
     # -- display -----------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -135,9 +136,9 @@ class RunTrainer:
         self.eval_env: VecEnv | None = None
 
     # -- files ---------------------------------------------------------------------------------
-    @property
-    def checkpoint_path(self) -> Path:
-        return self.run_dir / "checkpoint.zip"
+    def checkpoint_folder(self, state: dict[str, Any]) -> Path:
+        """The folder a state names (``.``: an older runner's files in the run folder itself)."""
+        return self.run_dir / state.get("folder", ".")
 
     @property
     def state_path(self) -> Path:
@@ -151,10 +152,14 @@ class RunTrainer:
         write_atomic(self.run_dir / "progress.json", text.encode())
 
     def _load_state(self) -> dict[str, Any] | None:
-        if not (self.state_path.exists() and self.checkpoint_path.exists()):
+        if not self.state_path.exists():
             return None
         state = json.loads(self.state_path.read_text())
-        return state if state.get("config_hash") == self.config_hash else None
+        model = self.checkpoint_folder(state) / ("model.zip" if "folder" in state else "checkpoint.zip")
+        if state.get("config_hash") != self.config_hash or not model.exists():
+            return None
+        state["model"] = str(model)
+        return state
 
     # -- training ------------------------------------------------------------------------------
     def train(self) -> dict[str, Any]:
@@ -175,10 +180,16 @@ class RunTrainer:
                 env = VecNormalize(env, **resolved["normalize"])
             model = build_model(resolved, env, run.seed)
         else:
-            env = VecNormalize.load(str(self.run_dir / "vecnormalize.pkl"), env) if resolved["normalize"] is not None else env
-            model = cls.load(self.checkpoint_path, env=env, device="cpu")
-            if (self.run_dir / "replay_buffer.pkl").exists() and hasattr(model, "load_replay_buffer"):
-                model.load_replay_buffer(self.run_dir / "replay_buffer.pkl")
+            folder = self.checkpoint_folder(state)
+            if resolved["normalize"] is not None:
+                env = VecNormalize.load(str(folder / "vecnormalize.pkl"), env)
+            model = cls.load(state["model"], env=env, device="cpu")
+            if (folder / "replay_buffer.pkl").exists() and hasattr(model, "load_replay_buffer"):
+                model.load_replay_buffer(folder / "replay_buffer.pkl")
+            if model.num_timesteps != state["timesteps"]:  # an older runner's files, caught mid-checkpoint
+                raise RuntimeError(
+                    f"{folder}: the model ({model.num_timesteps}) and the state ({state['timesteps']}) disagree"
+                )
             self.curve = state["curve"]
             self.wall_before = float(state["wall_s"])
             self.next_eval = (model.num_timesteps // self.eval_every + 1) * self.eval_every
@@ -237,26 +248,25 @@ class RunTrainer:
 
     def checkpoint(self, timesteps: int, wall_s: float) -> None:
         """
-        Model, normalisation statistics (and SAC's replay buffer), then the state that points at
-        them, each written to a temporary file and moved into place: an interrupted checkpoint
-        leaves the previous one whole.
+        Model, normalisation statistics (and SAC's replay buffer) into a folder of their own, then the
+        state that names that folder (written atomically), then the older folders are removed: until
+        the state is replaced, it names the previous checkpoint, whole and consistent with it.
         """
         assert self.model is not None
         model = self.model
-        tmp = self.run_dir / "checkpoint.tmp.zip"
-        model.save(tmp)
+        folder = self.run_dir / f"checkpoint-{timesteps}"
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir()
+        model.save(folder / "model.zip")
         env = model.get_env()
         if isinstance(env, VecNormalize):
-            env.save(str(self.run_dir / "vecnormalize.tmp.pkl"))
+            env.save(str(folder / "vecnormalize.pkl"))
         if hasattr(model, "save_replay_buffer"):
-            model.save_replay_buffer(self.run_dir / "replay_buffer.tmp.pkl")
-        # The state is moved last: until then the previous checkpoint's files are what it names.
-        for name in ("checkpoint.zip", "vecnormalize.pkl", "replay_buffer.pkl"):
-            tmp_file = self.run_dir / name.replace(".", ".tmp.", 1)
-            if tmp_file.exists():
-                os.replace(tmp_file, self.run_dir / name)
+            model.save_replay_buffer(folder / "replay_buffer.pkl")
         state = {"config_hash": self.config_hash, "timesteps": int(timesteps), "wall_s": wall_s, "curve": self.curve}
+        state["folder"] = folder.name
         write_atomic(self.state_path, json.dumps(state).encode())
+        remove_checkpoints(self.run_dir, keep=folder.name)
 
     # -- rows ------------------------------------------------------------------------------------
     def _random_row(self) -> dict[str, Any]:
@@ -294,6 +304,15 @@ class RunTrainer:
             "versions": versions(),
             "machine": machine(self.threads),
         }
+
+
+def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
+    """Every checkpoint folder of ``run_dir`` but ``keep`` (and an older runner's loose files)."""
+    for folder in run_dir.glob("checkpoint-*"):
+        if folder.name != keep:
+            shutil.rmtree(folder, ignore_errors=True)
+    for name in ("checkpoint.zip", "vecnormalize.pkl", "replay_buffer.pkl"):
+        (run_dir / name).unlink(missing_ok=True)
 
 
 def git_sha() -> str:

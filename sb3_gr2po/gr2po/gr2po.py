@@ -41,6 +41,12 @@ BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps")
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _fits_float32(values: np.ndarray | dict[str, np.ndarray]) -> bool:
     """Finite and within float32's range (the buffer's dtype); ``False`` on NaN. Integer arrays always fit."""
     arrays = values.values() if isinstance(values, dict) else (values,)
@@ -149,7 +155,8 @@ class GR2PO(OnPolicyAlgorithm):
     :param n_steps: rollout length ``T`` per env (a rollout holds ``n_steps * n_envs`` transitions)
     :param batch_size: minibatch size, in ``[1, n_steps * n_envs]``; ``None`` (default) adapts it to
         the rollout: the largest divisor of ``n_steps * n_envs`` that is at most 1024 (1024 for the
-        default 256 x 16 rollout, the whole rollout when it holds fewer than 1024 transitions). A
+        default 256 x 16 rollout, the whole rollout when it holds fewer than 1024 transitions; see
+        :meth:`default_batch_size` for rollouts without a good divisor). A
         ``batch_size`` that does not divide the rollout is allowed, with a warning (as PPO): the
         last minibatch of each epoch is then smaller.
     :param n_epochs: passes over the rollout per update
@@ -300,11 +307,15 @@ class GR2PO(OnPolicyAlgorithm):
     def default_batch_size(rollout_size: int) -> int:
         """
         The minibatch size of ``batch_size=None``: the largest divisor of the rollout that is at most
-        :data:`DEFAULT_MAX_BATCH_SIZE`, so every minibatch of an epoch has the same size.
+        :data:`DEFAULT_MAX_BATCH_SIZE`, so every minibatch of an epoch has the same size; when that
+        divisor is below a quarter of ``min(rollout_size, 1024)`` (a rollout with no good divisor, e.g.
+        2 x 1031), ``min(rollout_size, 1024)`` itself, with a shorter last minibatch.
 
         :param rollout_size: ``n_steps * n_envs``
         """
-        return max(size for size in range(1, min(rollout_size, DEFAULT_MAX_BATCH_SIZE) + 1) if rollout_size % size == 0)
+        cap = min(rollout_size, DEFAULT_MAX_BATCH_SIZE)
+        divisor = max(size for size in range(1, cap + 1) if rollout_size % size == 0)
+        return divisor if 4 * divisor >= cap else cap
 
     def save(
         self,
@@ -329,6 +340,7 @@ class GR2PO(OnPolicyAlgorithm):
         final.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=".zip")
         os.close(fd)
+        os.chmod(tmp_name, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
         try:
             super().save(tmp_name, exclude=exclude, include=include)
             os.replace(tmp_name, final)
@@ -376,8 +388,7 @@ class GR2PO(OnPolicyAlgorithm):
             max_grad_norm=self.max_grad_norm,
             advantage_estimator=self.advantage_estimator,
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
-            rollout_size=self.n_steps * self.n_envs if self.n_envs >= 2 else None,
-            loading=True,
+            loading=True,  # batch_size against the (possibly new) group: checked by learn(), not here
         )
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
@@ -592,6 +603,9 @@ class GR2PO(OnPolicyAlgorithm):
         clipped surrogate with entropy bonus (eq. 8), stopped early on the KL divergence.
         """
         self.policy.set_training_mode(True)
+        # SB3 computes 1 - num_timesteps / total, negative at a last rollout that overshoots the budget:
+        # a linear schedule (the zoo's lin_<value>) would go negative there. Clamped to the schedule's end.
+        self._current_progress_remaining = max(self._current_progress_remaining, 0.0)
         progress = self._current_progress_remaining
         # Schedules are checked where they are used: a NaN or negative value part-way is refused.
         check_schedule("learning_rate", self.lr_schedule, progress_remaining=progress)
@@ -698,6 +712,7 @@ class GR2PO(OnPolicyAlgorithm):
         :return: the trained model
         """
         self._check_group(self.env)
+        check_int("batch_size", self.batch_size, 1, self.n_steps * self.n_envs)  # a loaded model may have a new group
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
