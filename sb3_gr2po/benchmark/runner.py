@@ -16,6 +16,7 @@ interrupted one restarts from its last checkpoint in ``<work_dir>/<suite>/<run_i
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import json
 import os
