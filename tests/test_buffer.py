@@ -182,3 +182,18 @@ def test_stored_log_probs_are_the_rollout_policy():
     with th.no_grad():
         expected = model.policy.get_distribution(obs).log_prob(actions).numpy()
     np.testing.assert_allclose(snap["log_probs"].reshape(-1), expected, rtol=1e-5, atol=1e-5)
+
+
+def test_the_rollout_is_flattened_once(monkeypatch):
+    """One float32 copy of the observations per rollout: the log-prob pass and the minibatches share it."""
+    from sb3_gr2po import GR2PO
+    from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
+
+    calls = []
+    original = GroupReturnRolloutBuffer._flat_observations
+    monkeypatch.setattr(GroupReturnRolloutBuffer, "_flat_observations", lambda self: calls.append(1) or original(self))
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, n_epochs=3)
+    model.learn(64)  # 2 rollouts, 3 epochs each
+    assert len(calls) == 2
+    flat = model.rollout_buffer.flat_tensors()
+    np.testing.assert_array_equal(flat.advantages.numpy(), model.rollout_buffer.advantages.reshape(-1))

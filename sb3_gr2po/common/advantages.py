@@ -7,9 +7,12 @@ Equation numbers refer to ``gr2po-paper.tex``, section "Methodology".
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Literal
+
 import numpy as np
 
-ADVANTAGE_ESTIMATORS = ("return", "reward", "gae_group")
+AdvantageEstimator = Literal["return", "reward", "gae_group"]
 
 
 def episode_ends_from_starts(episode_starts: np.ndarray) -> np.ndarray:
@@ -95,3 +98,30 @@ def gae_with_constant_baseline(
         next_advantage = deltas[t] + gamma * gae_lambda * continues[t] * next_advantage
         advantages[t] = next_advantage
     return advantages
+
+
+def truncate(advantages: np.ndarray, advantage_clip: float | None) -> tuple[np.ndarray, float]:
+    """
+    Advantage truncation, eq. (7): ``clip(Â, -c, c)``, in place.
+
+    :param advantages: the z-scored advantages
+    :param advantage_clip: ``c``; ``None`` leaves them as they are
+    :return: the advantages and the fraction that was truncated
+    """
+    if advantage_clip is None:
+        return advantages, 0.0
+    fraction = float(np.mean(np.abs(advantages) > advantage_clip))
+    np.clip(advantages, -advantage_clip, advantage_clip, out=advantages)
+    return advantages, fraction
+
+
+#: ``(rewards, episode_ends, returns, gamma, gae_lambda) -> signal`` that the per-index z-score of
+#: eqs. (4)-(5) normalises: the MC return (GR2PO), the immediate reward (the paper's GRPO baseline),
+#: or GAE(λ) with the rollout's mean return as a constant baseline (the paper's GAE variant).
+ADVANTAGE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, float, float], np.ndarray]] = {
+    "return": lambda rewards, episode_ends, returns, gamma, gae_lambda: returns,
+    "reward": lambda rewards, episode_ends, returns, gamma, gae_lambda: rewards,
+    "gae_group": lambda rewards, episode_ends, returns, gamma, gae_lambda: gae_with_constant_baseline(
+        rewards, episode_ends, float(returns.mean()), gamma, gae_lambda
+    ),
+}

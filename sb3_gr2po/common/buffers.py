@@ -13,10 +13,11 @@ from stable_baselines3.common.type_aliases import PyTorchObs, TensorDict
 
 from sb3_gr2po.common.advantages import (
     ADVANTAGE_ESTIMATORS,
+    AdvantageEstimator,
     discounted_returns,
     episode_ends_from_starts,
-    gae_with_constant_baseline,
     group_zscore,
+    truncate,
 )
 
 
@@ -83,14 +84,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         gae_lambda: float = 0.95,
         gamma: float = 0.99,
         n_envs: int = 2,
-        advantage_estimator: str = "return",
+        advantage_estimator: AdvantageEstimator = "return",
         normalize_eps: float = 1e-8,
         advantage_clip: float | None = 3.0,
     ):
         if n_envs < 2:
             raise ValueError(f"n_envs (the group size N) must be >= 2 for the group statistics, got {n_envs}")
         if advantage_estimator not in ADVANTAGE_ESTIMATORS:
-            raise ValueError(f"advantage_estimator must be one of {ADVANTAGE_ESTIMATORS}, got {advantage_estimator!r}")
+            raise ValueError(f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {advantage_estimator!r}")
         self.advantage_estimator = advantage_estimator
         self.normalize_eps = normalize_eps
         self.advantage_clip = advantage_clip
@@ -146,17 +147,16 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
             )
         self.returns[:] = returns
         returns = self.returns.astype(np.float64)  # the stored values: advantages and logs agree with the buffer
-        advantages, self.return_std = group_zscore(returns, self.normalize_eps)
-        if self.advantage_estimator == "reward":
-            advantages, _ = group_zscore(self.rewards, self.normalize_eps)
-        elif self.advantage_estimator == "gae_group":
-            gae = gae_with_constant_baseline(self.rewards, episode_ends, returns.mean(), self.gamma, self.gae_lambda)
-            advantages, _ = group_zscore(gae, self.normalize_eps)
-        if self.advantage_clip is not None:
-            self.advantage_clip_fraction = float(np.mean(np.abs(advantages) > self.advantage_clip))
-            np.clip(advantages, -self.advantage_clip, self.advantage_clip, out=advantages)
+        self.return_std = returns.std(axis=1, ddof=1)  # logged as train/return_std_mean, whatever the estimator
+        signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
+            self.rewards, episode_ends, returns, self.gamma, self.gae_lambda
+        )
+        advantages, _ = group_zscore(signal, self.normalize_eps)  # eqs. (4)-(5)
+        advantages, self.advantage_clip_fraction = truncate(advantages, self.advantage_clip)  # eq. (7)
         self.advantages[:] = advantages
-        self._flat = None
+        if self._flat is not None:  # built for the log-prob pass: refresh its advantages, keep its observations
+            size = self.buffer_size * self.n_envs
+            self._flat = self._flat._replace(advantages=th.as_tensor(self.advantages.reshape(size), device=self.device))
 
     def first_non_finite(self) -> tuple[str, int, int] | None:
         """

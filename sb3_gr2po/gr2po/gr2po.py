@@ -25,7 +25,7 @@ from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS
+from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS, AdvantageEstimator
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
 from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
@@ -134,7 +134,9 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
         "max_grad_norm", values["max_grad_norm"], 0.0, low_inclusive=False, high_inclusive=True
     )
     if values["advantage_estimator"] not in ADVANTAGE_ESTIMATORS:
-        raise ValueError(f"advantage_estimator must be one of {ADVANTAGE_ESTIMATORS}, got {values['advantage_estimator']!r}")
+        raise ValueError(
+            f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {values['advantage_estimator']!r}"
+        )
     return checked
 
 
@@ -213,7 +215,7 @@ class GR2PO(OnPolicyAlgorithm):
         ent_coef: float = 0.0,
         target_kl: float | None = None,
         max_grad_norm: float = 0.5,
-        advantage_estimator: str = "return",
+        advantage_estimator: AdvantageEstimator = "return",
         gae_lambda: float = 0.95,
         n_envs: int = 16,
         use_sde: bool = False,
