@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
         type=int,
         default=1,
         help="torch threads (default: 1; 0 keeps PyTorch's default, one per core). A 64x64 actor gains "
-        "nothing from more, and loses much when another job shares the cores: benchmarks/torch_threads.py",
+        "nothing from more, and loses much when another job shares the cores: sb3_gr2po/benchmark/torch_threads.py",
     )
     args = parser.parse_args(argv)
     if args.threads > 0:

@@ -47,3 +47,28 @@ def torch_version() -> str:
     import torch
 
     return torch.__version__.split("+")[0]
+
+
+def test_the_parameters_table_states_the_constructors_defaults():
+    """docs/gr2po.md gives the reason for each default; the defaults themselves come from the signature."""
+    import ast
+    import inspect
+
+    from sb3_gr2po import GR2PO
+
+    page = (README.parent / "docs" / "gr2po.md").read_text()
+    table = page.split("\n## Parameters\n", 1)[1].split("\n## ", 1)[0]
+    signature = inspect.signature(GR2PO.__init__).parameters
+    checked = []
+    for line in table.splitlines():
+        cells = [cell.strip() for cell in line.strip("|").split("|")]
+        name = re.match(r"`(\w+)`", cells[0]) if len(cells) >= 3 else None  # a reason may hold a "|"
+        if name is None or name.group(1) == "parameter":
+            continue
+        documented = ast.literal_eval(cells[1].split("→")[0].strip().strip("`"))
+        assert name.group(1) in signature, f"docs/gr2po.md documents {name.group(1)}, which GR2PO does not take"
+        assert documented == signature[name.group(1)].default, (name.group(1), documented)
+        checked.append(name.group(1))
+    assert {"n_envs", "n_steps", "batch_size", "learning_rate", "gamma", "advantage_clip", "advantage_estimator"} <= set(
+        checked
+    )

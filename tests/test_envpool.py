@@ -1,8 +1,5 @@
 """The EnvPool adapter against SB3's VecEnv contract, and EnvPool's tasks against gymnasium's."""
 
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -14,10 +11,8 @@ from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
 from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
 from sb3_gr2po import GR2PO  # noqa: E402
+from sb3_gr2po.benchmark.envpool_fidelity import random_policy_returns  # noqa: E402  (the measurement behind docs/envpool.md)
 from sb3_gr2po.common.envpool_vec_env import EnvPoolVecEnv, make_envpool_vec_env  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from envpool_fidelity import random_policy_returns  # noqa: E402  (the measurement behind docs/envpool.md)
 
 
 def test_spaces_match_gymnasium():

@@ -161,8 +161,8 @@ def test_cli_corrupt_and_mismatched_stats(tmp_path, capsys):
     assert "no run of gr2po on Hopper-v5" in capsys.readouterr().err
 
 
-def test_deploy_bench_runs(tmp_path):
-    from sb3_gr2po.deploy_bench import main as bench
+def test_latency_runs(tmp_path):
+    from sb3_gr2po.benchmark.latency import main as bench
 
     bench(["--envs", "Hopper", "--net-arch", "8,8", "--blocks", "2", "--calls", "20", "--out", str(tmp_path / "t.md")])
     table = (tmp_path / "t.md").read_text()

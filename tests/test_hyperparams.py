@@ -6,7 +6,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from torch import nn
 
 from sb3_gr2po import GR2PO
-from zoo_plugins.registration import default_config_path
+from zoo_plugins.experiment_manager import default_config_path
 
 REQUIRED = [
     "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5", "Humanoid-v5", "Swimmer-v5", "InvertedPendulum-v5",

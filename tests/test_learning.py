@@ -4,7 +4,7 @@ Small learning tests that a broken algorithm cannot pass.
 CartPole-v1: a random policy scores about 22; balancing to the 500-step limit needs a policy that
 has actually learned. The paper's GRPO baseline (immediate rewards, which are all 1 in CartPole,
 so z-scores carry almost no signal) serves as the "broken" control on the same budget.
-Budget and thresholds come from benchmarks/cartpole_learning.py (seeds 0-2: GR2PO 459-500, GRPO
+Budget and thresholds come from sb3_gr2po/benchmark/cartpole_learning.py (seeds 0-2: GR2PO 459-500, GRPO
 9-203; results/cartpole_learning.json); they are fixed here, not tuned per run.
 """
 

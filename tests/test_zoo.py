@@ -15,7 +15,7 @@ import yaml
 from postgres_server import postgres_bin_dir, postgres_server
 
 from sb3_gr2po import GR2PO
-from zoo_plugins.registration import default_config_path
+from zoo_plugins.experiment_manager import default_config_path
 
 TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "gr2po"]
 
@@ -68,6 +68,53 @@ def test_hook_registers_lazily_and_costs_nothing(tmp_path):
     assert out.stdout.strip() == "False"
     help_text = run([sys.executable, "-m", "zoo_plugins.train", "--help"], tmp_path, {"SB3_GR2PO_NO_ZOO_HOOK": "1"})
     assert "gr2po" in help_text.stdout
+
+
+def test_experiment_manager_is_a_subclass_bound_by_name(tmp_path):
+    # rl_zoo3.train looks `ExperimentManager` up by name: after the hook it is GR2PO's subclass, and the
+    # zoo's class is its direct base (no method of the zoo's class replaced).
+    out = run(
+        [
+            sys.executable,
+            "-c",
+            (
+                "import rl_zoo3.train as t, rl_zoo3.exp_manager as e, inspect;"
+                "base = t.ExperimentManager.__mro__[1];"
+                "print(t.ExperimentManager.__name__, base.__module__, base.__name__,"
+                " e.ExperimentManager is t.ExperimentManager, inspect.getmodule(base.learn).__name__)"
+            ),
+        ],
+        tmp_path,
+    )
+    zoo = "rl_zoo3.exp_manager"
+    assert out.stdout.split() == ["GR2POExperimentManager", zoo, "ExperimentManager", "True", zoo]
+
+
+def test_other_algorithms_keep_the_zoo_defaults(tmp_path):
+    import argparse
+
+    from rl_zoo3.exp_manager import ExperimentManager as zoo_manager
+
+    from zoo_plugins.experiment_manager import GR2POExperimentManager
+
+    args = argparse.Namespace()
+    ppo = GR2POExperimentManager(args, "ppo", "CartPole-v1", str(tmp_path))
+    assert ppo.config == zoo_manager(args, "ppo", "CartPole-v1", str(tmp_path)).config
+    assert ppo.config.endswith("hyperparams/ppo.yml")
+    gr2po = GR2POExperimentManager(args, "gr2po", "CartPole-v1", str(tmp_path))
+    assert gr2po.config == str(default_config_path())
+    mine = str(tmp_path / "my.yml")
+    assert GR2POExperimentManager(args, "gr2po", "CartPole-v1", str(tmp_path), config=mine).config == mine
+
+
+def test_a_zoo_without_an_overridden_method_fails_loudly(monkeypatch):
+    from zoo_plugins.experiment_manager import GR2POExperimentManager, check_zoo_interface
+
+    base = GR2POExperimentManager.__mro__[1]
+    assert (base.__module__, base.__name__) == ("rl_zoo3.exp_manager", "ExperimentManager")
+    monkeypatch.delattr(base, "_maybe_normalize")
+    with pytest.raises(ImportError, match=r"no \['_maybe_normalize'\].*rl_zoo3 2.9"):
+        check_zoo_interface()
 
 
 def test_cli_scripts_list_gr2po(tmp_path):

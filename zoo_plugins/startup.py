@@ -13,7 +13,7 @@ import sys
 HOOKED_MODULES = {
     "rl_zoo3.utils": "register_algorithm",
     "rl_zoo3.hyperparams_opt": "register_optuna",
-    "rl_zoo3.exp_manager": "patch_experiment_manager",
+    "rl_zoo3.exp_manager": "register_experiment_manager",
 }
 
 

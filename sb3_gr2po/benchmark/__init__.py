@@ -1,8 +1,19 @@
 """
-Benchmark runner of sb3-gr2po: ``python -m sb3_gr2po.benchmark`` (see its ``--help``).
+The experiment tooling of sb3-gr2po, in one place. Nothing in the algorithm imports it.
 
-Suites and configurations are declared in ``suites.yml`` beside this file; results go to
-``benchmarks/results/<suite>.csv`` (one row per finished run) and ``docs/benchmark.md``.
+Learning (the benchmark runner, ``python -m sb3_gr2po.benchmark list|run|report``):
+``suites.yml`` (the grids) → ``configs`` (resolved, hashed settings) → ``runner`` (runs as trials of
+an Optuna grid study) → ``training`` (one run: train, evaluate, checkpoint, curve) → ``results`` (the
+CSV rows) → ``report`` (``docs/benchmark.md`` from the CSVs alone).
+
+Speed and fidelity measurements, each ``python -m sb3_gr2po.benchmark.<name> --help``:
+``throughput`` (GR2PO vs PPO vs raw stepping), ``before_after`` (two commits side by side),
+``scaling`` (group size per sampler), ``torch_threads``, ``blas_threads``, ``latency`` (batch-1
+deployment latency of the exported actor), ``envpool_fidelity`` (EnvPool's tasks against gymnasium's)
+and ``cartpole_learning`` (the old CartPole comparison, kept to reproduce its numbers).
+
+Results are written under ``benchmarks/results/`` of the repository; ``benchmarks/README.md`` lists
+the command behind every file there.
 """
 
 from sb3_gr2po.benchmark.configs import Run, Suite, config_hash, load_suites, resolve_config

@@ -3,7 +3,7 @@ GR2PO's training throughput at two commits, measured side by side: each round tr
 each commit in a fresh process (its own git worktree on PYTHONPATH), alternating, so that machine
 noise hits both alike; the ratio of the per-commit medians is the result.
 
-    python benchmarks/before_after.py BEFORE_REF AFTER_REF --rounds 5 --out benchmarks/results/before_after.json
+    python -m sb3_gr2po.benchmark.before_after BEFORE_REF AFTER_REF --rounds 5 --out benchmarks/results/before_after.json
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MEASURE = """
 import json, time, warnings
 import torch as th

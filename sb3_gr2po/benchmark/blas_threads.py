@@ -3,7 +3,7 @@ Why GR2PO limits BLAS to one thread during rollouts: rollout time of GR2PO on En
 (N = 512, T = 64) with the numpy rollout actor's BLAS at 1 thread (the default) vs unlimited
 (OpenBLAS's default, one thread per core), alternating, in one process.
 
-    python benchmarks/blas_threads.py --out benchmarks/results/blas_threads.json
+    python -m sb3_gr2po.benchmark.blas_threads --out benchmarks/results/blas_threads.json
 """
 
 import argparse
@@ -43,6 +43,7 @@ def main() -> None:
         for label, sampler in (("blas_1_thread", limited_sampler), ("blas_default_threads", unlimited_sampler)):
             model._action_sampler = sampler  # type: ignore[method-assign]
             start = time.perf_counter()
+            assert model.env is not None
             model.collect_rollouts(model.env, model._init_callback(None), model.rollout_buffer, model.n_steps)
             rollout_seconds[label].append(time.perf_counter() - start)
     medians = {k: statistics.median(v) for k, v in rollout_seconds.items()}

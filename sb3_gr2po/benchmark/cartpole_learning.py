@@ -3,7 +3,7 @@ The measurement behind tests/test_learning.py's thresholds: GR2PO vs the paper's
 (immediate-reward advantages) on CartPole-v1, 20,480 transitions, 16 envs, n_steps 64, batch 256,
 other defaults; deterministic evaluation over 10 episodes on a separate env (seed 1000 + seed).
 
-    python benchmarks/cartpole_learning.py --out benchmarks/results/cartpole_learning.json
+    python -m sb3_gr2po.benchmark.cartpole_learning --out benchmarks/results/cartpole_learning.json
 """
 
 import argparse
@@ -35,8 +35,8 @@ def main() -> None:
             model = GR2PO("MlpPolicy", env, n_steps=64, batch_size=256, advantage_estimator=estimator, seed=seed)
             model.learn(args.budget)
             eval_env = make_vec_env("CartPole-v1", n_envs=1, seed=1000 + seed)
-            mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=10)
-            results.setdefault(estimator, {})[seed] = float(mean)
+            mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=10)  # type: ignore[misc]
+            results.setdefault(estimator, {})[seed] = float(mean)  # type: ignore[arg-type]
             print(f"advantage_estimator={estimator} seed={seed}: {mean:.1f}", flush=True)
     record = {
         "command_args": vars(args),

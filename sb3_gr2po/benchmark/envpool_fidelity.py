@@ -2,7 +2,7 @@
 EnvPool's v5 tasks vs gymnasium's: observation/action spaces and the mean random-policy episode
 return (uniform actions, 8 envs each, seed 0), with standard errors.
 
-    python benchmarks/envpool_fidelity.py --out benchmarks/results/envpool_fidelity.json
+    python -m sb3_gr2po.benchmark.envpool_fidelity --out benchmarks/results/envpool_fidelity.json
 """
 
 import argparse

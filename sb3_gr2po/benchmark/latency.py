@@ -17,7 +17,7 @@ the per-call latency over the blocks. Backends:
 The actors are randomly initialised ``ActorPolicy`` networks of the named sizes (latency does not
 depend on the weights' values), with random VecNormalize statistics.
 
-    python -m sb3_gr2po.deploy_bench --out benchmarks/results/latency.md
+    python -m sb3_gr2po.benchmark.latency --out benchmarks/results/latency.md
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def markdown(rows: list[dict[str, object]], blocks: int, calls: int) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_gr2po.deploy_bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m sb3_gr2po.benchmark.latency", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--envs", default="Hopper,Walker2d,Ant,Humanoid", help=f"comma-separated, of {list(ENV_DIMS)}")
     parser.add_argument("--net-arch", default="64,64;256,256", help="actor hidden layers; ';' separates several")

@@ -9,7 +9,7 @@ transition everywhere and what changes with N is the rollout: the per-step overh
 envs, and the VecEnv itself. Each cell times whole rollouts+updates (at least --min-transitions)
 after one warm-up rollout.
 
-    python benchmarks/scaling.py --out benchmarks/results/scaling.csv --plot benchmarks/results/scaling.png
+    python -m sb3_gr2po.benchmark.scaling --out benchmarks/results/scaling.csv --plot benchmarks/results/scaling.png
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv
-from throughput import raw_stepping_fps, training_fps  # the same measurement as throughput.py
 
 from sb3_gr2po import GR2PO
+from sb3_gr2po.benchmark.throughput import raw_stepping_fps, training_fps  # the same measurement
 
 BACKENDS: dict[str, Callable[[str, int], VecEnv]] = {
     "DummyVecEnv": lambda env_id, n: make_vec_env(env_id, n_envs=n, seed=0),
@@ -103,7 +103,7 @@ def main() -> None:
                     result = measure(env)
                 finally:
                     env.close()
-                if label == "raw_fps":
+                if isinstance(result, float):  # raw_fps
                     row["raw_fps"] = round(result, 1)
                 else:
                     fps, memory = result

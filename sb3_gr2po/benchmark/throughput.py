@@ -5,7 +5,8 @@ All three run in one process on identical settings (env, n_envs, n_steps, batch_
 actor net, ``target_kl=None``), alternating round by round so machine noise hits them alike;
 the ratios of the per-round medians are what to compare, not the absolute numbers.
 
-    python benchmarks/throughput.py --env HalfCheetah-v5 --n-envs 16 --rounds 5 --out benchmarks/results/throughput.json
+    python -m sb3_gr2po.benchmark.throughput --env HalfCheetah-v5 --n-envs 16 --rounds 5 \
+        --out benchmarks/results/throughput.json
 """
 
 from __future__ import annotations

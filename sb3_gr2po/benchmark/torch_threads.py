@@ -3,7 +3,7 @@ Transitions per second of ``python -m sb3_gr2po`` (the README's command, CartPol
 transitions) with one torch thread against PyTorch's default (one per core), alternating round by
 round in one run so that machine noise and any other job hit both alike.
 
-    python benchmarks/torch_threads.py --rounds 3 --out benchmarks/results/torch_threads.json
+    python -m sb3_gr2po.benchmark.torch_threads --rounds 3 --out benchmarks/results/torch_threads.json
 """
 
 from __future__ import annotations

@@ -29,7 +29,13 @@ def _transient(error: Exception) -> bool:
     return isinstance(error, ProgrammingError) and "already exists" in text  # PostgreSQL's CREATE race
 
 
-def _retrying(make: Any, attempts: int = CREATE_ATTEMPTS) -> Any:
+def retry_creation(make: Any, attempts: int = CREATE_ATTEMPTS) -> Any:
+    """
+    ``make()``, retried (with a short back-off) while it fails with the concurrent-creation race.
+
+    :param make: creates the schema or the study, e.g. ``lambda: optuna.create_study(...)``
+    :param attempts: how often to try
+    """
     import optuna
     from sqlalchemy.exc import SQLAlchemyError
 
@@ -66,7 +72,7 @@ def rdb_storage(url: str, heartbeat_interval: int, grace_period: int, max_retry:
             callback = {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=max_retry)}
         else:
             callback = {"heartbeat_stale_trial_callback": callback_class(max_retry=max_retry)}
-        return _retrying(
+        return retry_creation(
             lambda: optuna.storages.RDBStorage(
                 url, heartbeat_interval=heartbeat_interval, grace_period=grace_period, **callback
             )
@@ -77,4 +83,4 @@ def create_study(*args: Any, **kwargs: Any) -> Any:
     """``optuna.create_study(*args, **kwargs)``, retried through the creation race (pass ``load_if_exists=True``)."""
     import optuna
 
-    return _retrying(lambda: optuna.create_study(*args, **kwargs))
+    return retry_creation(lambda: optuna.create_study(*args, **kwargs))

@@ -1,0 +1,201 @@
+"""
+GR2PO's RL Zoo experiment manager: rl_zoo3's ``ExperimentManager`` with ``super()`` overrides.
+
+:mod:`zoo_plugins.registration` binds this class to the name ``rl_zoo3.exp_manager.ExperimentManager``
+before ``rl_zoo3.train`` imports it, so ``python -m rl_zoo3.train`` builds one. Every override starts
+with ``if self.algo != ALGO: return super()...``: other algorithms run exactly the zoo's code.
+
+Two overrides are about GR2PO itself (its default ``--conf-file``, its MuJoCo warnings, Optuna
+drawing its group size). The other three correct zoo behaviour that is not specific to GR2PO, each
+small and on its own so that it could be proposed upstream:
+
+- :meth:`GR2POExperimentManager.create_callbacks` and :meth:`GR2POExperimentManager._maybe_normalize`:
+  checkpoints carry their VecNormalize statistics and ``-i rl_model_<N>_steps.zip`` restores them;
+- :meth:`GR2POExperimentManager.learn`: ``-i`` continues the timestep count;
+- :meth:`GR2POExperimentManager.hyperparameters_optimization`: RDB studies get heartbeats.
+
+Written against rl_zoo3 2.9.2 (``tests/test_zoo.py`` runs every override through ``python -m rl_zoo3.train``);
+if a zoo release renames a method this class overrides, :func:`check_zoo_interface` fails at registration.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.resources
+import os
+import re
+from pathlib import Path
+from typing import Any
+from unittest import mock
+
+import optuna
+from rl_zoo3 import exp_manager as zoo_exp_manager
+from rl_zoo3.exp_manager import ExperimentManager
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from zoo_plugins.hyperparams_opt import suggest_group_size
+
+ALGO = "gr2po"
+
+#: Heartbeat settings of RDB (PostgreSQL, SQLite, MySQL) Optuna storages of GR2PO studies: a worker
+#: killed mid-trial stops beating, and the next worker to ask for a trial marks it FAIL and
+#: re-enqueues its parameters once. Overridable (seconds) with SB3_GR2PO_HEARTBEAT_INTERVAL and
+#: SB3_GR2PO_HEARTBEAT_GRACE.
+HEARTBEAT_INTERVAL_S = 30
+GRACE_PERIOD_S = 90
+MAX_RETRY = 1
+CHECKPOINT = re.compile(r"rl_model_(\d+)_steps\.zip$")
+
+#: the zoo methods this class overrides; their absence from a zoo release is an error at registration
+OVERRIDDEN = ("__init__", "objective", "hyperparameters_optimization", "create_callbacks", "_maybe_normalize", "learn")
+
+
+def default_config_path() -> Path:
+    """
+    The package's own ``gr2po.yml``: the repository's ``hyperparams/`` folder, shipped in the wheel
+    as the data package ``zoo_plugins.hyperparams`` (and mapped to the source folder by an
+    editable install, hence ``importlib.resources`` rather than a path next to this file).
+    """
+    return Path(str(importlib.resources.files("zoo_plugins.hyperparams") / "gr2po.yml"))
+
+
+def checkpoint_vecnormalize(trained_agent: str) -> Path | None:
+    """
+    The VecNormalize statistics saved with a checkpoint ``.../rl_model_<N>_steps.zip`` by
+    ``CheckpointCallback(save_vecnormalize=True)``: ``.../rl_model_vecnormalize_<N>_steps.pkl``.
+
+    :param trained_agent: the zoo's ``-i`` argument
+    :return: that file, when both match and it exists
+    """
+    match = CHECKPOINT.search(trained_agent)
+    if match is None:
+        return None
+    stats = Path(trained_agent).with_name(f"rl_model_vecnormalize_{match.group(1)}_steps.pkl")
+    return stats if stats.is_file() else None
+
+
+def is_rdb_url(storage: str | None) -> bool:
+    """Whether the zoo's ``--storage`` names an RDB (SQLAlchemy URL) rather than a journal ``.log`` file."""
+    return isinstance(storage, str) and "://" in storage and not storage.endswith(".log")
+
+
+def check_zoo_interface() -> None:
+    """Fail loudly, at registration, when the installed zoo no longer has a method this class overrides."""
+    missing = [name for name in OVERRIDDEN if not callable(getattr(ExperimentManager, name, None))]
+    if missing:
+        raise ImportError(
+            f"rl_zoo3.exp_manager.ExperimentManager has no {missing}: this rl_zoo3 release is not supported by "
+            "sb3-gr2po's zoo integration (written against rl_zoo3 2.9); set SB3_GR2PO_NO_ZOO_HOOK=1 to run the zoo without it"
+        )
+
+
+class GR2POExperimentManager(ExperimentManager):
+    """
+    rl_zoo3's ``ExperimentManager``, with GR2PO's defaults and three zoo corrections (see the module).
+    Its arguments are the zoo's, unchanged.
+    """
+
+    def __init__(self, *args: Any, config: str | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, config=config, **kwargs)  # type: ignore[misc]  # the zoo passes config by keyword
+        if self.algo != ALGO:
+            return
+        if not config:
+            self.config = str(default_config_path())  # the zoo would look for rl_zoo3/hyperparams/gr2po.yml
+        from sb3_gr2po.common.mujoco_warnings import route_mujoco_warnings
+
+        route_mujoco_warnings()  # MuJoCo's deprecation warnings once each, not a line per env in MUJOCO_LOG.TXT
+
+    def objective(self, trial: optuna.Trial) -> float:
+        """Optuna draws GR2PO's group size ``n_envs`` before the trial's envs are made (the zoo keeps the yml's)."""
+        if self.algo != ALGO:
+            return super().objective(trial)
+        configured = self.n_envs
+        self.n_envs = suggest_group_size(trial)
+        try:
+            return super().objective(trial)
+        finally:
+            self.n_envs = configured
+
+    def hyperparameters_optimization(self) -> None:
+        """
+        Zoo correction: the zoo hands its ``--storage`` URL to ``optuna.create_study``, which makes an
+        ``RDBStorage`` without heartbeats, so the trial of a killed worker stays RUNNING for ever (and
+        counts against ``--max-total-trials``). Give the study a storage with heartbeats and retry of
+        stale trials, and survive workers started together on a fresh database (they race to create
+        the schema and the study). The zoo offers no way in but the ``create_study`` call itself: it is
+        replaced, for this method's duration only, as the zoo's module sees it.
+        """
+        if self.algo != ALGO or not is_rdb_url(self.storage):
+            return super().hyperparameters_optimization()
+        from sb3_gr2po.common import optuna_storage
+
+        assert self.storage is not None
+        storage = optuna_storage.rdb_storage(
+            self.storage,
+            heartbeat_interval=int(os.environ.get("SB3_GR2PO_HEARTBEAT_INTERVAL", HEARTBEAT_INTERVAL_S)),
+            grace_period=int(os.environ.get("SB3_GR2PO_HEARTBEAT_GRACE", GRACE_PERIOD_S)),
+            max_retry=MAX_RETRY,
+        )
+
+        zoo_create_study = zoo_exp_manager.optuna.create_study
+
+        def create_study(*args: Any, **kwargs: Any) -> optuna.Study:
+            kwargs["storage"] = storage  # the zoo passes its URL string
+            return optuna_storage.retry_creation(lambda: zoo_create_study(*args, **kwargs))
+
+        with mock.patch.object(zoo_exp_manager.optuna, "create_study", create_study):
+            super().hyperparameters_optimization()
+
+    def create_callbacks(self) -> None:
+        """Zoo correction: ``--save-freq`` checkpoints also save the VecNormalize statistics they need."""
+        super().create_callbacks()
+        if self.algo != ALGO:
+            return
+        for callback in self.callbacks:
+            if isinstance(callback, CheckpointCallback):
+                callback.save_vecnormalize = True
+
+    def _maybe_normalize(self, env: VecEnv, eval_env: bool) -> VecEnv:
+        """
+        Zoo correction: ``-i .../rl_model_<N>_steps.zip`` restores that checkpoint's VecNormalize
+        statistics (the zoo looks for them only where a finished run writes them, and would start
+        from fresh ones).
+        """
+        stats = checkpoint_vecnormalize(self.trained_agent) if self.algo == ALGO else None
+        if stats is None or not self.normalize:
+            return super()._maybe_normalize(env, eval_env)
+        print(f"Loading the checkpoint's VecNormalize stats: {stats}")
+        normalized = VecNormalize.load(str(stats), env)
+        if eval_env:
+            normalized.training = False
+            normalized.norm_reward = False
+        return normalized
+
+    def learn(self, model: BaseAlgorithm) -> None:
+        """
+        Zoo correction: ``-i`` continues the timestep count (``reset_num_timesteps=False``) instead of
+        restarting it at 0, so schedules, checkpoint names and logs go on from the checkpoint. The
+        zoo's ``learn`` has no way to pass that argument: this is its body (rl_zoo3 2.9.2) with it.
+        Nothing is set on the model (everything on it is saved with it).
+        """
+        if self.algo != ALGO or not self.continue_training:
+            return super().learn(model)
+        kwargs: dict[str, Any] = {"reset_num_timesteps": False}
+        if self.log_interval > -1:
+            kwargs["log_interval"] = self.log_interval
+        elif self.log_interval < -1:
+            kwargs["log_interval"] = None
+        if len(self.callbacks) > 0:
+            kwargs["callback"] = self.callbacks
+        try:
+            model.learn(self.n_timesteps, **kwargs)
+        except KeyboardInterrupt:
+            pass  # as the zoo: an interrupted run is still saved
+        finally:
+            if len(self.callbacks) > 0:
+                self.callbacks[0].on_training_end()
+            with contextlib.suppress(EOFError):
+                assert model.env is not None
+                model.env.close()
