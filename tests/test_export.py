@@ -1,7 +1,11 @@
 """ONNX export: parity with predict for every action space, normalisation folded in, the CLI."""
 
+import ast
 import json
 import pickle
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import onnx
@@ -18,9 +22,9 @@ from stable_baselines3.common.envs import (
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_gr2po import GR2PO, __version__, export_onnx
-from sb3_gr2po.export import ort_session
+from sb3_gr2po.common import version as version_module
+from sb3_gr2po.export import ExportError, find_zoo_run, ort_session, sample_observations
 from sb3_gr2po.export.__main__ import main as export_cli
-from sb3_gr2po.export.__main__ import sample_observations
 
 SMALL = dict(n_steps=16, batch_size=32, n_epochs=2, seed=0)
 
@@ -111,6 +115,38 @@ def test_metadata(tmp_path):
     assert json.loads(meta["normalization"])["obs_normalization"] == "VecNormalize"
 
 
+def test_version_from_metadata_or_version_txt(monkeypatch):
+    version_txt = (Path(version_module.__file__).parents[1] / "version.txt").read_text().strip()
+    assert __version__ == version_module.package_version()
+
+    def no_metadata(name):
+        raise version_module.PackageNotFoundError(name)
+
+    monkeypatch.setattr(version_module, "version", no_metadata)
+    version_module.package_version.cache_clear()
+    try:
+        assert version_module.package_version() == version_txt  # a source tree with no distribution metadata
+    finally:
+        version_module.package_version.cache_clear()
+
+
+def test_export_package_imports_neither_the_root_nor_the_cli():
+    package = Path(version_module.__file__).parents[1]
+    for module in [*package.rglob("*.py"), *(package.parent / "zoo_plugins").rglob("*.py")]:
+        in_export = module.parent == package / "export"
+        for node in ast.walk(ast.parse(module.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom):
+                names.append("sb3_gr2po" if in_export and node.level >= 2 else (node.module or ""))
+            if in_export:
+                assert "sb3_gr2po" not in names, f"{module} imports the package root"
+            if module != package / "export" / "__main__.py":
+                assert "sb3_gr2po.export.__main__" not in names, f"{module} imports the export CLI"
+    # no import cycle: the library modules import on their own, in a fresh interpreter
+    code = "import sb3_gr2po.export.verification, sb3_gr2po.export.loading, sb3_gr2po.export.onnx_export, sb3_gr2po"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+
+
 def test_mismatched_vec_normalize_is_refused(tmp_path):
     model = trained("Pendulum-v1", n_envs=2)
     other = VecNormalize(make_vec_env("CartPole-v1", n_envs=2))
@@ -140,6 +176,107 @@ def test_cli_from_zoo_folder_and_model_zip(tmp_path, capsys):
     model_zip = run / "Pendulum-v1.zip"
     assert export_cli([str(model_zip), "--vecnormalize", str(run / "Pendulum-v1" / "vecnormalize.pkl")]) == 0
     assert model_zip.with_suffix(".onnx").exists()
+
+
+def hand_made_zoo_folder(root):
+    """Empty files where the zoo's train (``--save-freq``, evaluations) and GR2PO's registration write them."""
+    files = [
+        "gr2po/Pendulum-v1_1/rl_model_50_steps.zip",  # a run without VecNormalize
+        "gr2po/Pendulum-v1_3/Pendulum-v1.zip",
+        "gr2po/Pendulum-v1_3/best_model.zip",
+        "gr2po/Pendulum-v1_3/Pendulum-v1/vecnormalize.pkl",
+        "gr2po/Pendulum-v1_3/rl_model_100_steps.zip",
+        "gr2po/Pendulum-v1_3/rl_model_vecnormalize_100_steps.pkl",
+        "gr2po/Pendulum-v1_3/rl_model_200_steps.zip",  # its statistics are missing
+        "gr2po/Pendulum-v1_3/rl_model_1000_steps.zip",  # the last: 1000 > 200 although "1000" < "200"
+        "gr2po/Pendulum-v1_3/rl_model_vecnormalize_1000_steps.pkl",
+        "gr2po/Pendulum-v1_extra/Pendulum-v1.zip",  # not a run id
+        "gr2po/Pendulum-v10_9/Pendulum-v10.zip",  # another env
+        "gr2po/Pendulum-v1.zip",  # --exp-id -1
+        "ppo/ALE-Pong-v5_2/ALE-Pong-v5.zip",  # the zoo's folder name for ALE/Pong-v5
+        "ppo/ALE-Pong-v5_2/ALE-Pong-v5/vecnormalize.pkl",
+    ]
+    for name in files:
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).touch()
+    return root / "gr2po" / "Pendulum-v1_3"
+
+
+def test_find_zoo_run_final_best_and_checkpoints(tmp_path):
+    logs = tmp_path / "logs"
+    run = hand_made_zoo_folder(logs)
+    stats = run / "Pendulum-v1" / "vecnormalize.pkl"
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1") == (run / "Pendulum-v1.zip", stats)
+    assert find_zoo_run(str(logs), "gr2po", "Pendulum-v1", exp_id=3) == (run / "Pendulum-v1.zip", stats)
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_best=True) == (run / "best_model.zip", stats)
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_checkpoint=100) == (
+        run / "rl_model_100_steps.zip",
+        run / "rl_model_vecnormalize_100_steps.pkl",
+    )
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_last_checkpoint=True) == (
+        run / "rl_model_1000_steps.zip",
+        run / "rl_model_vecnormalize_1000_steps.pkl",
+    )
+    first = logs / "gr2po" / "Pendulum-v1_1"
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", exp_id=1, load_last_checkpoint=True) == (
+        first / "rl_model_50_steps.zip",
+        None,
+    )
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", exp_id=-1) == (logs / "gr2po" / "Pendulum-v1.zip", None)
+    assert find_zoo_run(logs, "ppo", "ALE/Pong-v5") == (
+        logs / "ppo" / "ALE-Pong-v5_2" / "ALE-Pong-v5.zip",
+        logs / "ppo" / "ALE-Pong-v5_2" / "ALE-Pong-v5" / "vecnormalize.pkl",
+    )
+
+
+def test_find_zoo_run_refusals(tmp_path, monkeypatch):
+    logs = tmp_path / "logs"
+    run = hand_made_zoo_folder(logs)
+    with pytest.raises(ExportError, match=r"rl_model_200_steps.zip has no rl_model_vecnormalize_200_steps.pkl beside it"):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1", load_checkpoint=200)
+    with pytest.raises(ExportError, match=r"No model found for gr2po on Pendulum-v1.*rl_model_300_steps.zip"):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1", load_checkpoint=300)
+    (logs / "gr2po" / "Pendulum-v1_1" / "rl_model_50_steps.zip").unlink()
+    with pytest.raises(ExportError, match="No checkpoint found for gr2po on Pendulum-v1"):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1", exp_id=1, load_last_checkpoint=True)
+    with pytest.raises(ExportError, match=r"Pendulum-v1_7 folder was not found"):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1", exp_id=7)
+    with pytest.raises(ExportError, match="no run of gr2po on CartPole-v1 under"):
+        find_zoo_run(logs, "gr2po", "CartPole-v1")
+    with pytest.raises(ExportError, match="choose one of --load-best, --load-checkpoint and --load-last-checkpoint"):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1", load_best=True, load_last_checkpoint=True)
+    assert (run / "best_model.zip").is_file()
+    monkeypatch.setitem(sys.modules, "rl_zoo3.utils", None)  # the zoo not installed
+    with pytest.raises(ExportError, match=r'finding an RL Zoo run needs rl_zoo3 .*pip install "sb3-gr2po\[zoo\]"'):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1")
+
+
+def test_cli_zoo_checkpoints_with_their_statistics(tmp_path, capsys):
+    run = zoo_layout(tmp_path)
+    model = GR2PO.load(run / "Pendulum-v1.zip")
+    model.save(run / "rl_model_64_steps.zip")
+    model.save(run / "rl_model_32_steps.zip")  # saved without statistics of its own
+    checkpoint_stats = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2))  # not the run's final statistics
+    checkpoint_stats.obs_rms.mean = np.array([0.5, -0.5, 2.0])
+    checkpoint_stats.obs_rms.var = np.array([0.3, 0.4, 4.0])
+    checkpoint_stats.save(run / "rl_model_vecnormalize_64_steps.pkl")
+    logs = str(tmp_path / "logs")
+    out = tmp_path / "checkpoint.onnx"
+    assert export_cli(["--env", "Pendulum-v1", "-f", logs, "--load-checkpoint", "64", "-o", str(out)]) == 0
+    assert f"from {run / 'rl_model_64_steps.zip'} with {run / 'rl_model_vecnormalize_64_steps.pkl'}" in capsys.readouterr().out
+    assert_parity(model, out, checkpoint_stats)
+    assert export_cli(["--env", "Pendulum-v1", "-f", logs, "--load-last-checkpoint", "-o", str(out)]) == 0
+    assert "rl_model_64_steps.zip with" in capsys.readouterr().out
+    assert export_cli(["--env", "Pendulum-v1", "-f", logs, "--load-checkpoint", "32", "-o", str(out)]) == 2
+    assert "give --vecnormalize to use them anyway" in capsys.readouterr().err
+    final_stats = run / "Pendulum-v1" / "vecnormalize.pkl"
+    command = ["--env", "Pendulum-v1", "-f", logs, "--load-checkpoint", "32", "--vecnormalize", str(final_stats)]
+    assert export_cli([*command, "-o", str(out)]) == 0
+    assert f"from {run / 'rl_model_32_steps.zip'} with {final_stats}" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        export_cli(["--env", "Pendulum-v1", "-f", logs, "--load-best", "--load-last-checkpoint"])
+    with pytest.raises(SystemExit):
+        export_cli([str(run / "Pendulum-v1.zip"), "--load-checkpoint", "64"])  # a zoo choice without --env
 
 
 def test_cli_corrupt_and_mismatched_stats(tmp_path, capsys):

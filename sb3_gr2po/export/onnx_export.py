@@ -33,6 +33,8 @@ from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 from torch.nn import functional as F
 
+from sb3_gr2po.common.version import package_version
+
 DEFAULT_OPSET = 17
 
 
@@ -226,8 +228,7 @@ def export_onnx(
     :return: the path written
     """
     onnx = _require("onnx")
-
-    from sb3_gr2po import __version__
+    version = package_version()
 
     # A CPU copy, rebuilt as SB3's BaseModel.load does: exporting must not move the caller's
     # (possibly CUDA) policy, and a deepcopy trips on the distribution's cached tensors.
@@ -263,7 +264,7 @@ def export_onnx(
     graph = onnx.load_from_string(buffer.getvalue())
     metadata = {
         "producer": "sb3-gr2po",
-        "sb3_gr2po_version": __version__,
+        "sb3_gr2po_version": version,
         "policy_class": type(policy).__name__,
         "observation_space": repr(policy.observation_space),
         "action_space": repr(policy.action_space),
@@ -274,7 +275,7 @@ def export_onnx(
     for key, value in metadata.items():
         graph.metadata_props.add(key=key, value=value)
     graph.producer_name = "sb3-gr2po"
-    graph.producer_version = __version__
+    graph.producer_version = version
     onnx.checker.check_model(graph)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

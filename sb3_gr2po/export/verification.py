@@ -1,0 +1,66 @@
+"""Check an exported ``.onnx`` against the model's own ``predict`` with onnxruntime."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_gr2po.export.loading import ExportError
+from sb3_gr2po.export.onnx_export import observation_input_names, ort_session
+
+
+def sample_observations(observation_space: spaces.Space, n: int, rng: np.random.Generator, far: float) -> Any:
+    """
+    Observations to verify with: the space's own samples, and for unbounded Box spaces also values
+    ``far`` times beyond the normalisation clip (to exercise the clipping folded into the graph).
+
+    :param observation_space: the model's observation space
+    :param n: how many observations
+    :param rng: the random generator (it also seeds the space's sampler)
+    :param far: the factor applied to about half the entries of unbounded Box spaces
+    :return: a float32 batch of ``n`` observations, or a dict of them for Dict spaces
+    """
+    if isinstance(observation_space, spaces.Dict):
+        return {key: sample_observations(space, n, rng, far) for key, space in observation_space.spaces.items()}
+    observation_space.seed(int(rng.integers(2**31)))
+    samples = np.stack([observation_space.sample() for _ in range(n)]).astype(np.float32)
+    if isinstance(observation_space, spaces.Box) and np.issubdtype(observation_space.dtype, np.floating):
+        unbounded = ~(np.isfinite(observation_space.low) & np.isfinite(observation_space.high))
+        scale = rng.choice([1.0, far], size=samples.shape).astype(np.float32)
+        samples = np.where(unbounded, samples * scale, samples).astype(np.float32)
+    return samples
+
+
+def verify(
+    model: BaseAlgorithm, onnx_path: str | Path, vec_normalize: VecNormalize | None, n: int = 256, seed: int = 0
+) -> float:
+    """
+    Run the exported graph and ``predict`` on the same sampled observations (:func:`sample_observations`,
+    pushed 10 times beyond ``clip_obs`` for unbounded spaces).
+
+    :param model: the model that was exported
+    :param onnx_path: the ``.onnx`` file written from it
+    :param vec_normalize: the statistics folded into the graph, or ``None``
+    :param n: how many observations to compare on
+    :param seed: seed of the observation sampler
+    :return: the largest absolute difference between onnxruntime on raw observations and
+        ``model.predict(vec_normalize.normalize_obs(obs), deterministic=True)``
+    :raises ExportError: when the graph's action shape differs from ``predict``'s
+    """
+    rng = np.random.default_rng(seed)
+    clip = vec_normalize.clip_obs if vec_normalize is not None else 10.0
+    raw = sample_observations(model.observation_space, n, rng, far=10.0 * clip)
+    normalized = vec_normalize.normalize_obs(raw) if vec_normalize is not None else raw
+    expected, _ = model.predict(normalized, deterministic=True)
+    session = ort_session(onnx_path)
+    names = observation_input_names(model.observation_space)
+    feeds = {name: raw[name] for name in names} if isinstance(raw, dict) else {names[0]: raw}
+    (actual,) = session.run(None, feeds)
+    if actual.shape != np.shape(expected):
+        raise ExportError(f"onnx action shape {actual.shape} != predict's {np.shape(expected)}")
+    return float(np.max(np.abs(actual.astype(np.float64) - np.asarray(expected, dtype=np.float64))))
