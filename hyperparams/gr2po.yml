@@ -2,10 +2,11 @@
 #
 # TUNED entries come from Optuna studies run with benchmarks/tuning/tune.sh (TPE sampler, median
 # pruner, sampler seed 0, the zoo's own evaluation: 4 evaluations x 10 episodes per trial) on the
-# project's 2-core CPU machine. All trials are in benchmarks/tuning/studies.db; each env's report CSV
-# and best trial (converted by the zoo converter) are next to it. Budgets are SMALL (the "tuned at"
-# line): these values are the best found at that budget, n_timesteps is that budget, and they have
-# not been validated on longer runs or on held-out seeds. Studies ran without VecNormalize.
+# project's 2-core CPU machine. All trials are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv;
+# each env's report CSV and best trial (converted by the zoo converter) are next to them. Budgets
+# are SMALL (the "tuned at" line): these values are the best found at that budget, n_timesteps is
+# that budget, and they have not been validated on longer runs or on held-out seeds.
+# Studies ran without VecNormalize.
 # NOT TUNED entries say what they were derived from.
 
 default:

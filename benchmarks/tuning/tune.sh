@@ -1,16 +1,50 @@
 #!/usr/bin/env bash
 # Optuna studies behind hyperparams/gr2po.yml: TPE sampler, median pruner, the zoo's own evaluation
-# (its eval env seeds), small budgets fitting the 2-core machine. Results: one sqlite database
-# (all trials), and per env the zoo's report CSV (copied here) and the best trial converted to yml.
+# (its eval env seeds), small budgets fitting the 2-core machine.
 #   benchmarks/tuning/tune.sh CartPole-v1 20000 16   # env, timesteps per trial, trials
+# Committed results, per env: the zoo's report CSV (ENV-report.csv), the best trial converted to yml
+# (ENV-best.yml), and every trial with the pruner's intermediate values (export_trials.py:
+# gr2po-ENV-BUDGET-trials.csv and the study's row in studies.csv). The study itself goes to
+# studies.db and the zoo's output to ENV.log, local files that git ignores.
+# Never overwrites: when this env's results exist already (or the study name is taken in studies.db),
+# the study and its files get a UTC timestamp suffix (gr2po-ENV-BUDGET-STAMP, ENV-STAMP-report.csv, ...).
 set -euo pipefail
+if [ $# -ne 3 ]; then
+  echo "usage: $0 ENV BUDGET TRIALS" >&2
+  exit 2
+fi
 env_id=$1 budget=$2 trials=$3
 here=$(cd "$(dirname "$0")" && pwd)
-logs=$(mktemp -d)
+storage="sqlite:///$here/studies.db"
+study="gr2po-$env_id-$budget" name=$env_id
+
+taken() {  # do results of $name / $study exist already, in this folder or in the storage?
+  local file
+  for file in "$here/$name-report.csv" "$here/$name-best.yml" "$here/$study-trials.csv"; do
+    [ -e "$file" ] && return 0
+  done
+  python -c 'import sys, optuna; sys.exit(sys.argv[2] not in optuna.get_all_study_names(sys.argv[1]))' "$storage" "$study"
+}
+if taken; then
+  stamp=$(date -u +%Y%m%dT%H%M%SZ)
+  study="$study-$stamp" name="$env_id-$stamp"
+  if taken; then
+    echo "tune.sh: refusing to overwrite: results named $name or study $study exist already" >&2
+    exit 1
+  fi
+  echo "tune.sh: results for $env_id exist already and are kept; this run writes $name-* and study $study" >&2
+fi
+
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
 python -m rl_zoo3.train --algo gr2po --env "$env_id" -n "$budget" -optimize \
   --n-trials "$trials" --n-jobs 1 --sampler tpe --pruner median --n-startup-trials 5 \
   --n-evaluations 4 --eval-episodes 10 --seed 0 --no-optim-plots \
-  --storage "sqlite:///$here/studies.db" --study-name "gr2po-$env_id-$budget" -f "$logs" \
-  > "$here/$env_id.log" 2>&1
-cp "$logs"/gr2po/report_*.csv "$here/$env_id-report.csv"
-python "$here/best_to_yml.py" "sqlite:///$here/studies.db" "gr2po-$env_id-$budget" > "$here/$env_id-best.yml"
+  --storage "$storage" --study-name "$study" -f "$work/logs" \
+  > "$here/$name.log" 2>&1
+# every result is complete in $work before it is moved next to the committed ones
+cp "$work"/logs/gr2po/report_*.csv "$work/report.csv"
+python "$here/best_to_yml.py" "$storage" "$study" > "$work/best.yml"
+mv "$work/report.csv" "$here/$name-report.csv"
+mv "$work/best.yml" "$here/$name-best.yml"
+python "$here/export_trials.py" "$storage" "$here" --study "$study"

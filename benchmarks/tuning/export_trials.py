@@ -1,0 +1,89 @@
+"""Write Optuna studies as CSV, the form in which they are committed (the sqlite database is not).
+
+    python benchmarks/tuning/export_trials.py STORAGE [FOLDER] [--study NAME ...]
+
+Per study, ``FOLDER/<study>-trials.csv``: one row a trial, with everything ``trials_dataframe``
+knows (number, value, state, start/end times, params, user and system attributes) plus the values
+the pruner saw (``intermediate_values_<step>``, one column an evaluation step). ``FOLDER/studies.csv``:
+one row a study (name, direction, number of trials, user attributes such as the zoo's command line,
+and the search space as Optuna's distribution JSON); rows of studies not exported this time are kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from collections.abc import Iterable
+from pathlib import Path
+
+import optuna
+
+TRIAL_ATTRS = (
+    "number",
+    "value",
+    "datetime_start",
+    "datetime_complete",
+    "duration",
+    "params",
+    "user_attrs",
+    "system_attrs",
+    "intermediate_values",
+    "state",
+)
+
+
+def study_row(study: optuna.Study) -> dict[str, str]:
+    trials = study.get_trials(deepcopy=False)
+    distributions: dict[str, str] = {}
+    for trial in trials:
+        for name, distribution in trial.distributions.items():
+            distributions.setdefault(name, optuna.distributions.distribution_to_json(distribution))
+    return {
+        "study_name": study.study_name,
+        "direction": study.direction.name,
+        "n_trials": str(len(trials)),
+        **{f"user_attrs_{key}": str(value) for key, value in sorted(study.user_attrs.items())},
+        "distributions": json.dumps({name: json.loads(d) for name, d in sorted(distributions.items())}, sort_keys=True),
+    }
+
+
+def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None = None) -> list[Path]:
+    """Write ``<study>-trials.csv`` for each study (all of the storage's by default) and update studies.csv."""
+    folder.mkdir(parents=True, exist_ok=True)
+    names = list(study_names) if study_names is not None else optuna.get_all_study_names(storage)
+    written, rows = [], {}
+    for name in names:
+        study = optuna.load_study(study_name=name, storage=storage)
+        path = folder / f"{name}-trials.csv"
+        study.trials_dataframe(attrs=TRIAL_ATTRS).to_csv(path, index=False)
+        written.append(path)
+        rows[name] = study_row(study)
+    index = folder / "studies.csv"
+    if index.exists():
+        with index.open(newline="") as file:
+            kept = {row["study_name"]: row for row in csv.DictReader(file)}
+        rows = {**kept, **rows}
+    fields = ["study_name", "direction", "n_trials"]
+    fields = [*fields, *sorted({key for row in rows.values() for key in row} - {*fields, "distributions"}), "distributions"]
+    with index.open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=fields, restval="")
+        writer.writeheader()
+        writer.writerows(rows.values())
+    written.append(index)
+    return written
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("storage", help="an Optuna storage URL, e.g. sqlite:///benchmarks/tuning/studies.db")
+    parser.add_argument("folder", nargs="?", type=Path, default=Path(__file__).resolve().parent)
+    parser.add_argument("--study", action="append", help="only this study (repeatable); default: every study")
+    args = parser.parse_args(argv)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    for path in export_studies(args.storage, args.folder, args.study):
+        print(path)
+
+
+if __name__ == "__main__":
+    main()
