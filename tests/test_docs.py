@@ -47,3 +47,17 @@ def torch_version() -> str:
     import torch
 
     return torch.__version__.split("+")[0]
+
+
+def test_the_readmes_test_command_is_what_ci_runs():
+    """README's install + test line, the Makefile's `pytest` target and .ci/run (`make ci`) agree."""
+    root = README.parent
+    line = re.search(r'^pip install -e "\.\[tests\]" && (.+)$', README.read_text(), re.M)
+    assert line is not None, "README lost its test line"
+    makefile = (root / "Makefile").read_text()
+    recipe = re.search(r"^pytest:\n\t(.+)$", makefile, re.M)
+    assert recipe is not None and recipe.group(1) == line.group(1)
+    assert re.search(r"^ci:.*\bpytest\b", makefile, re.M)
+    ci = (root / ".ci" / "run").read_text()
+    assert re.search(r'^python -m pip install -q -e "\.\[tests\]"$', ci, re.M)
+    assert re.search(r"^make ci$", ci, re.M)
