@@ -86,3 +86,18 @@ def test_the_readmes_test_command_is_what_ci_runs():
     ci = (root / ".ci" / "run").read_text()
     assert re.search(r'^python -m pip install -q -e "\.\[tests\]"$', ci, re.M)
     assert re.search(r"^make ci$", ci, re.M)
+
+
+def test_the_distributed_table_is_the_committed_measurement():
+    """docs/distributed.md's cost table states what benchmarks/results/distributed_scaling.json holds."""
+    import json
+
+    root = README.parent
+    record = json.loads((root / "benchmarks" / "results" / "distributed_scaling.json").read_text())
+    page = (root / "docs" / "distributed.md").read_text()
+    for world in ("1", "2"):
+        medians = record["medians"][world]
+        measured = record["bytes_per_update_measured"][world]
+        timings = f"{medians['fps']:,.0f} | {medians['rollout_seconds_mean']:.2f} | {medians['update_seconds_mean']:.3f}"
+        row = f"| {world} | {timings} | {measured:,} (measured) = {record['bytes_per_update_computed']:,} (computed) |"
+        assert row in page, row

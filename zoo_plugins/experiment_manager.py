@@ -23,7 +23,6 @@ from __future__ import annotations
 import contextlib
 import importlib.resources
 import os
-import re
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -35,6 +34,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from sb3_gr2po.common.checkpoints import checkpoint_vecnormalize
 from zoo_plugins.hyperparams_opt import suggest_group_size
 
 ALGO = "gr2po"
@@ -46,7 +46,6 @@ ALGO = "gr2po"
 HEARTBEAT_INTERVAL_S = 30
 GRACE_PERIOD_S = 90
 MAX_RETRY = 1
-CHECKPOINT = re.compile(r"rl_model_(\d+)_steps\.zip$")
 
 #: the zoo methods this class overrides; their absence from a zoo release is an error at registration
 OVERRIDDEN = ("__init__", "objective", "hyperparameters_optimization", "create_callbacks", "_maybe_normalize", "learn")
@@ -59,21 +58,6 @@ def default_config_path() -> Path:
     editable install, hence ``importlib.resources`` rather than a path next to this file).
     """
     return Path(str(importlib.resources.files("zoo_plugins.hyperparams") / "gr2po.yml"))
-
-
-def checkpoint_vecnormalize(trained_agent: str) -> Path | None:
-    """
-    The VecNormalize statistics saved with a checkpoint ``.../rl_model_<N>_steps.zip`` by
-    ``CheckpointCallback(save_vecnormalize=True)``: ``.../rl_model_vecnormalize_<N>_steps.pkl``.
-
-    :param trained_agent: the zoo's ``-i`` argument
-    :return: that file, when both match and it exists
-    """
-    match = CHECKPOINT.search(trained_agent)
-    if match is None:
-        return None
-    stats = Path(trained_agent).with_name(f"rl_model_vecnormalize_{match.group(1)}_steps.pkl")
-    return stats if stats.is_file() else None
 
 
 def is_rdb_url(storage: str | None) -> bool:

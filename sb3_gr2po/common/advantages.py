@@ -12,6 +12,8 @@ from typing import Literal
 
 import numpy as np
 
+from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
+
 AdvantageEstimator = Literal["return", "reward", "gae_group"]
 
 
@@ -52,24 +54,50 @@ def discounted_returns(rewards: np.ndarray, episode_ends: np.ndarray, gamma: flo
     return returns
 
 
-def group_zscore(values: np.ndarray, normalize_eps: float) -> tuple[np.ndarray, np.ndarray]:
+def group_moments(values: np.ndarray, group: LocalGroup = LOCAL_GROUP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    The group statistics of eqs. (4)-(5) at every rollout index: the mean ``μ_t`` and the *sample*
+    standard deviation ``σ_t`` (``ddof=1``) across the group's envs, and whether the group is flat
+    (all ``x_t^(i)`` equal).
+
+    Computed from per-index sums that add over processes (counts and sums, then the squared
+    deviations from the group mean: two passes, as numpy's ``std``, so no cancellation), so a group
+    spread over several processes gets the statistics one process holding it all would compute.
+
+    :param values: ``(T, n)`` signal of this process's ``n`` envs
+    :param group: where the rest of the group is (:data:`LOCAL_GROUP`: nowhere else)
+    :return: ``μ_t``, ``σ_t`` and the flat-group flags, each ``(T,)``
+    """
+    values = values.astype(np.float64, copy=False)
+    steps, n_envs = values.shape
+    count_and_sum = group.sum(np.concatenate([np.full(steps, float(n_envs)), values.sum(axis=1)]))
+    count, total = count_and_sum[:steps], count_and_sum[steps:]
+    mean = total / count
+    squared_deviations = group.sum(np.square(values - mean[:, None]).sum(axis=1))
+    std = np.sqrt(squared_deviations / (count - 1))
+    extremes = group.max(np.concatenate([values.max(axis=1), -values.min(axis=1)]))
+    flat_group = extremes[:steps] == -extremes[steps:]
+    return mean, std, flat_group
+
+
+def group_zscore(values: np.ndarray, normalize_eps: float, group: LocalGroup = LOCAL_GROUP) -> tuple[np.ndarray, np.ndarray]:
     """
     Per-timestep group normalisation, eqs. (4)-(5): ``(x_t - μ_t) / (σ_t + δ)`` across the N envs.
 
     ``σ_t`` is the *sample* standard deviation (``ddof=1``). A flat group (all ``x_t^(i)`` equal)
     gets exactly zero advantage, not the rounding residue of ``x - mean(x)``.
 
-    :param values: ``(T, N)`` signal to normalise (returns, rewards or GAE advantages)
+    :param values: ``(T, N)`` signal to normalise (returns, rewards or GAE advantages); with a
+        distributed ``group``, this process's ``(T, n)`` share of it
     :param normalize_eps: ``δ``, added to ``σ_t``
+    :param group: where the rest of the group is (:data:`LOCAL_GROUP`: nowhere else)
     :return: the ``(T, N)`` z-scores and the ``(T,)`` group standard deviations ``σ_t``
     """
     values = values.astype(np.float64, copy=False)
-    mean = values.mean(axis=1, keepdims=True)
-    std = values.std(axis=1, ddof=1, keepdims=True)
-    zscores = (values - mean) / (std + normalize_eps)
-    flat_group = values.max(axis=1) == values.min(axis=1)
+    mean, std, flat_group = group_moments(values, group)
+    zscores = (values - mean[:, None]) / (std[:, None] + normalize_eps)
     zscores[flat_group] = 0.0
-    return zscores, std[:, 0]
+    return zscores, std
 
 
 def gae_with_constant_baseline(
@@ -115,13 +143,14 @@ def truncate(advantages: np.ndarray, advantage_clip: float | None) -> tuple[np.n
     return advantages, fraction
 
 
-#: ``(rewards, episode_ends, returns, gamma, gae_lambda) -> signal`` that the per-index z-score of
-#: eqs. (4)-(5) normalises: the MC return (GR2PO), the immediate reward (the paper's GRPO baseline),
-#: or GAE(λ) with the rollout's mean return as a constant baseline (the paper's GAE variant).
-ADVANTAGE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, float, float], np.ndarray]] = {
-    "return": lambda rewards, episode_ends, returns, gamma, gae_lambda: returns,
-    "reward": lambda rewards, episode_ends, returns, gamma, gae_lambda: rewards,
-    "gae_group": lambda rewards, episode_ends, returns, gamma, gae_lambda: gae_with_constant_baseline(
-        rewards, episode_ends, float(returns.mean()), gamma, gae_lambda
+#: ``(rewards, episode_ends, returns, mean_return, gamma, gae_lambda) -> signal`` that the per-index
+#: z-score of eqs. (4)-(5) normalises: the MC return (GR2PO), the immediate reward (the paper's GRPO
+#: baseline), or GAE(λ) with the rollout's mean return over the whole group, ``mean_return``, as a
+#: constant baseline (the paper's GAE variant).
+ADVANTAGE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, float, float, float], np.ndarray]] = {
+    "return": lambda rewards, episode_ends, returns, mean_return, gamma, gae_lambda: returns,
+    "reward": lambda rewards, episode_ends, returns, mean_return, gamma, gae_lambda: rewards,
+    "gae_group": lambda rewards, episode_ends, returns, mean_return, gamma, gae_lambda: gae_with_constant_baseline(
+        rewards, episode_ends, mean_return, gamma, gae_lambda
     ),
 }

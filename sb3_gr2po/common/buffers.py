@@ -16,9 +16,11 @@ from sb3_gr2po.common.advantages import (
     AdvantageEstimator,
     discounted_returns,
     episode_ends_from_starts,
+    group_moments,
     group_zscore,
     truncate,
 )
+from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
 
 class GroupRolloutBufferSamples(NamedTuple):
@@ -73,6 +75,10 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         return as a constant baseline, then z-scored)
     :param normalize_eps: ``δ`` added to the group std in eq. (5)
     :param advantage_clip: ``c`` of eq. (7); ``None`` disables the truncation
+    :param group: where the rest of the group is: :data:`~sb3_gr2po.common.group.LOCAL_GROUP` (the
+        default) when all ``n_envs`` are here; a distributed group (``sb3_gr2po.distributed``) when
+        this buffer holds one process's share, then the group statistics are over every process's envs
+        and ``n_envs`` may be 1 as long as the whole group has at least 2
     """
 
     def __init__(
@@ -87,15 +93,19 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         advantage_estimator: AdvantageEstimator = "return",
         normalize_eps: float = 1e-8,
         advantage_clip: float | None = 3.0,
+        group: LocalGroup = LOCAL_GROUP,
     ):
-        if n_envs < 2:
-            raise ValueError(f"n_envs (the group size N) must be >= 2 for the group statistics, got {n_envs}")
+        group_size = n_envs * group.world_size  # every process holds an equal share
+        if group_size < 2:
+            raise ValueError(f"n_envs (the group size N) must be >= 2 for the group statistics, got {group_size}")
+        self.group = group
         if advantage_estimator not in ADVANTAGE_ESTIMATORS:
             raise ValueError(f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {advantage_estimator!r}")
         self.advantage_estimator = advantage_estimator
         self.normalize_eps = normalize_eps
         self.advantage_clip = advantage_clip
         self.return_std = np.zeros(buffer_size, dtype=np.float64)
+        self.return_mean = 0.0
         self.advantage_clip_fraction = 0.0
         self._flat: FlatRollout | None = None
         super().__init__(buffer_size, observation_space, action_space, device, gae_lambda, gamma, n_envs)
@@ -147,11 +157,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
             )
         self.returns[:] = returns
         returns = self.returns.astype(np.float64)  # the stored values: advantages and logs agree with the buffer
-        self.return_std = returns.std(axis=1, ddof=1)  # logged as train/return_std_mean, whatever the estimator
+        count_and_sum = self.group.sum(np.array([float(returns.size), returns.sum()]))
+        self.return_mean = float(count_and_sum[1] / count_and_sum[0])  # over the whole group
         signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
-            self.rewards, episode_ends, returns, self.gamma, self.gae_lambda
+            self.rewards, episode_ends, returns, self.return_mean, self.gamma, self.gae_lambda
         )
-        advantages, _ = group_zscore(signal, self.normalize_eps)  # eqs. (4)-(5)
+        advantages, signal_std = group_zscore(signal, self.normalize_eps, self.group)  # eqs. (4)-(5)
+        # the group std of the returns, logged (train/return_std_mean) whatever the estimator
+        self.return_std = signal_std if signal is returns else group_moments(returns, self.group)[1]
         advantages, self.advantage_clip_fraction = truncate(advantages, self.advantage_clip)  # eq. (7)
         self.advantages[:] = advantages
         if self._flat is not None:  # built for the log-prob pass: refresh its advantages, keep its observations
@@ -222,6 +235,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         if self._flat is not None:
             self._flat = self._flat._replace(log_probs=th.as_tensor(self.log_probs.reshape(-1), device=self.device))
 
+    def minibatch_order(self, size: int) -> np.ndarray:
+        """
+        The order in which one epoch visits the rollout's rows (a fresh permutation each call).
+
+        :param size: ``n_steps * n_envs``
+        """
+        return np.random.permutation(size)
+
     def get(self, batch_size: int | None = None) -> Generator[GroupRolloutBufferSamples, None, None]:  # type: ignore[override]
         """
         Shuffled minibatches over the whole rollout (the last one is smaller when
@@ -233,7 +254,7 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         flat = self.flat_tensors()
         size = self.buffer_size * self.n_envs
         batch_size = size if batch_size is None else batch_size
-        indices = th.as_tensor(np.random.permutation(size), device=self.device)
+        indices = th.as_tensor(self.minibatch_order(size), device=self.device)
         for start in range(0, size, batch_size):
             batch = indices[start : start + batch_size]
             yield GroupRolloutBufferSamples(

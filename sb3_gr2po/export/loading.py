@@ -6,7 +6,6 @@ RL Zoo run folder holding both. Every failure is an :class:`ExportError` naming 
 from __future__ import annotations
 
 import pickle
-import re
 import zipfile
 from pathlib import Path
 from types import ModuleType
@@ -14,10 +13,10 @@ from types import ModuleType
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_gr2po.common.checkpoints import CHECKPOINT, checkpoint_vecnormalize
 from sb3_gr2po.gr2po import GR2PO
 
 #: A checkpoint written by the zoo's ``CheckpointCallback`` (``--save-freq``), ``N`` timesteps in.
-CHECKPOINT = re.compile(r"^rl_model_(\d+)_steps\.zip$")
 
 
 class ExportError(RuntimeError):
@@ -159,13 +158,13 @@ def zoo_vec_normalize_path(model_path: str | Path, env_id: str) -> Path | None:
     match = CHECKPOINT.match(model_path.name)
     if match is None:
         return run_stats if run_stats.is_file() else None
-    checkpoint_stats = model_path.with_name(f"rl_model_vecnormalize_{match.group(1)}_steps.pkl")
-    if checkpoint_stats.is_file():
+    checkpoint_stats = checkpoint_vecnormalize(model_path)
+    if checkpoint_stats is not None:
         return checkpoint_stats
     if run_stats.is_file():
         raise ExportError(
-            f"checkpoint {model_path} has no {checkpoint_stats.name} beside it, and {run_stats} holds the "
-            f"statistics of the end of the run, not of step {match.group(1)}: give --vecnormalize to use them anyway"
+            f"checkpoint {model_path} has no rl_model_vecnormalize_{match.group(1)}_steps.pkl beside it, and {run_stats} "
+            f"holds the statistics of the end of the run, not of step {match.group(1)}: give --vecnormalize to use them anyway"
         )
     return None
 

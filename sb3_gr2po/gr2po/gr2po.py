@@ -27,6 +27,7 @@ from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS, AdvantageEstimator
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
+from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
 from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
 from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActorPolicy
@@ -147,8 +148,9 @@ class GR2PO(OnPolicyAlgorithm):
     each env's Monte-Carlo return is z-scored against the other envs' (eqs. 3-5), truncated to
     ``[-c, c]`` (eq. 7), and the actor alone is trained (eq. 8). There is no value network.
 
-    Paper: ``gr2po-paper.tex`` ("Methodology"). Defaults and the choices the paper leaves open are
-    discussed in ``docs/gr2po.md``.
+    Paper: P. Wang, Q. Zhang, S. Shen and J. Ma, "GR2PO: Group Relative Return Policy Optimization
+    for Continuous Robot Control" (HKUST); equation numbers are the paper's ("Methodology").
+    Defaults and the choices the paper leaves open are discussed in ``docs/gr2po.md``.
 
     :param policy: the policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: the environment to learn from: a VecEnv with at least 2 envs (the group), or a
@@ -199,6 +201,8 @@ class GR2PO(OnPolicyAlgorithm):
     }
     policy: ActorPolicy  # type: ignore[assignment]
     rollout_buffer: GroupReturnRolloutBuffer
+    #: where the group's envs are: all in ``env`` (the default), or spread over processes (``sb3_gr2po.distributed``)
+    group: LocalGroup = LOCAL_GROUP
 
     def __init__(
         self,
@@ -256,7 +260,7 @@ class GR2PO(OnPolicyAlgorithm):
             if isinstance(env, str):
                 n_envs = check_int("n_envs", n_envs, 2)
                 env = make_vec_env(env, n_envs=n_envs)
-            self._check_group(env)
+            self._check_group(env, self.group.world_size)
 
         super().__init__(
             policy,  # type: ignore[arg-type]
@@ -282,7 +286,7 @@ class GR2PO(OnPolicyAlgorithm):
             supported_action_spaces=(spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary),
         )
         if _init_setup_model and self.env is not None:
-            rollout_size = n_steps * self.env.num_envs
+            rollout_size = n_steps * self.env.num_envs * self.group.world_size  # the whole group's rollout
             if batch_size is None:
                 batch_size = self.default_batch_size(rollout_size)
             check_int("batch_size", batch_size, 1, rollout_size)
@@ -353,15 +357,16 @@ class GR2PO(OnPolicyAlgorithm):
     def _excluded_save_params(self) -> list[str]:
         # The rollout's numpy noise generator: reseeded from ``seed`` at load (``_setup_model``), as
         # SB3 treats its other generators; pickling it would only store state that is thrown away.
-        return [*super()._excluded_save_params(), "_action_noise_rng"]
+        # ``group`` says where this run's group lives (a process-local fact, like ``env``).
+        return [*super()._excluded_save_params(), "_action_noise_rng", "group"]
 
     @staticmethod
-    def _check_group(env: GymEnv | None) -> None:
-        """:raises ValueError: unless ``env`` is a VecEnv of at least 2 envs (the group)."""
+    def _check_group(env: GymEnv | None, world_size: int = 1) -> None:
+        """:raises ValueError: unless ``env`` is a VecEnv of at least 2 envs (the group), counting every process's."""
         if env is None:
             return
         num_envs = env.num_envs if isinstance(env, VecEnv) else 1
-        if num_envs < 2:
+        if num_envs * world_size < 2:
             raise ValueError(
                 f"GR2PO needs a group of at least 2 parallel envs (its advantages are z-scores across them), "
                 f"got a {'VecEnv with 1 env' if isinstance(env, VecEnv) else 'single, non-vectorised env'}. "
@@ -398,7 +403,7 @@ class GR2PO(OnPolicyAlgorithm):
             is_dict = isinstance(self.observation_space, spaces.Dict)
             self.rollout_buffer_class = DictGroupReturnRolloutBuffer if is_dict else GroupReturnRolloutBuffer
         # A model loaded with a single env (to evaluate or record it) needs no buffer; learn() refuses it.
-        if self.n_envs >= 2:
+        if self.n_envs * self.group.world_size >= 2:
             self.rollout_buffer = self.rollout_buffer_class(  # type: ignore[assignment]
                 self.n_steps,
                 self.observation_space,  # type: ignore[arg-type]
@@ -411,6 +416,7 @@ class GR2PO(OnPolicyAlgorithm):
                     "advantage_estimator": self.advantage_estimator,
                     "normalize_eps": self.normalize_eps,
                     "advantage_clip": self.advantage_clip,
+                    "group": self.group,
                     **self.rollout_buffer_kwargs,
                 },
             )
@@ -481,6 +487,7 @@ class GR2PO(OnPolicyAlgorithm):
             self._vec_normalize_env if self._vec_normalize_env is not None and self._vec_normalize_env.training else None
         )
         self._refuse_non_finite(self._last_obs, None, 0, None)  # type: ignore[arg-type]  # e.g. a NaN from reset()
+        step_transitions = env.num_envs * self.group.world_size  # num_timesteps counts the whole group's
 
         for n_steps in range(n_rollout_steps):
             if resample_sde and n_steps % self.sde_sample_freq == 0:
@@ -498,7 +505,7 @@ class GR2PO(OnPolicyAlgorithm):
             # Refused here, before the observation picks an action: NaN, inf, or beyond float32 (the buffer's dtype).
             if not (_fits_float32(new_obs) and _fits_float32(rewards)):  # type: ignore[arg-type]
                 self._refuse_non_finite(new_obs, rewards, n_steps, statistics)  # type: ignore[arg-type]
-            self.num_timesteps += env.num_envs
+            self.num_timesteps += step_transitions
 
             callback.update_locals(locals())
             if not callback.on_step():
@@ -520,7 +527,7 @@ class GR2PO(OnPolicyAlgorithm):
         ``(n_envs, 64)`` matmul gains nothing from threads, and OpenBLAS's spinning workers would
         compete with the env's own (EnvPool's threads, SubprocVecEnv's processes): with EnvPool,
         512 envs and 2 cores, OpenBLAS's default threads make the rollout 1.46x slower
-        (benchmarks/blas_threads.py).
+        (sb3_gr2po/benchmark/blas_threads.py).
         """
         if NumpyGaussianActor.supports(self.policy):
             actor = NumpyGaussianActor(self.policy, self._action_noise_rng)
@@ -579,7 +586,7 @@ class GR2PO(OnPolicyAlgorithm):
         bad = rollout_buffer.first_non_finite()
         if bad is not None:
             field, step, env_index = bad
-            timestep = self.num_timesteps - (rollout_buffer.pos - step) * self.n_envs
+            timestep = self.num_timesteps - (rollout_buffer.pos - step) * self.n_envs * self.group.world_size
             raise ValueError(
                 f"non-finite {field} from env index {env_index} at rollout step {step} "
                 f"(around total timestep {timestep}); the update was skipped and no weight was changed. "
@@ -621,9 +628,11 @@ class GR2PO(OnPolicyAlgorithm):
         entropy_losses: list[th.Tensor] = []
         clip_fractions: list[th.Tensor] = []
         continue_training = True
+        # A group spread over several processes: each draws its share of every minibatch.
+        minibatch_size = self.batch_size // self.group.world_size
         for epoch in range(self.n_epochs):
             approx_kl_divs: list[th.Tensor] = []  # per epoch, as SB3's PPO: the logged KL is the last epoch's
-            for rollout_data in self.rollout_buffer.get(self.batch_size):
+            for rollout_data in self.rollout_buffer.get(minibatch_size):
                 log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, rollout_data.actions)
                 advantages = rollout_data.advantages  # the truncated group advantage, eq. (7)
 
@@ -647,8 +656,9 @@ class GR2PO(OnPolicyAlgorithm):
                     entropy_losses.append(entropy_loss.detach())
                     if clip_range is not None:
                         clip_fractions.append(th.mean((th.abs(ratio - 1) > clip_range).float()))
-                # The only host sync of the minibatch, and only when early stopping is on.
-                if self.target_kl is not None and approx_kl_div.item() > 1.5 * self.target_kl:
+                # The only host sync of the minibatch, and only when early stopping is on (on the whole
+                # group's KL, so that every process stops at the same minibatch).
+                if self.target_kl is not None and self.group.mean(approx_kl_div).item() > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
                         print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
@@ -656,6 +666,7 @@ class GR2PO(OnPolicyAlgorithm):
 
                 self.policy.optimizer.zero_grad()
                 loss.backward()
+                self.group.average_gradients(self.policy.parameters())  # the whole minibatch's gradient
                 grad_norm = th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
                 if not bool(th.isfinite(loss) & th.isfinite(grad_norm)):
                     what = "loss" if not th.isfinite(loss) else "gradient"
@@ -674,7 +685,7 @@ class GR2PO(OnPolicyAlgorithm):
         self.logger.record("train/approx_kl", th.stack(approx_kl_divs).mean().item())
         self.logger.record("train/clip_fraction", th.stack(clip_fractions).mean().item() if clip_fractions else 0.0)
         self.logger.record("train/loss", loss.item())
-        self.logger.record("train/return_mean", float(buffer.returns.mean()))
+        self.logger.record("train/return_mean", buffer.return_mean)
         self.logger.record("train/return_std_mean", float(buffer.return_std.mean()))
         self.logger.record("train/advantage_clip_fraction", buffer.advantage_clip_fraction)
         if hasattr(self.policy, "log_std"):
@@ -713,8 +724,9 @@ class GR2PO(OnPolicyAlgorithm):
         :param progress_bar: show a tqdm/rich progress bar
         :return: the trained model
         """
-        self._check_group(self.env)
-        check_int("batch_size", self.batch_size, 1, self.n_steps * self.n_envs)  # a loaded model may have a new group
+        self._check_group(self.env, self.group.world_size)
+        # a loaded model may have a new group
+        check_int("batch_size", self.batch_size, 1, self.n_steps * self.n_envs * self.group.world_size)
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,

@@ -1,0 +1,108 @@
+"""``DistributedGR2PO``: GR2PO whose group is spread over the ranks of a ``torch.distributed`` job."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
+from sb3_gr2po.distributed.group import TorchDistributedGroup, running_stats_of, snapshot
+from sb3_gr2po.gr2po import GR2PO
+
+
+class DistributedGR2PO(GR2PO):
+    """
+    GR2PO with one group spread over every rank of the default ``torch.distributed`` process group.
+
+    Each rank passes its own share of the group as ``env`` (the same number of envs on every rank, of
+    the same task); the algorithm is GR2PO's with the group being the union of all ranks' envs:
+
+    - the per-index mean and sample std of eqs. (4)-(5), the flat-group rule and the GAE variant's
+      mean return are computed over every rank's envs (all-reduced sums);
+    - ``batch_size`` is the whole group's minibatch: each rank draws ``batch_size / world_size`` rows
+      of its own rollout, and the gradients are averaged over ranks before clipping, so the update is
+      the single-process update on the union minibatch; the KL early stop uses the ranks' mean KL;
+    - ``num_timesteps`` and ``total_timesteps`` count the whole group's transitions;
+    - VecNormalize statistics are merged over ranks at the end of every rollout;
+    - all ranks start from rank 0's weights (broadcast at set-up).
+
+    Only rank 0 should log, evaluate and save (``python -m sb3_gr2po.distributed`` does so); a file it
+    saves is a plain GR2PO model, for ``GR2PO.load()`` on one machine or ``DistributedGR2PO.load()`` on
+    any number of ranks.
+
+    :param args: as :class:`~sb3_gr2po.GR2PO`; ``env`` is this rank's share of the group
+    :param group: the distributed group; by default all ranks of the initialised process group
+    :param kwargs: as :class:`~sb3_gr2po.GR2PO`
+    """
+
+    group: TorchDistributedGroup
+
+    def __init__(self, *args: Any, group: TorchDistributedGroup | None = None, **kwargs: Any):
+        self.group = group if group is not None else TorchDistributedGroup()
+        #: (rollout seconds, update seconds, bytes all-reduced) of every rollout + update of the last learn()
+        self.timings: list[tuple[float, float, int]] = []
+        self._rollout_seconds = 0.0
+        if self.group.rank != 0:
+            kwargs["verbose"] = 0  # rank 0 speaks for the group
+            kwargs["tensorboard_log"] = None
+        super().__init__(*args, **kwargs)
+
+    def _excluded_save_params(self) -> list[str]:
+        # a saved file is a plain GR2PO model: nothing of this process's share of the group goes in it
+        return [*super()._excluded_save_params(), "timings", "_rollout_seconds", "_common_statistics"]
+
+    def _setup_model(self) -> None:
+        batch_size = self.batch_size
+        if batch_size % self.group.world_size != 0:
+            raise ValueError(
+                f"batch_size (the whole group's minibatch) must be a multiple of the world size {self.group.world_size} "
+                f"so that every rank draws an equal share, got {batch_size}"
+            )
+        super()._setup_model()
+        self.group.broadcast_module(self.policy)
+
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
+        self.timings = []
+        self._common_statistics: list[tuple[np.ndarray, np.ndarray, float]] = []
+        self._synchronize_normalization(start=True)
+        return super()._setup_learn(*args, **kwargs)
+
+    def _synchronize_normalization(self, start: bool = False) -> None:
+        """Rank 0's VecNormalize statistics to every rank (``start``), or every rank's additions merged."""
+        vec_normalize = self._vec_normalize_env
+        if vec_normalize is None or not vec_normalize.training:
+            return
+        all_stats = running_stats_of(vec_normalize)
+        for index, stats in enumerate(all_stats):
+            if start:
+                self.group.broadcast_running_stats(stats)
+            else:
+                self.group.merge_running_stats(stats, self._common_statistics[index])
+        self._common_statistics = [snapshot(stats) for stats in all_stats]
+
+    def collect_rollouts(self, env: VecEnv, callback: BaseCallback, rollout_buffer: Any, n_rollout_steps: int) -> bool:
+        """GR2PO's rollout (with the group statistics over all ranks), then the VecNormalize statistics merged."""
+        assert isinstance(rollout_buffer, GroupReturnRolloutBuffer)
+        self.group.bytes_reduced = 0
+        start = time.perf_counter()
+        completed = super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        if completed:
+            self._synchronize_normalization()
+        self._rollout_seconds = time.perf_counter() - start
+        return completed
+
+    def train(self) -> None:
+        start = time.perf_counter()
+        super().train()
+        update_seconds = time.perf_counter() - start
+        self.timings.append((self._rollout_seconds, update_seconds, self.group.bytes_reduced))
+        self.logger.record("distributed/world_size", self.group.world_size)
+        self.logger.record("distributed/local_envs", self.n_envs)
+        self.logger.record("distributed/rollout_seconds", self._rollout_seconds)
+        self.logger.record("distributed/update_seconds", update_seconds)
+        # payload this rank put into all-reduces over the rollout and its update (statistics, KL, gradients)
+        self.logger.record("distributed/bytes_reduced_per_update", self.group.bytes_reduced)

@@ -1,0 +1,144 @@
+"""A GR2PO group spread over two gloo processes on loopback is the same algorithm as one process holding it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from distributed_worker import GROUP, run, synthetic_rollout
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+from sb3_gr2po import GR2PO
+from sb3_gr2po.distributed.group import bytes_per_update
+
+HERE = Path(__file__).resolve().parent
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def rank_env(rank: int, world: int, port: int) -> dict[str, str]:
+    """What torchrun sets for each worker."""
+    return {**os.environ, "RANK": str(rank), "LOCAL_RANK": str(rank), "WORLD_SIZE": str(world),
+            "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port), "PYTHONWARNINGS": "ignore",
+            "OMP_NUM_THREADS": "1"}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def two_ranks(tmp_path_factory) -> list[dict[str, np.ndarray]]:
+    out = tmp_path_factory.mktemp("ranks")
+    port = free_port()
+    workers = [
+        subprocess.Popen(
+            [sys.executable, str(HERE / "distributed_worker.py"), str(out)],
+            env=rank_env(rank, 2, port),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for rank in range(2)
+    ]
+    for worker in workers:
+        output, _ = worker.communicate(timeout=300)
+        assert worker.returncode == 0, output[-3000:]
+    return [dict(np.load(out / f"rank{rank}.npz")) for rank in range(2)]
+
+
+@pytest.mark.parametrize("case, target_kl, learning_rate", [("plain", None, 3e-4), ("kl_stop", 0.002, 3e-2)])
+def test_two_halves_give_the_advantages_and_weights_of_the_whole_group(two_ranks, case, target_kl, learning_rate):
+    single = run(0, 1, target_kl, learning_rate)
+    halves = np.concatenate([two_ranks[rank][f"{case}_advantages"] for rank in range(2)], axis=1)
+    assert halves.shape == single["advantages"].shape == (16, GROUP)
+    np.testing.assert_allclose(halves, single["advantages"], atol=1e-6, rtol=0)
+    assert np.abs(single["advantages"]).max() > 0.5  # not a degenerate (flat) group
+    for rank in range(2):
+        np.testing.assert_allclose(two_ranks[rank][f"{case}_weights"], single["weights"], atol=1e-5, rtol=0)
+        assert int(two_ranks[rank][f"{case}_n_updates"]) == int(single["n_updates"])
+    # The update moved the weights (a test of equal weights must not pass by nothing changing).
+    assert np.abs(single["weights"] - single["initial"]).max() > 1e-4
+    if case == "kl_stop":  # the early stop cut the second epoch on both ranks and on the single process
+        assert int(single["n_updates"]) < 2
+
+
+def test_the_halves_advantages_differ_from_each_halfs_own_zscore(two_ranks):
+    # Against a plausible bug: each rank z-scoring only its own 4 envs.
+    from sb3_gr2po.common.advantages import discounted_returns, episode_ends_from_starts, group_zscore
+
+    data = synthetic_rollout()
+    returns = discounted_returns(data["rewards"].astype(np.float64), episode_ends_from_starts(data["episode_starts"]), 0.99)
+    local, _ = group_zscore(returns[:, :4], 1e-8)
+    assert np.abs(np.clip(local, -3, 3) - two_ranks[0]["plain_advantages"]).max() > 0.1
+
+
+def test_vecnormalize_statistics_merge_to_those_of_all_the_data(two_ranks):
+    rng = np.random.default_rng(7)
+    batches = [rng.normal(loc=mean, size=(40 + 10 * r, 3)) for r, mean in enumerate((1.0, -2.0))]
+    reference = RunningMeanStd(shape=(3,))
+    reference.update(np.full((5, 3), 0.5))
+    reference.update(np.concatenate(batches))
+    expected = np.concatenate([reference.mean, reference.var, [reference.count]])
+    for rank in range(2):
+        np.testing.assert_allclose(two_ranks[rank]["running_stats"], expected, rtol=1e-10, atol=1e-12)
+
+
+def _train_command(out: Path, *extra: str) -> list[str]:
+    hyperparams = ["n_steps=256", "batch_size=256", "n_epochs=1"]
+    return [sys.executable, "-m", "sb3_gr2po.distributed", "--env", "Pendulum-v1", "--n-envs", "2", "--out", str(out),
+            "--normalize", "--timeout", "20", "--hyperparams", *hyperparams, *extra]  # fmt: skip
+
+
+def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is_intact(tmp_path):
+    port = free_port()
+    command = _train_command(tmp_path, "-n", "10000000", "--save-freq", "1024")
+    ranks = [subprocess.Popen(command, env=rank_env(rank, 2, port), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, cwd=tmp_path) for rank in range(2)]  # fmt: skip
+    checkpoints = tmp_path / "checkpoints"
+    deadline = time.monotonic() + 240
+    while not any(checkpoints.glob("rl_model_*_steps.zip")) and time.monotonic() < deadline:
+        assert ranks[0].poll() is None, ranks[0].communicate()[1][-3000:]
+        time.sleep(0.2)
+    assert any(checkpoints.glob("rl_model_*_steps.zip")), "rank 0 saved no checkpoint"
+    time.sleep(0.7)  # somewhere inside a rollout
+    ranks[1].send_signal(signal.SIGKILL)
+    started = time.monotonic()
+    try:
+        _, stderr = ranks[0].communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        ranks[0].kill()
+        pytest.fail("rank 0 hung after rank 1 died")
+    assert ranks[0].returncode != 0
+    assert "another rank of the group died or did not answer" in stderr, stderr[-3000:]
+    assert time.monotonic() - started < 60
+    ranks[1].communicate()
+    # The last checkpoint loads as a plain GR2PO model, with the whole group's transition count.
+    last = max(checkpoints.glob("rl_model_*_steps.zip"), key=lambda path: int(path.stem.split("_")[2]))
+    steps = int(last.stem.split("_")[2])
+    model = GR2PO.load(last)
+    assert type(model) is GR2PO and not hasattr(model, "timings")  # a plain GR2PO file
+    assert model.num_timesteps == steps and steps % (2 * 2 * 256) == 0  # whole rollouts of the 4-env group
+    assert (checkpoints / f"rl_model_vecnormalize_{steps}_steps.pkl").is_file()
+    # ... and a run resumes from it on another world size (one rank, twice the envs' share).
+    resume = subprocess.run(
+        [*_train_command(tmp_path / "resumed", "-n", str(steps + 1024), "--resume", str(last))],
+        env=rank_env(0, 1, free_port()), capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )  # fmt: skip
+    assert resume.returncode == 0, resume.stderr[-3000:]
+    resumed = GR2PO.load(tmp_path / "resumed" / "model.zip")
+    assert resumed.num_timesteps >= steps + 1024
+    # The payload all-reduced per update is what bytes_per_update computes (Pendulum: 3 observations normalised).
+    summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
+    assert summary["world_size"] == 1 and summary["group_size"] == 2
+    minibatch_steps = summary["n_epochs"] * summary["n_steps"] * summary["group_size"] // summary["batch_size"]
+    expected = bytes_per_update(summary["n_steps"], minibatch_steps, summary["parameters"], normalized_observation_size=3)
+    assert summary["bytes_reduced_per_update"] == expected
