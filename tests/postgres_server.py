@@ -1,4 +1,9 @@
-"""A throw-away PostgreSQL server on a loopback port, for the distributed-Optuna tests."""
+"""
+A throw-away PostgreSQL server on a loopback port, for the distributed-Optuna tests.
+
+Not pytest-postgresql (tried, 10.0): it runs initdb/pg_ctl as the current user with no option to
+run them as another, and CI runs as root, which PostgreSQL refuses ("pg_ctl: cannot be run as root").
+"""
 
 from __future__ import annotations
 
