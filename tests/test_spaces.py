@@ -121,6 +121,17 @@ def test_numpy_rollout_actor_samples_the_policy_distribution():
     # 5 standard errors: a mean or std off by a few percent (a wrong scale, a missing noise term) fails
     np.testing.assert_array_less(np.abs(draws.mean(axis=0) - mean), 5 * std / np.sqrt(n))
     np.testing.assert_array_less(np.abs(draws.std(axis=0, ddof=1) - std), 5 * std / np.sqrt(2 * n))
+    # The whole distribution, not only two moments: Kolmogorov-Smirnov of the standardised draws against
+    # N(0, 1) per dimension, and no correlation between dimensions (a diagonal Gaussian). The same test
+    # rejects draws whose std is 10 % off, so it has the power to see a plausible bug.
+    from scipy import stats
+
+    standardised = ((draws - mean) / std).reshape(n, 4)
+    for dimension in range(4):
+        assert stats.kstest(standardised[:, dimension], "norm").pvalue > 1e-3
+        assert stats.kstest(standardised[:, dimension] * 1.1, "norm").pvalue < 1e-3
+    correlation = np.corrcoef(standardised, rowvar=False)[np.triu_indices(4, 1)]
+    np.testing.assert_array_less(np.abs(correlation), 5 / np.sqrt(n))
     relu = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, policy_kwargs=dict(activation_fn=th.nn.ReLU), **SMALL)
     assert NumpyGaussianActor.supports(relu.policy)
     assert not NumpyGaussianActor.supports(GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, use_sde=True, **SMALL).policy)
