@@ -154,6 +154,43 @@ def test_train_then_enjoy(tmp_path):
     assert "Loading latest experiment, id=1" in out.stdout
 
 
+def test_an_envpool_entry_trains_on_envpool_and_fills_the_monitor_files(tmp_path):
+    pytest.importorskip("envpool")
+    import csv
+
+    conf = tmp_path / "envpool.yml"
+    conf.write_text(
+        "Hopper-v5:\n  n_envs: 8\n  n_timesteps: 4096\n  policy: MlpPolicy\n  envpool: true\n  normalize: true\n"
+        "  n_steps: 128\n  batch_size: 512\n  n_epochs: 1\n  env_kwargs: {terminate_when_unhealthy: true}\n"
+    )
+    out = run([*TRAIN, "--env", "Hopper-v5", "--conf-file", str(conf), "-f", "logs", "--eval-freq", "2048",
+               "--eval-episodes", "2", "--seed", "3"], tmp_path)  # fmt: skip
+    assert "runs on gymnasium" not in out.stdout and "uses gymnasium" not in out.stdout
+    run_dir = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
+    monitor_files = sorted(run_dir.glob("*monitor.csv"))
+    assert [path.name for path in monitor_files] == ["envpool.monitor.csv"]  # one file, not 8 empty ones
+    with open(monitor_files[0]) as handle:
+        handle.readline()  # the JSON header line
+        episodes = list(csv.DictReader(handle))
+    assert len(episodes) >= 8 and all(float(row["l"]) > 0 for row in episodes)  # a random hopper falls within 4096 steps
+    model = GR2PO.load(run_dir / "Hopper-v5.zip")
+    import gymnasium as gym
+
+    assert model.observation_space == gym.make("Hopper-v5").observation_space  # gymnasium's dtype (float64)
+    assert model.num_timesteps == 4096
+    out = run([sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "gr2po", "--env", "Hopper-v5", "-f", "logs", "-n", "200",
+               "--no-render"], tmp_path)  # fmt: skip
+    assert "Loading latest experiment, id=1" in out.stdout
+
+
+def test_envpool_fallback_is_one_line(capsys):
+    from zoo_plugins.experiment_manager import envpool_available
+
+    assert envpool_available("NoSuchTask-v0") is False
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1 and "NoSuchTask-v0" in lines[0] and "gymnasium" in lines[0]
+
+
 def test_optimize_sqlite_and_trial_id(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     run([*optimize_command(storage, "s", 1024, 3), "-f", "logs"], tmp_path)

@@ -23,16 +23,18 @@ from __future__ import annotations
 import contextlib
 import importlib.resources
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 from unittest import mock
 
+import gymnasium as gym
 import optuna
 from rl_zoo3 import exp_manager as zoo_exp_manager
 from rl_zoo3.exp_manager import ExperimentManager
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CheckpointCallback
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor, VecNormalize
 
 from sb3_gr2po.common.checkpoints import checkpoint_vecnormalize
 from zoo_plugins.hyperparams_opt import suggest_group_size
@@ -58,6 +60,22 @@ def default_config_path() -> Path:
     editable install, hence ``importlib.resources`` rather than a path next to this file).
     """
     return Path(str(importlib.resources.files("zoo_plugins.hyperparams") / "gr2po.yml"))
+
+
+def envpool_available(env_id: str) -> bool:
+    """
+    Whether EnvPool is installed and has ``env_id``; if not, say so in one line (the run goes on with
+    the zoo's gymnasium envs).
+    """
+    try:
+        import envpool
+    except ImportError:
+        print(f"envpool: true, but EnvPool is not installed (pip install 'sb3-gr2po[envpool]'): {env_id} uses gymnasium's")
+        return False
+    if env_id not in envpool.list_all_envs():
+        print(f"envpool: true, but EnvPool has no {env_id}: it runs on gymnasium's envs")
+        return False
+    return True
 
 
 def is_rdb_url(storage: str | None) -> bool:
@@ -90,6 +108,59 @@ class GR2POExperimentManager(ExperimentManager):
         from sb3_gr2po.common.mujoco_warnings import route_mujoco_warnings
 
         route_mujoco_warnings()  # MuJoCo's deprecation warnings once each, not a line per env in MUJOCO_LOG.TXT
+
+    def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> Any:
+        """GR2PO's own yml key ``envpool: true``: train on EnvPool's batched envs (see :meth:`create_envs`)."""
+        wants = bool(hyperparams.pop("envpool", False))
+        self.envpool = wants and self.algo == ALGO and envpool_available(self.env_name.gym_id)
+        return super()._preprocess_hyperparams(hyperparams)
+
+    def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
+        """
+        With ``envpool: true`` in the entry, the training envs (and Optuna's) are one EnvPool pool of the
+        same task, with the zoo's ``env_kwargs``, seed and observation dtype, under a ``VecMonitor`` that
+        writes the zoo's ``monitor.csv`` (so ``plot_train`` works); then the zoo's own wrappers. The
+        evaluation envs stay gymnasium's (a separate implementation for the deterministic evaluation).
+        """
+        if not getattr(self, "envpool", False):
+            return super().create_envs(n_envs, eval_env, no_log)
+        if eval_env:
+            return self._create_eval_envs_like_envpool(n_envs)
+        from sb3_gr2po.common.envpool_vec_env import EnvPoolVecEnv
+
+        log_dir = None if no_log else self.save_path
+        gymnasium_space = gym.spec(self.env_name.gym_id).make(**self.env_kwargs).observation_space
+        pool = EnvPoolVecEnv(self.env_name.gym_id, n_envs, seed=self.seed or 0, observation_dtype=gymnasium_space.dtype,
+                             **self.env_kwargs)  # fmt: skip
+        if log_dir is not None:
+            os.makedirs(log_dir, exist_ok=True)
+        env: VecEnv = VecMonitor(pool, filename=None if log_dir is None else os.path.join(log_dir, "envpool"),
+                                 **self.monitor_kwargs)  # fmt: skip
+        if self.vec_env_wrapper is not None:
+            env = self.vec_env_wrapper(env)
+        env = self._maybe_normalize(env, eval_env)
+        if self.frame_stack is not None:
+            env = VecFrameStack(env, self.frame_stack)
+        return env
+
+    def _create_eval_envs_like_envpool(self, n_envs: int) -> VecEnv:
+        """
+        The zoo's gymnasium evaluation envs with a ``VecMonitor`` where the training envs have theirs:
+        SB3's ``sync_envs_normalization`` walks both wrapper chains level by level.
+        """
+        user_wrapper = self.vec_env_wrapper
+
+        def like_training(venv: VecEnv) -> VecEnv:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # the gymnasium envs also have their Monitor
+                venv = VecMonitor(venv)
+            return user_wrapper(venv) if user_wrapper is not None else venv
+
+        self.vec_env_wrapper = like_training
+        try:
+            return super().create_envs(n_envs, eval_env=True)
+        finally:
+            self.vec_env_wrapper = user_wrapper
 
     def objective(self, trial: optuna.Trial) -> float:
         """Optuna draws GR2PO's group size ``n_envs`` before the trial's envs are made (the zoo keeps the yml's)."""

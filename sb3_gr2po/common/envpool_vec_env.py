@@ -27,8 +27,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from sb3_gr2po.common.validation import check_int
 
 
-def _float32_box(space: spaces.Box) -> spaces.Box:
-    return spaces.Box(space.low.astype(np.float32), space.high.astype(np.float32), space.shape, np.float32)
+def _box(space: spaces.Box, dtype: np.dtype) -> spaces.Box:
+    return spaces.Box(space.low.astype(dtype), space.high.astype(dtype), space.shape, dtype)
 
 
 class EnvPoolVecEnv(VecEnv):
@@ -37,7 +37,11 @@ class EnvPoolVecEnv(VecEnv):
     :param num_envs: number of envs (the GR2PO group size)
     :param seed: EnvPool seed (env ``i`` gets ``seed + i``; taken modulo the int32 range EnvPool accepts)
     :param num_threads: EnvPool worker threads (default: EnvPool's, one per core up to ``num_envs``)
-    :param envpool_kwargs: further keyword arguments of ``envpool.make`` (e.g. ``max_episode_steps``)
+    :param observation_dtype: dtype of the observations returned (and of the observation space):
+        float32 by default; the RL Zoo integration passes gymnasium's (float64 for MuJoCo), so a model
+        trained on EnvPool runs on gymnasium's env with the same space
+    :param envpool_kwargs: further keyword arguments of ``envpool.make`` (e.g. ``max_episode_steps``,
+        or the task's options such as ``terminate_when_unhealthy``)
     """
 
     def __init__(
@@ -46,6 +50,7 @@ class EnvPoolVecEnv(VecEnv):
         num_envs: int,
         seed: int = 0,
         num_threads: int | None = None,
+        observation_dtype: Any = np.float32,
         **envpool_kwargs: Any,
     ):
         try:
@@ -60,14 +65,15 @@ class EnvPoolVecEnv(VecEnv):
         if num_threads is not None:
             self._make_kwargs["num_threads"] = num_threads
         self._seed = seed
+        self._observation_dtype = np.dtype(observation_dtype)
         self.pool = self._make_pool(num_envs, seed)
         observation_space = self.pool.observation_space
         action_space = self.pool.action_space
-        # float32, as SB3 and gymnasium's MuJoCo envs use (EnvPool reports float64 spaces).
+        # float32 by default, what the buffer stores (EnvPool reports float64 spaces).
         if isinstance(observation_space, spaces.Box):
-            observation_space = _float32_box(observation_space)
+            observation_space = _box(observation_space, self._observation_dtype)
         if isinstance(action_space, spaces.Box):
-            action_space = _float32_box(action_space)
+            action_space = _box(action_space, np.dtype(np.float32))
         self.render_mode = None
         self._pending_seed: int | None = None
         self._actions: np.ndarray | None = None
@@ -76,7 +82,19 @@ class EnvPoolVecEnv(VecEnv):
     def _make_pool(self, num_envs: int, seed: int) -> Any:
         # EnvPool takes int32 seeds; SB3/the zoo draw seeds up to 2**32 - 1.
         int32_seed = seed % (2**31 - num_envs)
-        return self._envpool.make(self.env_id, env_type="gymnasium", num_envs=num_envs, seed=int32_seed, **self._make_kwargs)
+        try:
+            return self._envpool.make(
+                self.env_id, env_type="gymnasium", num_envs=num_envs, seed=int32_seed, **self._make_kwargs
+            )
+        except (TypeError, ValueError, KeyError) as error:
+            known = (
+                sorted(self._envpool.make_spec(self.env_id).config._fields)
+                if self.env_id in self._envpool.list_all_envs()
+                else []
+            )
+            raise ValueError(
+                f"EnvPool cannot make {self.env_id} with {sorted(self._make_kwargs)} ({error}); its options are {known}"
+            ) from error
 
     def reset(self) -> VecEnvObs:
         self._check_open("reset")
@@ -89,7 +107,7 @@ class EnvPoolVecEnv(VecEnv):
         return self._observations(observations, info["env_id"])
 
     def _observations(self, observations: np.ndarray, env_ids: np.ndarray) -> np.ndarray:
-        ordered = np.empty((self.num_envs, *observations.shape[1:]), np.float32)
+        ordered = np.empty((self.num_envs, *observations.shape[1:]), self._observation_dtype)
         ordered[env_ids] = observations
         return ordered
 
