@@ -171,30 +171,6 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
             size = self.buffer_size * self.n_envs
             self._flat = self._flat._replace(advantages=th.as_tensor(self.advantages.reshape(size), device=self.device))
 
-    def first_non_finite(self) -> tuple[str, int, int] | None:
-        """
-        Locate the earliest non-finite reward or (floating-point) observation of the rollout.
-        At equal steps the observation is named first: it is the input that made that step's
-        action, hence its reward.
-
-        :return: ``(field, step, env_index)`` or ``None`` when everything is finite
-        """
-        observations = self.observations if isinstance(self.observations, dict) else {"": self.observations}
-        candidates = [
-            (f"observation[{key!r}]" if key else "observation", array)
-            for key, array in observations.items()
-            if np.issubdtype(array.dtype, np.floating)
-        ]
-        candidates.append(("reward", self.rewards))
-        first = None
-        for field, array in candidates:
-            finite = np.isfinite(array[: self.pos].reshape(self.pos, self.n_envs, -1)).all(axis=2)
-            if not finite.all():
-                step, env_index = np.argwhere(~finite)[0]
-                if first is None or step < first[1]:
-                    first = (field, int(step), int(env_index))
-        return first
-
     def _flat_observations(self) -> PyTorchObs:
         return self._observations_to_torch(self.observations)
 

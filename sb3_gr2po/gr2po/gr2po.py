@@ -462,7 +462,6 @@ class GR2PO(OnPolicyAlgorithm):
             if not self._run_steps(env, callback, rollout_buffer, n_rollout_steps, sample_actions):
                 return False
 
-        self._check_rollout_finite(rollout_buffer)
         rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
         rollout_buffer.compute_returns_and_advantage()
 
@@ -580,18 +579,6 @@ class GR2PO(OnPolicyAlgorithm):
             f"around total timestep {self.num_timesteps}), refused before it was used: no weight was changed{restored}. "
             "Check the environment (or wrap it with VecCheckNan to find the cause)."
         )
-
-    def _check_rollout_finite(self, rollout_buffer: GroupReturnRolloutBuffer) -> None:
-        """:raises ValueError: on a NaN/inf reward or observation, before any weight is updated."""
-        bad = rollout_buffer.first_non_finite()
-        if bad is not None:
-            field, step, env_index = bad
-            timestep = self.num_timesteps - (rollout_buffer.pos - step) * self.n_envs * self.group.world_size
-            raise ValueError(
-                f"non-finite {field} from env index {env_index} at rollout step {step} "
-                f"(around total timestep {timestep}); the update was skipped and no weight was changed. "
-                "Check the environment (or wrap it with VecCheckNan to find the cause)."
-            )
 
     def _rollout_log_probs(self, rollout_buffer: GroupReturnRolloutBuffer) -> th.Tensor:
         """log π_θold(a|s) of every stored action: the denominator of the ratio, eq. (6)."""
