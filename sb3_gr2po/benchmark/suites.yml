@@ -19,6 +19,13 @@ configs:
       n_envs: 16
       normalize: {norm_obs: true, norm_reward: false}
       hyperparams: {}
+    paper:
+      # The paper's setting as far as the paper states it: EnvPool and the 256-256-128 actor of its
+      # Table II (Ant, Walker2d). It gives no N, T, learning rate, epochs or minibatch: the
+      # constructor's defaults, with a group of 64 envs (its GPU runs stepped large groups).
+      like: [gr2po, default]
+      n_envs: 64
+      hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128])"}
   grpo:
     default:
       # The paper's GRPO baseline: GR2PO's headline configuration with the immediate reward
@@ -79,3 +86,15 @@ suites:
     runs:
       - {algo: gr2po, config: default, seeds: [42, 43, 44]}
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44]}
+
+  paper-walker2d:
+    description: >-
+      The paper at its own budget: Walker2d-v5, 80M transitions, the 256-256-128 actor, EnvPool,
+      against its Table I (GR2PO eval 5024 +- 738, training 4399 +- 1038; 5 seeds). About 2-3 hours
+      a run here with two runs at a time; checkpoints every 1M transitions, so it resumes across days.
+    envs: [Walker2d-v5]
+    budget: 80000000
+    evaluations: 40
+    checkpoints: 80
+    runs:
+      - {algo: gr2po, config: paper, seeds: [42, 43, 44]}
