@@ -12,9 +12,14 @@ from typing import Any
 
 from torch import nn
 
-#: group sizes N tried by Optuna (the zoo draws it before making the trial's envs)
-GROUP_SIZES = [4, 8, 16, 32, 64]
-NET_ARCHS = {"tiny": [64], "small": [64, 64], "medium": [256, 256]}
+#: group sizes N tried by Optuna (the zoo draws it before making the trial's envs); EnvPool makes the
+#: large ones cheap
+GROUP_SIZES = [4, 8, 16, 32, 64, 128, 256]
+#: actors; "paper" is the 256-256-128 network of the paper's Table II
+NET_ARCHS = {"tiny": [64], "small": [64, 64], "medium": [256, 256], "paper": [256, 256, 128]}
+#: minibatches per epoch: up to 64, so that a large rollout can still take many small optimizer steps
+#: (SB3's PPO defaults take 32 a rollout)
+MINIBATCHES = [1, 2, 4, 8, 16, 32, 64]
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
 
 
@@ -41,7 +46,7 @@ def sample_gr2po_params(trial: Any, n_actions: int, n_envs: int, additional_args
     sampled = {
         "n_envs": suggest_group_size(trial),
         "n_steps_pow": trial.suggest_int("n_steps_pow", 5, 10),  # 32 .. 1024
-        "n_minibatches": trial.suggest_categorical("n_minibatches", [1, 2, 4, 8, 16]),
+        "n_minibatches": trial.suggest_categorical("n_minibatches", MINIBATCHES),
         "n_epochs": trial.suggest_categorical("n_epochs", [1, 5, 10, 20]),
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
         "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3, 0.4]),

@@ -1,7 +1,13 @@
 #!/usr/bin/env bash
-# Optuna studies behind hyperparams/gr2po.yml: TPE sampler, median pruner, the zoo's own evaluation
-# (its eval env seeds), small budgets fitting the 2-core machine.
-#   benchmarks/tuning/tune.sh CartPole-v1 20000 16   # env, timesteps per trial, trials
+# Optuna studies behind hyperparams/gr2po.yml: TPE sampler, median pruner on intermediate evaluations,
+# the zoo's own evaluation (its eval env seeds).
+#   benchmarks/tuning/tune.sh CartPole-v1 20000 16             # env, timesteps per trial, trials
+#   CONF=benchmarks/tuning/envpool.yml N_EVALUATIONS=10 benchmarks/tuning/tune.sh Hopper-v5 1000000 40
+# Environment: SEED (the study's seed: TPE's sampler and every trial's envs and model; by default
+# 1000 + a hash of the env id, so each study draws other start-up trials and no study uses the
+# benchmark's reported seeds 42-46), STORAGE (an Optuna URL; a postgresql:// one lets several
+# machines run the same command on one study), CONF (a --conf-file, e.g. one with envpool: true),
+# N_EVALUATIONS (the pruner's intermediate evaluations, default 4).
 # Committed results, per env: the zoo's report CSV (ENV-report.csv), the best trial converted to yml
 # (ENV-best.yml), and every trial with the pruner's intermediate values (export_trials.py:
 # gr2po-ENV-BUDGET-trials.csv and the study's row in studies.csv). The study itself goes to
@@ -15,7 +21,14 @@ if [ $# -ne 3 ]; then
 fi
 env_id=$1 budget=$2 trials=$3
 here=$(cd "$(dirname "$0")" && pwd)
-storage="sqlite:///$here/studies.db"
+storage="${STORAGE:-sqlite:///$here/studies.db}"
+seed="${SEED:-$(( 1000 + $(printf %s "$env_id" | cksum | cut -d' ' -f1) % 100000 ))}"
+if [ "$seed" -ge 42 ] && [ "$seed" -le 46 ]; then
+  echo "tune.sh: SEED $seed is one of the benchmark's reported seeds (42-46): tune on others" >&2
+  exit 2
+fi
+conf=()
+[ -n "${CONF:-}" ] && conf=(--conf-file "$CONF")
 study="gr2po-$env_id-$budget" name=$env_id
 
 taken() {  # do results of $name / $study exist already, in this folder or in the storage?
@@ -39,8 +52,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 python -m rl_zoo3.train --algo gr2po --env "$env_id" -n "$budget" -optimize \
   --n-trials "$trials" --n-jobs 1 --sampler tpe --pruner median --n-startup-trials 5 \
-  --n-evaluations 4 --eval-episodes 10 --seed 0 --no-optim-plots \
-  --storage "$storage" --study-name "$study" -f "$work/logs" \
+  --n-evaluations "${N_EVALUATIONS:-4}" --eval-episodes 10 --seed "$seed" --no-optim-plots \
+  --storage "$storage" --study-name "$study" -f "$work/logs" "${conf[@]}" \
   > "$here/$name.log" 2>&1
 # every result is complete in $work before it is moved next to the committed ones
 cp "$work"/logs/gr2po/report_*.csv "$work/report.csv"
