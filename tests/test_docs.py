@@ -101,3 +101,21 @@ def test_the_distributed_table_is_the_committed_measurement():
         timings = f"{medians['fps']:,.0f} | {medians['rollout_seconds_mean']:.2f} | {medians['update_seconds_mean']:.3f}"
         row = f"| {world} | {timings} | {measured:,} (measured) = {record['bytes_per_update_computed']:,} (computed) |"
         assert row in page, row
+
+
+def test_the_learning_check_numbers_are_the_committed_ones():
+    """docs/gr2po.md's Pendulum means and ranges are those of benchmarks/results/pendulum_learning.json."""
+    import json
+
+    root = README.parent
+    record = json.loads((root / "benchmarks" / "results" / "pendulum_learning.json").read_text())
+    page = (root / "docs" / "gr2po.md").read_text()
+
+    def shown(value: float) -> str:
+        return f"{value:,.0f}".replace("-", "−")
+
+    for estimator in ("return", "reward"):
+        scores = list(record["eval_mean_return_per_seed"][estimator].values())
+        assert len(scores) == 5
+        text = f"{shown(sum(scores) / len(scores))}"
+        assert text in page and f"({shown(max(scores))} to {shown(min(scores))})" in page, (estimator, text)

@@ -1,37 +1,53 @@
 """
-Small learning tests that a broken algorithm cannot pass.
+Small learning tests that a broken algorithm cannot pass, and that a degenerate baseline cannot fake.
 
-CartPole-v1: a random policy scores about 22; balancing to the 500-step limit needs a policy that
-has actually learned. The paper's GRPO baseline (immediate rewards, which are all 1 in CartPole,
-so z-scores carry almost no signal) serves as the "broken" control on the same budget.
-Budget and thresholds come from sb3_gr2po/benchmark/cartpole_learning.py (seeds 0-2: GR2PO 459-500, GRPO
-9-203; results/cartpole_learning.json); they are fixed here, not tuned per run.
+Pendulum-v1 is a Box task with a shaped reward, ``-(θ² + 0.1 θ̇² + 0.001 u²)``. The paper's GRPO
+baseline (the same update with immediate rewards z-scored per rollout index) gets a real, non-zero
+signal here, unlike on CartPole, where every reward is 1 and GRPO's advantages are exactly 0 (checked
+below); but swinging the pendulum up means first moving away from the top, which only the return
+rewards.
+
+Budget, settings and thresholds come from ``python -m sb3_gr2po.benchmark.learning_check --task
+pendulum`` (benchmarks/results/pendulum_learning.json, seeds 0-4: GR2PO -200 to -676, mean -404;
+GRPO -1,272 to -1,768, mean -1,416); they are fixed here, not tuned per run.
 """
 
 import numpy as np
 import pytest
-from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.evaluation import evaluate_policy
 
-from sb3_gr2po import GR2PO
-
-BUDGET = 20_480
-SETTINGS = dict(n_steps=64, batch_size=256)  # n_envs 16 (default group), other defaults
+from sb3_gr2po.benchmark.learning_check import train_and_evaluate
 
 
-def train_and_evaluate(seed, **kwargs):
-    model = GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=16, seed=seed), seed=seed, **SETTINGS, **kwargs)
-    model.learn(BUDGET)
-    mean, _ = evaluate_policy(model, make_vec_env("CartPole-v1", n_envs=1, seed=1000 + seed), n_eval_episodes=10)
-    return mean
+@pytest.fixture(scope="module")
+def scores():
+    return {
+        "return": [train_and_evaluate("pendulum", seed) for seed in (0, 2)],
+        "reward": [train_and_evaluate("pendulum", 0, advantage_estimator="reward")],
+    }
 
 
 @pytest.mark.slow
-def test_gr2po_learns_cartpole():
-    scores = [train_and_evaluate(seed) for seed in (0, 1)]
-    assert np.mean(scores) >= 350, scores
+def test_gr2po_learns_to_swing_the_pendulum_up(scores):
+    assert np.mean(scores["return"]) >= -650, scores
+    assert min(scores["return"]) >= -900, scores
 
 
 @pytest.mark.slow
-def test_immediate_reward_baseline_does_not():
-    assert train_and_evaluate(0, advantage_estimator="reward") < 200
+def test_the_immediate_reward_baseline_does_not_but_gets_a_signal(scores):
+    assert scores["reward"][0] < -1000, scores
+    assert np.mean(scores["return"]) - scores["reward"][0] > 500, scores
+
+
+def test_the_grpo_signal_on_pendulum_is_not_degenerate():
+    """Unlike CartPole's: the per-index z-scores of Pendulum's immediate rewards are far from zero."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_gr2po import GR2PO
+
+    def grpo_advantages(env_id):
+        model = GR2PO("MlpPolicy", make_vec_env(env_id, n_envs=8, seed=0), n_steps=64, advantage_estimator="reward", seed=0)
+        model.learn(512)
+        return np.abs(model.rollout_buffer.advantages)
+
+    assert grpo_advantages("Pendulum-v1").mean() > 0.5
+    assert grpo_advantages("CartPole-v1").max() == 0.0  # why the CartPole comparison meant nothing

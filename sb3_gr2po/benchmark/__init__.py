@@ -10,7 +10,7 @@ Speed and fidelity measurements, each ``python -m sb3_gr2po.benchmark.<name> --h
 ``throughput`` (GR2PO vs PPO vs raw stepping), ``before_after`` (two commits side by side),
 ``scaling`` (group size per sampler), ``torch_threads``, ``blas_threads``, ``latency`` (batch-1
 deployment latency of the exported actor), ``envpool_fidelity`` (EnvPool's tasks against gymnasium's)
-and ``cartpole_learning`` (the old CartPole comparison, kept to reproduce its numbers).
+and ``learning_check`` (the small Pendulum comparison behind tests/test_learning.py).
 
 Results are written under ``benchmarks/results/`` of the repository; ``benchmarks/README.md`` lists
 the command behind every file there.
