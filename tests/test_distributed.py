@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import signal
 import socket
 import subprocess
@@ -49,9 +50,13 @@ def two_ranks(tmp_path_factory) -> list[dict[str, np.ndarray]]:
         )
         for rank in range(2)
     ]
-    for worker in workers:
-        output, _ = worker.communicate(timeout=300)
-        assert worker.returncode == 0, output[-3000:]
+    try:
+        for worker in workers:
+            output, _ = worker.communicate(timeout=300)
+            assert worker.returncode == 0, output[-3000:]
+    finally:
+        for worker in workers:
+            worker.kill()
     return [dict(np.load(out / f"rank{rank}.npz")) for rank in range(2)]
 
 
@@ -95,7 +100,7 @@ def test_vecnormalize_statistics_merge_to_those_of_all_the_data(two_ranks):
 def _train_command(out: Path, *extra: str) -> list[str]:
     hyperparams = ["n_steps=256", "batch_size=256", "n_epochs=1"]
     return [sys.executable, "-m", "sb3_gr2po.distributed", "--env", "Pendulum-v1", "--n-envs", "2", "--out", str(out),
-            "--normalize", "--timeout", "20", "--hyperparams", *hyperparams, *extra]  # fmt: skip
+            "--normalize", "--timeout", "20", "--backend", "gloo", "--hyperparams", *hyperparams, *extra]  # fmt: skip
 
 
 def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is_intact(tmp_path):
@@ -103,42 +108,67 @@ def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is
     command = _train_command(tmp_path, "-n", "10000000", "--save-freq", "1024")
     ranks = [subprocess.Popen(command, env=rank_env(rank, 2, port), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, cwd=tmp_path) for rank in range(2)]  # fmt: skip
-    checkpoints = tmp_path / "checkpoints"
-    deadline = time.monotonic() + 240
-    while not any(checkpoints.glob("rl_model_*_steps.zip")) and time.monotonic() < deadline:
-        assert ranks[0].poll() is None, ranks[0].communicate()[1][-3000:]
-        time.sleep(0.2)
-    assert any(checkpoints.glob("rl_model_*_steps.zip")), "rank 0 saved no checkpoint"
-    time.sleep(0.7)  # somewhere inside a rollout
-    ranks[1].send_signal(signal.SIGKILL)
-    started = time.monotonic()
     try:
-        _, stderr = ranks[0].communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        ranks[0].kill()
-        pytest.fail("rank 0 hung after rank 1 died")
-    assert ranks[0].returncode != 0
-    assert "another rank of the group died or did not answer" in stderr, stderr[-3000:]
-    assert time.monotonic() - started < 60
-    ranks[1].communicate()
+        checkpoints = tmp_path / "checkpoints"
+        deadline = time.monotonic() + 240
+        while not any(checkpoints.glob("rl_model_*_steps.zip")) and time.monotonic() < deadline:
+            assert ranks[0].poll() is None, ranks[0].communicate()[1][-3000:]
+            time.sleep(0.2)
+        assert any(checkpoints.glob("rl_model_*_steps.zip")), "rank 0 saved no checkpoint"
+        time.sleep(0.7)  # somewhere inside a rollout
+        ranks[1].send_signal(signal.SIGKILL)
+        started = time.monotonic()
+        try:
+            _, stderr = ranks[0].communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            pytest.fail("rank 0 hung after rank 1 died")
+        assert ranks[0].returncode != 0
+        assert "another rank of the group died or did not answer" in stderr, stderr[-3000:]
+        assert time.monotonic() - started < 60
+    finally:
+        for rank in ranks:
+            rank.kill()
+            rank.communicate()
     # The last checkpoint loads as a plain GR2PO model, with the whole group's transition count.
     last = max(checkpoints.glob("rl_model_*_steps.zip"), key=lambda path: int(path.stem.split("_")[2]))
     steps = int(last.stem.split("_")[2])
     model = GR2PO.load(last)
     assert type(model) is GR2PO and not hasattr(model, "timings")  # a plain GR2PO file
     assert model.num_timesteps == steps and steps % (2 * 2 * 256) == 0  # whole rollouts of the 4-env group
-    assert (checkpoints / f"rl_model_vecnormalize_{steps}_steps.pkl").is_file()
-    # ... and a run resumes from it on another world size (one rank, twice the envs' share).
+    with open(checkpoints / f"rl_model_vecnormalize_{steps}_steps.pkl", "rb") as handle:
+        checkpoint_stats = pickle.load(handle)
+    assert checkpoint_stats.obs_rms.count >= steps  # the group's statistics (merged), not rank 0's half
+    # ... and a run resumes from it on another world size (one rank with 2 envs), to exactly -n.
     resume = subprocess.run(
         [*_train_command(tmp_path / "resumed", "-n", str(steps + 1024), "--resume", str(last))],
         env=rank_env(0, 1, free_port()), capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )  # fmt: skip
     assert resume.returncode == 0, resume.stderr[-3000:]
     resumed = GR2PO.load(tmp_path / "resumed" / "model.zip")
-    assert resumed.num_timesteps >= steps + 1024
+    assert resumed.num_timesteps == steps + 1024
+    with open(tmp_path / "resumed" / "vecnormalize.pkl", "rb") as handle:
+        assert pickle.load(handle).obs_rms.count >= checkpoint_stats.obs_rms.count + 1024  # continued, not restarted
     # The payload all-reduced per update is what bytes_per_update computes (Pendulum: 3 observations normalised).
     summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
     assert summary["world_size"] == 1 and summary["group_size"] == 2
     minibatch_steps = summary["n_epochs"] * summary["n_steps"] * summary["group_size"] // summary["batch_size"]
     expected = bytes_per_update(summary["n_steps"], minibatch_steps, summary["parameters"], normalized_observation_size=3)
     assert summary["bytes_reduced_per_update"] == expected
+
+
+def test_ranks_with_different_settings_all_refuse(tmp_path):
+    port = free_port()
+    ranks = [
+        subprocess.Popen([*_train_command(tmp_path / f"r{rank}", "-n", "4096")[:6], str(2 + rank),
+                          *_train_command(tmp_path / f"r{rank}", "-n", "4096")[7:]],
+                         env=rank_env(rank, 2, port), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for rank in range(2)
+    ]  # fmt: skip
+    try:
+        outputs = [rank.communicate(timeout=180) for rank in ranks]
+    finally:
+        for rank in ranks:
+            rank.kill()
+    for rank, (_, stderr) in zip(ranks, outputs, strict=True):
+        assert rank.returncode != 0
+        assert "the ranks of the group disagree on ['n_envs'" in stderr, stderr[-2000:]

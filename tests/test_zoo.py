@@ -88,6 +88,12 @@ def test_experiment_manager_is_a_subclass_bound_by_name(tmp_path):
     )
     zoo = "rl_zoo3.exp_manager"
     assert out.stdout.split() == ["GR2POExperimentManager", zoo, "ExperimentManager", "True", zoo]
+    # Also when the subclass's module is imported first (the hook then runs before the class exists).
+    code = (
+        "import zoo_plugins.experiment_manager, rl_zoo3.train as t, rl_zoo3.exp_manager as e;"
+        "print(t.ExperimentManager.__name__, e.ExperimentManager.__name__)"
+    )
+    assert run([sys.executable, "-c", code], tmp_path).stdout.split() == ["GR2POExperimentManager"] * 2
 
 
 def test_other_algorithms_keep_the_zoo_defaults(tmp_path):

@@ -50,7 +50,16 @@ GRACE_PERIOD_S = 90
 MAX_RETRY = 1
 
 #: the zoo methods this class overrides; their absence from a zoo release is an error at registration
-OVERRIDDEN = ("__init__", "objective", "hyperparameters_optimization", "create_callbacks", "_maybe_normalize", "learn")
+OVERRIDDEN = (
+    "__init__",
+    "_preprocess_hyperparams",
+    "create_envs",
+    "objective",
+    "hyperparameters_optimization",
+    "create_callbacks",
+    "_maybe_normalize",
+    "learn",
+)
 
 
 def default_config_path() -> Path:
@@ -128,14 +137,22 @@ class GR2POExperimentManager(ExperimentManager):
             return self._create_eval_envs_like_envpool(n_envs)
         from sb3_gr2po.common.envpool_vec_env import EnvPoolVecEnv
 
+        if self.env_wrapper is not None:
+            raise ValueError(
+                f"envpool: true and env_wrapper ({self.env_wrapper}) in the {self.env_name.gym_id} entry: EnvPool's C++ envs "
+                "cannot be wrapped by gymnasium wrappers; drop one of the two"
+            )
         log_dir = None if no_log else self.save_path
-        gymnasium_space = gym.spec(self.env_name.gym_id).make(**self.env_kwargs).observation_space
+        reference = gym.spec(self.env_name.gym_id).make(**self.env_kwargs)
+        gymnasium_space = reference.observation_space
+        reference.close()
         pool = EnvPoolVecEnv(self.env_name.gym_id, n_envs, seed=self.seed or 0, observation_dtype=gymnasium_space.dtype,
                              **self.env_kwargs)  # fmt: skip
         if log_dir is not None:
             os.makedirs(log_dir, exist_ok=True)
-        env: VecEnv = VecMonitor(pool, filename=None if log_dir is None else os.path.join(log_dir, "envpool"),
-                                 **self.monitor_kwargs)  # fmt: skip
+        filename = None if log_dir is None else os.path.join(log_dir, "envpool")
+        info_keywords = tuple(self.monitor_kwargs.get("info_keywords", ()))  # Monitor's other options do not apply
+        env: VecEnv = VecMonitor(pool, filename=filename, info_keywords=info_keywords)
         if self.vec_env_wrapper is not None:
             env = self.vec_env_wrapper(env)
         env = self._maybe_normalize(env, eval_env)
@@ -254,3 +271,14 @@ class GR2POExperimentManager(ExperimentManager):
             with contextlib.suppress(EOFError):
                 assert model.env is not None
                 model.env.close()
+
+
+def _bind_if_deferred() -> None:
+    """The import hook ran while this module was importing the zoo: bind the class now that it exists."""
+    from zoo_plugins import registration
+
+    if registration.deferred:
+        registration.register_experiment_manager(zoo_exp_manager)
+
+
+_bind_if_deferred()

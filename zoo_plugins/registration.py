@@ -15,6 +15,9 @@ import sys
 import types
 
 ALGO = "gr2po"
+#: set when the zoo's exp_manager was first imported by zoo_plugins.experiment_manager itself (the
+#: subclass did not exist yet): that module then binds it when it has finished executing
+deferred = False
 
 
 def register_algorithm(utils: types.ModuleType) -> None:
@@ -38,9 +41,12 @@ def register_experiment_manager(exp_manager: types.ModuleType) -> None:
     that module was imported first) to GR2PO's subclass, which runs the zoo's own code for every
     other algorithm. Fails loudly when the installed zoo lacks a method the subclass overrides.
     """
+    global deferred
     importing = sys.modules.get("zoo_plugins.experiment_manager")
     if importing is not None and not hasattr(importing, "GR2POExperimentManager"):
-        return  # the zoo was imported by zoo_plugins.experiment_manager itself: register() binds it afterwards
+        deferred = True  # the zoo was imported by zoo_plugins.experiment_manager itself: it binds the class at its end
+        return
+    deferred = False
     from zoo_plugins.experiment_manager import GR2POExperimentManager, check_zoo_interface
 
     check_zoo_interface()

@@ -39,6 +39,8 @@ def init_group(backend: str | None = None, timeout_s: float = DEFAULT_TIMEOUT_S)
         raise RuntimeError(
             f"{missing} not set: launch with torchrun (torchrun --nproc-per-node K -m sb3_gr2po.distributed ...)"
         )
+    if dist.is_initialized():
+        backend = str(dist.get_backend())
     backend = backend or ("nccl" if th.cuda.is_available() else "gloo")
     device = "cpu"
     if backend == "nccl":

@@ -21,12 +21,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_gr2po.common.checkpoints import checkpoint_vecnormalize
-from sb3_gr2po.distributed import DEFAULT_TIMEOUT_S, DistributedGR2PO, GroupLostError, init_group
+from sb3_gr2po.distributed import DEFAULT_TIMEOUT_S, DistributedGR2PO, GroupLostError, TorchDistributedGroup, init_group
 
 
 def parse_hyperparameters(pairs: list[str]) -> dict[str, Any]:
@@ -60,8 +60,14 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("--env", required=True, help="gymnasium env id (every rank the same task)")
     parser.add_argument("--n-envs", type=int, default=16, help="envs per rank: this rank's share of the group")
-    parser.add_argument("-n", "--n-timesteps", type=int, required=True, help="transitions of the whole group")
-    parser.add_argument("--seed", type=int, default=0, help="base seed; rank r's envs use seed + 1000 r")
+    parser.add_argument(
+        "-n",
+        "--n-timesteps",
+        type=int,
+        required=True,
+        help="the whole group's transitions to reach in all (a resumed run continues to it)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="base seed; rank r uses seed + 1000 r (its env i: + i)")
     parser.add_argument("--out", type=Path, required=True, help="rank 0 writes model.zip, vecnormalize.pkl, checkpoints/")
     parser.add_argument("--envpool", action="store_true", help="EnvPool's batched envs instead of gymnasium's")
     parser.add_argument("--normalize", action="store_true", help="VecNormalize observations (statistics merged over ranks)")
@@ -78,49 +84,133 @@ def main(argv: list[str] | None = None) -> int:
 
     group = init_group(args.backend, args.timeout)
     rank, world = group.rank, group.world_size
-    env = make_env(args.env, args.n_envs, args.seed + 1000 * rank, args.envpool)
-    hyperparams = parse_hyperparameters(args.hyperparams)
-    checkpoints = args.out / "checkpoints"
-    if args.normalize:
-        stats = _vecnormalize_beside(args.resume) if args.resume else None  # the checkpoint's, else the model's
-        env = VecNormalize.load(str(stats), env) if stats else VecNormalize(env, norm_obs=True, norm_reward=False)
-    device = "cuda" if group.device.type == "cuda" else "cpu"
-    if args.resume:
-        model = DistributedGR2PO.load(args.resume, env=env, group=group, device=device, **hyperparams)
-    else:
-        model = DistributedGR2PO("MlpPolicy", env, group=group, seed=args.seed + rank, device=device,
-                                 verbose=1 if rank == 0 else 0, **hyperparams)  # fmt: skip
-    callbacks: list[BaseCallback] = []
-    if rank == 0:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "command.json").write_text(json.dumps({"argv": sys.argv, "world_size": world}, indent=1) + "\n")
-        steps_per_call = args.n_envs * world
-        if args.save_freq > 0:
-            callbacks.append(CheckpointCallback(max(args.save_freq // steps_per_call, 1), str(checkpoints),
-                                                save_vecnormalize=args.normalize))  # fmt: skip
-        if args.eval_freq > 0:
-            eval_env = make_env(args.env, 1, args.seed + 10**6, False)
-            if args.normalize:
-                eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
-            callbacks.append(_SyncedEval(eval_env, max(args.eval_freq // steps_per_call, 1), args))
-    start = time.perf_counter()
     try:
-        model.learn(args.n_timesteps, callback=callbacks, reset_num_timesteps=args.resume is None)
+        model = _make_model(args, group)
+        callbacks = _rank_zero_callbacks(args, world) if rank == 0 else []
+        start = time.perf_counter()
+        # -n is the whole group's total: a resumed run continues to it
+        model.learn(
+            max(args.n_timesteps - model.num_timesteps, 0), callback=callbacks, reset_num_timesteps=args.resume is None
+        )
     except GroupLostError as error:
         print(f"sb3_gr2po.distributed: {error}", file=sys.stderr, flush=True)
         os._exit(3)  # the process group is broken: do not wait in its destructor for the dead rank
     if rank == 0:
         model.save(args.out / "model.zip")
         if args.normalize:
-            model.get_vec_normalize_env().save(str(args.out / "vecnormalize.pkl"))  # type: ignore[union-attr]
+            _save_atomically(model.get_vec_normalize_env(), args.out / "vecnormalize.pkl")
         print(f"saved {args.out / 'model.zip'} ({model.num_timesteps} transitions, world size {world})", flush=True)
         _write_summary(args, model, world, time.perf_counter() - start)
     return 0
 
 
+def _make_model(args: argparse.Namespace, group: TorchDistributedGroup) -> DistributedGR2PO:
+    """This rank's envs and model; rank r's seed is ``seed + 1000 r`` (its env i gets ``seed + 1000 r + i``)."""
+    seed = args.seed + 1000 * group.rank
+    env = make_env(args.env, args.n_envs, seed, args.envpool)
+    hyperparams = parse_hyperparameters(args.hyperparams)
+    stats = _vecnormalize_beside(args.resume) if args.resume else None
+    if args.resume and stats is not None and not args.normalize:
+        raise SystemExit(f"{args.resume} was trained under VecNormalize ({stats} beside it): pass --normalize to resume it")
+    if args.resume and stats is None and args.normalize:
+        raise SystemExit(
+            f"--normalize, but no VecNormalize statistics beside {args.resume}: fresh ones would mismatch the policy"
+        )
+    if args.normalize:
+        env = VecNormalize.load(str(stats), env) if stats else VecNormalize(env, norm_obs=True, norm_reward=False)
+        env.training = True
+    device = "cuda" if group.device.type == "cuda" else "cpu"
+    if args.resume:
+        # load() would restore rank 0's saved seed on every rank: each rank gets its own again
+        return DistributedGR2PO.load(args.resume, env=env, group=group, device=device, seed=seed, **hyperparams)
+    return DistributedGR2PO(
+        "MlpPolicy", env, group=group, seed=seed, device=device, verbose=int(group.rank == 0), **hyperparams
+    )
+
+
+def _rank_zero_callbacks(args: argparse.Namespace, world: int) -> list[BaseCallback]:
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "command.json").write_text(json.dumps({"argv": sys.argv, "world_size": world}, indent=1) + "\n")
+    callbacks: list[BaseCallback] = []
+    if args.save_freq > 0:
+        callbacks.append(RolloutCheckpoint(args.save_freq, args.out / "checkpoints"))
+    if args.eval_freq > 0:
+        eval_env = make_env(args.env, 1, args.seed + 10**6, False)
+        if args.normalize:
+            eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
+        callbacks.append(RolloutEval(eval_env, args.eval_freq, args))
+    return callbacks
+
+
+def _save_atomically(vec_normalize: VecNormalize | None, path: Path) -> None:
+    assert vec_normalize is not None
+    partial = path.with_name(f".{path.name}.partial")
+    vec_normalize.save(str(partial))
+    os.replace(partial, path)
+
+
+class RolloutCheckpoint(BaseCallback):
+    """
+    Rank 0's checkpoints, at the start of a rollout: after the previous rollout's VecNormalize statistics
+    were merged over the ranks (SB3's CheckpointCallback saves mid-rollout, with rank 0's own). The model
+    file is written atomically by GR2PO.save, its statistics likewise.
+
+    :param every: group transitions between checkpoints
+    :param folder: where ``rl_model_<N>_steps.zip`` and ``rl_model_vecnormalize_<N>_steps.pkl`` go
+    """
+
+    def __init__(self, every: int, folder: Path):
+        super().__init__()
+        self.every, self.folder = every, folder
+        self.next = every
+
+    def _init_callback(self) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.next = (self.num_timesteps // self.every + 1) * self.every
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps < self.next:
+            return
+        self.next = (self.num_timesteps // self.every + 1) * self.every
+        self.model.save(self.folder / f"rl_model_{self.num_timesteps}_steps.zip")
+        vec_normalize = self.model.get_vec_normalize_env()
+        if vec_normalize is not None:
+            _save_atomically(vec_normalize, self.folder / f"rl_model_vecnormalize_{self.num_timesteps}_steps.pkl")
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class RolloutEval(EvalCallback):
+    """
+    Rank 0's deterministic evaluation at the start of a rollout, on a separate gymnasium env with the merged,
+    frozen statistics; it never stops training (a stop on one rank only would leave the others waiting).
+    """
+
+    def __init__(self, eval_env: VecEnv, every: int, args: argparse.Namespace):
+        super().__init__(
+            eval_env,
+            n_eval_episodes=args.eval_episodes,
+            eval_freq=1,
+            log_path=str(args.out / "eval"),
+            best_model_save_path=str(args.out / "best"),
+            deterministic=True,
+        )
+        self.every = every
+        self.next = every
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps >= self.next:
+            self.next = (self.num_timesteps // self.every + 1) * self.every
+            super()._on_step()
+
+
 def _write_summary(args: argparse.Namespace, model: DistributedGR2PO, world: int, wall_s: float) -> None:
     """``summary.json``: what the run cost, per rollout + update (timings after the first, which warms up)."""
-    timings = model.timings[1:] or model.timings
+    timings = model.timings[1:] or model.timings or [(0.0, 0.0, 0)]
     summary = {
         "world_size": world,
         "n_envs_per_rank": args.n_envs,
@@ -144,20 +234,6 @@ def _vecnormalize_beside(model_path: Path) -> Path | None:
     """The VecNormalize statistics saved with a checkpoint (``rl_model_vecnormalize_<N>_steps.pkl``) or a model."""
     beside = model_path.with_name("vecnormalize.pkl")
     return checkpoint_vecnormalize(model_path) or (beside if beside.is_file() else None)
-
-
-class _SyncedEval(EvalCallback):
-    """Rank 0's deterministic evaluation (SB3's EvalCallback syncs the training env's normalisation statistics)."""
-
-    def __init__(self, eval_env: VecEnv, eval_freq: int, args: argparse.Namespace):
-        super().__init__(
-            eval_env,
-            n_eval_episodes=args.eval_episodes,
-            eval_freq=eval_freq,
-            log_path=str(args.out / "eval"),
-            best_model_save_path=str(args.out / "best"),
-            deterministic=True,
-        )
 
 
 if __name__ == "__main__":

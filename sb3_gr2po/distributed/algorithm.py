@@ -49,6 +49,10 @@ class DistributedGR2PO(GR2PO):
         if self.group.rank != 0:
             kwargs["verbose"] = 0  # rank 0 speaks for the group
             kwargs["tensorboard_log"] = None
+        env = kwargs.get("env", args[1] if len(args) > 1 else None)
+        if kwargs.get("batch_size") is None and isinstance(env, VecEnv):
+            # Each rank's share is GR2PO's default for its own rollout, so the group's is a multiple of the world size.
+            kwargs["batch_size"] = self.group.world_size * self.default_batch_size(kwargs.get("n_steps", 256) * env.num_envs)
         super().__init__(*args, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
@@ -63,9 +67,40 @@ class DistributedGR2PO(GR2PO):
                 f"so that every rank draws an equal share, got {batch_size}"
             )
         super()._setup_model()
+        if self.group.rank != 0:  # also after load(), which restores rank 0's saved settings
+            self.verbose = 0
+            self.tensorboard_log = None
         self.group.broadcast_module(self.policy)
 
+    def _check_ranks_agree(self) -> None:
+        """
+        :raises ValueError: on every rank, when the ranks would call different collectives (a hang) or
+            average different things: every rank needs the same share of envs, rollout, minibatch,
+            epochs, network and normalisation
+        """
+        vec_normalize = self._vec_normalize_env
+        normalizing = vec_normalize is not None and vec_normalize.training
+        values = {
+            "n_envs": self.n_envs,
+            "n_steps": self.n_steps,
+            "batch_size": self.batch_size,
+            "n_epochs": self.n_epochs,
+            "target_kl set": int(self.target_kl is not None),
+            "policy parameters": sum(param.numel() for param in self.policy.parameters()),
+            "VecNormalize training": int(normalizing),
+            "normalised observation size": sum(s.mean.size for s in running_stats_of(vec_normalize)) if normalizing else 0,
+        }
+        local = np.array(list(values.values()), dtype=np.float64)
+        highest, lowest = self.group.max(local), -self.group.max(-local)
+        differ = [name for name, high, low in zip(values, highest, lowest, strict=True) if high != low]
+        if differ:
+            raise ValueError(
+                f"the ranks of the group disagree on {differ} (this rank, {self.group.rank}: "
+                f"{ {name: values[name] for name in differ} }): give every rank the same settings and the same number of envs"
+            )
+
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
+        self._check_ranks_agree()
         self.timings = []
         self._common_statistics: list[tuple[np.ndarray, np.ndarray, float]] = []
         self._synchronize_normalization(start=True)

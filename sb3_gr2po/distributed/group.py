@@ -88,14 +88,20 @@ class TorchDistributedGroup(LocalGroup):
             grad.copy_(flat[offset : offset + grad.numel()].view_as(grad))
             offset += grad.numel()
 
+    def _broadcast(self, tensor: th.Tensor, what: str) -> None:
+        try:
+            dist.broadcast(tensor, src=0)
+        except Exception as error:
+            raise GroupLostError(
+                f"rank {self.rank} of {self.world_size}: the broadcast of {what} failed: another rank of the group "
+                f"died or did not answer ({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})"
+            ) from error
+
     def broadcast_module(self, module: th.nn.Module) -> None:
         """Give every rank rank 0's parameters and buffers (all ranks start the same policy)."""
         for tensor in module.state_dict().values():
             staged = tensor.detach().to(self.device).clone()
-            try:
-                dist.broadcast(staged, src=0)
-            except Exception as error:
-                raise GroupLostError(f"rank {self.rank}: the broadcast of the initial weights failed ({error})") from error
+            self._broadcast(staged, "the initial weights")
             tensor.copy_(staged.to(tensor.device))
 
     # -- VecNormalize ------------------------------------------------------------------------------
@@ -103,7 +109,7 @@ class TorchDistributedGroup(LocalGroup):
         """Give every rank rank 0's running statistics (a common starting point for :meth:`merge_running_stats`)."""
         packed = th.as_tensor(np.concatenate([stats.mean.ravel(), stats.var.ravel(), [stats.count]]), device=self.device)
         packed = packed.to(th.float64).clone()
-        dist.broadcast(packed, src=0)
+        self._broadcast(packed, "the VecNormalize statistics")
         values = packed.cpu().numpy()
         size = stats.mean.size
         stats.mean = values[:size].reshape(stats.mean.shape).copy()

@@ -645,10 +645,10 @@ class GR2PO(OnPolicyAlgorithm):
                         clip_fractions.append(th.mean((th.abs(ratio - 1) > clip_range).float()))
                 # The only host sync of the minibatch, and only when early stopping is on (on the whole
                 # group's KL, so that every process stops at the same minibatch).
-                if self.target_kl is not None and self.group.mean(approx_kl_div).item() > 1.5 * self.target_kl:
+                if self.target_kl is not None and (group_kl := self.group.mean(approx_kl_div).item()) > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
-                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {group_kl:.2f}")
                     break
 
                 self.policy.optimizer.zero_grad()
