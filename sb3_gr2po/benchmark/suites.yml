@@ -26,6 +26,38 @@ configs:
       like: [gr2po, default]
       n_envs: 64
       hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128])"}
+    # Diagnosis (issue 9): one change each from gr2po/default, named for what it changes. Not the
+    # paper's method unless said; run on tuning seeds (suite diagnosis-1m), never on the reported ones.
+    ppo-like-update:
+      # PPO same-sampler's update schedule (T = 128, minibatch 64: 320 optimizer steps per 2,048
+      # transitions, 16x the default's 40 per 4,096): isolates what the critic adds.
+      like: [gr2po, default]
+      hyperparams: {n_steps: 128, batch_size: 64}
+    minibatch-256:
+      like: [gr2po, default]
+      hyperparams: {batch_size: 256}
+    T-128:
+      like: [gr2po, default]
+      hyperparams: {n_steps: 128}
+    T-1024:
+      # a longer rollout: a smaller share of zero-tailed (near-immediate-reward) returns per rollout
+      like: [gr2po, default]
+      hyperparams: {n_steps: 1024}
+    N-64:
+      like: [gr2po, default]
+      n_envs: 64
+    gamma-0.97:
+      like: [gr2po, default]
+      hyperparams: {gamma: 0.97}
+    lr-1e-3:
+      like: [gr2po, default]
+      hyperparams: {learning_rate: 0.001}
+    epochs-20:
+      like: [gr2po, default]
+      hyperparams: {n_epochs: 20}
+    ent-0.01:
+      like: [gr2po, default]
+      hyperparams: {ent_coef: 0.01}
   grpo:
     default:
       # The paper's GRPO baseline: GR2PO's headline configuration with the immediate reward
@@ -98,3 +130,22 @@ suites:
     checkpoints: 80
     runs:
       - {algo: gr2po, config: paper, seeds: [42, 43, 44]}
+
+  diagnosis-1m:
+    description: >-
+      Why GR2PO lags PPO at 1M transitions (issue 9): one change at a time from gr2po/default, on two
+      tasks, on tuning seeds (1000-1001), not the reported 42-46.
+    envs: [Hopper-v5, Walker2d-v5]
+    budget: 1000000
+    runs:
+      - {algo: gr2po, config: default, seeds: [1000, 1001]}
+      - {algo: gr2po, config: ppo-like-update, seeds: [1000, 1001]}
+      - {algo: gr2po, config: minibatch-256, seeds: [1000, 1001]}
+      - {algo: gr2po, config: T-128, seeds: [1000, 1001]}
+      - {algo: gr2po, config: T-1024, seeds: [1000, 1001]}
+      - {algo: gr2po, config: N-64, seeds: [1000, 1001]}
+      - {algo: gr2po, config: gamma-0.97, seeds: [1000, 1001]}
+      - {algo: gr2po, config: lr-1e-3, seeds: [1000, 1001]}
+      - {algo: gr2po, config: epochs-20, seeds: [1000, 1001]}
+      - {algo: gr2po, config: ent-0.01, seeds: [1000, 1001]}
+      - {algo: ppo, config: same-sampler, seeds: [1000, 1001]}
