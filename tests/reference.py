@@ -59,6 +59,23 @@ def reference_gae_constant_baseline(rewards, episode_starts, gamma, lam):
     return adv
 
 
+def reference_gae_index_baseline(rewards, episode_starts, gamma, lam):
+    """GAE(λ) with V_t = μ_t, the mean over envs of the MC returns at index t; V_T = 0 at the boundary."""
+    returns = reference_returns(rewards, episode_starts, gamma)
+    n_steps, n_envs = len(rewards), len(rewards[0])
+    mu = [sum(row) / n_envs for row in returns]
+    adv = [[0.0] * n_envs for _ in range(n_steps)]
+    for i in range(n_envs):
+        running = 0.0
+        for t in reversed(range(n_steps)):
+            ended = t + 1 < n_steps and episode_starts[t + 1][i] > 0.5
+            next_value = 0.0 if (t == n_steps - 1 or ended) else mu[t + 1]
+            delta = rewards[t][i] + gamma * next_value - mu[t]
+            running = delta + (0.0 if (t == n_steps - 1 or ended) else gamma * lam * running)
+            adv[t][i] = running
+    return adv
+
+
 def reference_gaussian_update(policy, observations, actions, advantages, *, lr, n_epochs, clip_range, ent_coef, target_kl):
     """
     The paper's eq. (6)-(8) update written out with ``torch.distributions.Normal`` (not the package's

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import itertools
 import json
 import os
 import signal
@@ -225,3 +226,39 @@ def test_two_workers_share_one_queue(tmp_path):
         _benchmark(*args, cwd=tmp_path)
     for name in ("a", "b"):
         assert sorted(row["seed"] for row in read_rows(tmp_path / name / "results" / "shared.csv")) == [1, 2, 3, 4]
+
+
+def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
+    suites = _suites_file(
+        tmp_path,
+        {
+            "clock": {
+                "envs": ["Pendulum-v1"],
+                "budget": 10_000_000,  # a cap it never reaches
+                "wall_clock_s": 6,
+                "evaluations": 3,
+                "checkpoints": 2,
+                "eval_episodes": 1,
+                "runs": [{"algo": "gr2po", "config": "short-rollouts", "seeds": [42]}],
+            }
+        },
+    )
+    data = yaml.safe_load(suites.read_text())  # small rollouts: the callback sees the clock often
+    data["configs"]["gr2po"]["short-rollouts"] = {
+        "like": ["gr2po", "default"],
+        "hyperparams": {"n_steps": 16, "batch_size": 256},
+    }
+    suites.write_text(yaml.safe_dump(data))
+    results = tmp_path / "results"
+    _benchmark("--results-dir", str(results), "--suites-file", str(suites), "run", "clock", "--work-dir",
+               str(tmp_path / "runs"), "--jobs", "1", cwd=tmp_path)  # fmt: skip
+    (row,) = read_rows(results / "clock.csv")
+    assert row["timesteps"] == 10_000_000  # the run's key: its cap
+    assert 6.0 <= row["wall_s"] < 9.0  # trained its seconds (evaluations excluded), then stopped
+    with open(results / "curves" / "clock" / "Pendulum-v1__gr2po__short-rollouts__seed42__10000000.csv") as file:
+        curve = list(csv.DictReader(file))
+    reached = int(curve[-1]["timesteps"])
+    assert 0 < reached < 10_000_000 and reached == pytest.approx(row["fps"] * row["wall_s"], rel=0.02)
+    # evaluations spread over the seconds (every 2 s), not over the (unreached) budget
+    seconds = [float(point["wall_s"]) for point in curve]
+    assert len(curve) >= 4 and seconds == sorted(seconds) and all(b - a < 4.0 for a, b in itertools.pairwise(seconds))

@@ -4,7 +4,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
-from reference import reference_clip, reference_gae_constant_baseline, reference_returns, reference_zscores
+from reference import (
+    reference_clip,
+    reference_gae_constant_baseline,
+    reference_gae_index_baseline,
+    reference_returns,
+    reference_zscores,
+)
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
@@ -97,6 +103,27 @@ def test_gae_group_estimator_matches_reference(gae_lambda):
     buffer.compute_returns_and_advantage()
     gae = reference_gae_constant_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda)
     np.testing.assert_allclose(buffer.advantages, reference_zscores(gae, 1e-8), rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.parametrize("gae_lambda", [0.0, 0.95, 1.0])
+def test_gae_group_index_estimator_matches_reference(gae_lambda):
+    rewards, starts = random_rollout(4)
+    buffer = make_buffer(advantage_estimator="gae_group_index", gae_lambda=gae_lambda, gamma=0.9, advantage_clip=None)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage()
+    gae = reference_gae_index_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda)
+    np.testing.assert_allclose(buffer.advantages, reference_zscores(gae, 1e-8), rtol=1e-4, atol=1e-4)
+    # The two readings of the paper's GAE variant differ for λ < 1 (a constant baseline is not the
+    # per-index mean); at λ = 1 both are G_t minus a per-index constant, which the z-score removes: GR2PO.
+    constant = np.asarray(
+        reference_zscores(reference_gae_constant_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda), 1e-8)
+    )
+    if gae_lambda < 1.0:
+        assert np.abs(constant - buffer.advantages).max() > 1e-3
+    else:
+        gr2po = reference_zscores(reference_returns(rewards.tolist(), starts.tolist(), 0.9), 1e-8)
+        np.testing.assert_allclose(buffer.advantages, gr2po, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(constant, gr2po, rtol=1e-4, atol=1e-4)
 
 
 def test_unknown_estimator_and_single_env_refused():

@@ -101,6 +101,8 @@ def test_the_distributed_table_is_the_committed_measurement():
         timings = f"{medians['fps']:,.0f} | {medians['rollout_seconds_mean']:.2f} | {medians['update_seconds_mean']:.3f}"
         row = f"| {world} | {timings} | {measured:,} (measured) = {record['bytes_per_update_computed']:,} (computed) |"
         assert row in page, row
+    assert f"{record['fps_ratio_2_over_1']:.2f}× the transitions per second" in page
+    assert f"took {record['update_seconds_ratio_2_over_1']:.1f}× as long" in page
 
 
 def test_the_learning_check_numbers_are_the_committed_ones():

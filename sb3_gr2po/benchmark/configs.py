@@ -67,6 +67,9 @@ class Suite:
     eval_episodes: int = 10
     normalize: dict[str, tuple[str, str]] | None = None
     source: str = str(SUITES_FILE)  # the YAML file the suite and its configurations come from
+    #: a wall-clock suite: every run trains this many seconds (training time, evaluations excluded),
+    #: ``budget`` is then only a cap on transitions; evaluations and checkpoints are spread in time
+    wall_clock_s: float | None = None
 
     def runs(self, seeds: list[int] | None = None) -> list[Run]:
         """
@@ -118,6 +121,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             eval_episodes=int(spec.get("eval_episodes", 10)),
             normalize=None if normalize is None else {k: (v[0], v[1]) for k, v in normalize.items()},
             source=str(path),
+            wall_clock_s=None if spec.get("wall_clock_s") is None else float(spec["wall_clock_s"]),
         )
     return suites
 

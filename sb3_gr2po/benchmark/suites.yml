@@ -58,12 +58,39 @@ configs:
     ent-0.01:
       like: [gr2po, default]
       hyperparams: {ent_coef: 0.01}
+    # Ablations (issue 13): config names state the one value changed from gr2po/default.
+    # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 256
+    # and 10 epochs of 4 minibatches (batch = 64 N) for every N, so every update takes 40 optimizer
+    # steps and sees 256 N transitions.
+    "n_envs=8": {like: [gr2po, default], n_envs: 8, hyperparams: {batch_size: 512}}
+    "n_envs=32": {like: [gr2po, default], n_envs: 32, hyperparams: {batch_size: 2048}}
+    "n_envs=128": {like: [gr2po, default], n_envs: 128, hyperparams: {batch_size: 8192}}
+    "n_envs=512": {like: [gr2po, default], n_envs: 512, hyperparams: {batch_size: 32768}}
+    # Return estimation: the paper's three signals, the GAE variant in both readings.
+    "estimator=return": {like: [gr2po, default]}
+    "estimator=reward": {like: [gr2po, default], hyperparams: {advantage_estimator: reward}}
+    "estimator=gae_group": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group}}
+    "estimator=gae_group_index": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group_index}}
+    # Ratio clipping, all with the KL early stop on (target_kl 0.02), as the no-clipping run needs it.
+    "clip_range=0.1": {like: [gr2po, default], hyperparams: {clip_range: 0.1, target_kl: 0.02}}
+    "clip_range=0.2": {like: [gr2po, default], hyperparams: {clip_range: 0.2, target_kl: 0.02}}
+    "clip_range=0.3": {like: [gr2po, default], hyperparams: {clip_range: 0.3, target_kl: 0.02}}
+    "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
+    paper-humanoid:
+      # The paper's Humanoid actor (512-512-256-128, its Table II), EnvPool, a large group.
+      like: [gr2po, default]
+      n_envs: 256
+      hyperparams: {policy_kwargs: "dict(net_arch=[512, 512, 256, 128])"}
   grpo:
     default:
       # The paper's GRPO baseline: GR2PO's headline configuration with the immediate reward
       # z-scored per rollout index, everything else equal.
       like: [gr2po, default]
       hyperparams: {advantage_estimator: reward}
+    paper:
+      # the same for gr2po/paper
+      like: [gr2po, paper]
+      hyperparams: {advantage_estimator: reward, policy_kwargs: "dict(net_arch=[256, 256, 128])"}
   ppo:
     same-sampler:
       # SB3's PPO on GR2PO's sampler, group size, network and normalisation; PPO's usual rollout
@@ -149,3 +176,62 @@ suites:
       - {algo: gr2po, config: epochs-20, seeds: [1000, 1001]}
       - {algo: gr2po, config: ent-0.01, seeds: [1000, 1001]}
       - {algo: ppo, config: same-sampler, seeds: [1000, 1001]}
+
+  ablations:
+    description: >-
+      The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
+      Hopper and Walker2d, 3 seeds. The budget is provisional (3M): the issue asks for the budget where
+      the default configuration has learned, which the learning issue's new defaults will set.
+    envs: [Hopper-v5, Walker2d-v5]
+    budget: 3000000
+    runs:
+      - {algo: gr2po, config: "n_envs=8", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_envs=32", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_envs=128", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "estimator=return", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "estimator=reward", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "estimator=gae_group", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "estimator=gae_group_index", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "clip_range=0.1", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "clip_range=0.2", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "clip_range=0.3", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "clip_range=none", seeds: [42, 43, 44]}
+
+  paper-gpu:
+    description: >-
+      The paper's GPU-scale runs, for a machine with a GPU and many cores (not run here): Ant and
+      Walker2d at 80M transitions with the 256-256-128 actor. About 2-3 hours a run on this 2-core
+      machine's CPU; `--jobs` as many as the machine's cores allow.
+    envs: [Ant-v5, Walker2d-v5]
+    budget: 80000000
+    evaluations: 40
+    checkpoints: 80
+    runs:
+      - {algo: gr2po, config: paper, seeds: [42, 43, 44, 45, 46]}
+      - {algo: grpo, config: paper, seeds: [42, 43, 44, 45, 46]}
+
+  paper-gpu-humanoid:
+    description: >-
+      The paper's Humanoid run (not run here): 400M transitions, the 512-512-256-128 actor, 256 EnvPool
+      envs; plan on the order of a day a run on a GPU machine with 16+ cores.
+    envs: [Humanoid-v5]
+    budget: 400000000
+    evaluations: 40
+    checkpoints: 200
+    runs:
+      - {algo: gr2po, config: paper-humanoid, seeds: [42, 43, 44, 45, 46]}
+
+  wallclock-15min:
+    description: >-
+      The same wall-clock budget per run on this machine (issue 13): 15 minutes of training (evaluations
+      excluded), two runs at a time as every suite here; `budget` is only a cap. Return against wall time
+      per task, and the time each algorithm needs to reach a given return, from the curves.
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
+    budget: 100000000
+    wall_clock_s: 900
+    runs:
+      - {algo: gr2po, config: default, seeds: [42, 43, 44]}
+      - {algo: ppo, config: same-sampler, seeds: [42, 43, 44]}
+      - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
+      - {algo: sac, config: zoo, seeds: [42, 43, 44]}

@@ -101,7 +101,13 @@ class BenchmarkCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         trainer = self.trainer
-        if self.num_timesteps >= trainer.next_eval:
+        if trainer.wall_clock_s is not None:  # a wall-clock suite: the schedule and the end are in seconds
+            wall_s = trainer.wall_s()
+            if wall_s >= trainer.next_eval_s:
+                trainer.evaluate_point(self.num_timesteps)
+            if wall_s >= trainer.wall_clock_s:
+                return False
+        elif self.num_timesteps >= trainer.next_eval:
             trainer.evaluate_point(self.num_timesteps)
         now = time.monotonic()
         if now - self._last_progress > 2.0:
@@ -128,6 +134,11 @@ class RunTrainer:
         self.checkpoint_every = max(1, run.budget // suite.checkpoints)
         self.next_eval = self.eval_every
         self.next_checkpoint = self.checkpoint_every
+        self.wall_clock_s = suite.wall_clock_s
+        if self.wall_clock_s is not None:
+            self.eval_every_s = self.wall_clock_s / suite.evaluations
+            self.checkpoint_every_s = self.wall_clock_s / suite.checkpoints
+            self.next_eval_s, self.next_checkpoint_s = self.eval_every_s, self.checkpoint_every_s
         self.curve: list[dict[str, Any]] = []
         self.wall_before = 0.0  # training seconds of earlier, interrupted attempts
         self.excluded = 0.0  # seconds spent evaluating/checkpointing in this attempt
@@ -194,6 +205,9 @@ class RunTrainer:
             self.wall_before = float(state["wall_s"])
             self.next_eval = (model.num_timesteps // self.eval_every + 1) * self.eval_every
             self.next_checkpoint = (model.num_timesteps // self.checkpoint_every + 1) * self.checkpoint_every
+            if self.wall_clock_s is not None:
+                self.next_eval_s = (self.wall_before // self.eval_every_s + 1) * self.eval_every_s
+                self.next_checkpoint_s = (self.wall_before // self.checkpoint_every_s + 1) * self.checkpoint_every_s
             print(f"resuming {run.run_id} from its checkpoint at {model.num_timesteps} transitions", flush=True)
         self.model = model
         self.eval_env = make_eval_env(run.env, run.seed, model.get_env())  # type: ignore[arg-type]
@@ -202,6 +216,8 @@ class RunTrainer:
             self.evaluate_point(0)
 
         remaining = run.budget - model.num_timesteps
+        if self.wall_clock_s is not None and self.wall_before >= self.wall_clock_s:
+            remaining = 0  # its time was up when the last attempt stopped
         if remaining > 0:
             model.learn(remaining, callback=BenchmarkCallback(self), reset_num_timesteps=state is None)
         wall_s = self.wall_s()
@@ -240,10 +256,16 @@ class RunTrainer:
         start = time.monotonic()
         wall_s = self.wall_s()
         self._append_curve(timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
-        self.next_eval = (timesteps // self.eval_every + 1) * self.eval_every
-        if timesteps >= self.next_checkpoint:
-            self.checkpoint(timesteps, wall_s)
-            self.next_checkpoint = (timesteps // self.checkpoint_every + 1) * self.checkpoint_every
+        if self.wall_clock_s is not None:
+            self.next_eval_s = (wall_s // self.eval_every_s + 1) * self.eval_every_s
+            if wall_s >= self.next_checkpoint_s:
+                self.checkpoint(timesteps, wall_s)
+                self.next_checkpoint_s = (wall_s // self.checkpoint_every_s + 1) * self.checkpoint_every_s
+        else:
+            self.next_eval = (timesteps // self.eval_every + 1) * self.eval_every
+            if timesteps >= self.next_checkpoint:
+                self.checkpoint(timesteps, wall_s)
+                self.next_checkpoint = (timesteps // self.checkpoint_every + 1) * self.checkpoint_every
         self.excluded += time.monotonic() - start
 
     def checkpoint(self, timesteps: int, wall_s: float) -> None:

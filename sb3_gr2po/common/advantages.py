@@ -14,7 +14,7 @@ import numpy as np
 
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
-AdvantageEstimator = Literal["return", "reward", "gae_group"]
+AdvantageEstimator = Literal["return", "reward", "gae_group", "gae_group_index"]
 
 
 def episode_ends_from_starts(episode_starts: np.ndarray) -> np.ndarray:
@@ -80,7 +80,12 @@ def group_moments(values: np.ndarray, group: LocalGroup = LOCAL_GROUP) -> tuple[
     return mean, std, flat_group
 
 
-def group_zscore(values: np.ndarray, normalize_eps: float, group: LocalGroup = LOCAL_GROUP) -> tuple[np.ndarray, np.ndarray]:
+def group_zscore(
+    values: np.ndarray,
+    normalize_eps: float,
+    group: LocalGroup = LOCAL_GROUP,
+    moments: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """
     Per-timestep group normalisation, eqs. (4)-(5): ``(x_t - μ_t) / (σ_t + δ)`` across the N envs.
 
@@ -91,35 +96,37 @@ def group_zscore(values: np.ndarray, normalize_eps: float, group: LocalGroup = L
         distributed ``group``, this process's ``(T, n)`` share of it
     :param normalize_eps: ``δ``, added to ``σ_t``
     :param group: where the rest of the group is (:data:`LOCAL_GROUP`: nowhere else)
+    :param moments: :func:`group_moments` of ``values``, when already computed
     :return: the ``(T, N)`` z-scores and the ``(T,)`` group standard deviations ``σ_t``
     """
     values = values.astype(np.float64, copy=False)
-    mean, std, flat_group = group_moments(values, group)
+    mean, std, flat_group = moments if moments is not None else group_moments(values, group)
     zscores = (values - mean[:, None]) / (std[:, None] + normalize_eps)
     zscores[flat_group] = 0.0
     return zscores, std
 
 
-def gae_with_constant_baseline(
-    rewards: np.ndarray, episode_ends: np.ndarray, baseline: float, gamma: float, gae_lambda: float
+def gae_with_baseline(
+    rewards: np.ndarray, episode_ends: np.ndarray, values: np.ndarray | float, gamma: float, gae_lambda: float
 ) -> np.ndarray:
     """
-    GAE(λ) where the critic is replaced by one constant ``b`` (the paper's critic-free GAE variant).
+    GAE(λ) with a critic-free value estimate ``V_t`` (the paper's GAE variant, in either reading).
 
-    ``δ_t = r_t + γ (1 - d_t) b - b``, ``A_t = δ_t + γ λ (1 - d_t) A_{t+1}``, with the same zero
-    tail as eq. (3): at the rollout boundary ``V(s_T) = 0`` and ``A_T = 0``.
+    ``δ_t = r_t + γ (1 - d_t) V_{t+1} - V_t``, ``A_t = δ_t + γ λ (1 - d_t) A_{t+1}``, with the same zero
+    tail as eq. (3): at the rollout boundary ``V_T = 0`` and ``A_T = 0``.
 
     :param rewards: ``(T, N)`` rewards
     :param episode_ends: ``(T, N)`` episode-end flags ``d_t``
-    :param baseline: the constant value estimate ``b``
+    :param values: ``V_t``, broadcastable to ``(T, N)``: a constant, or a ``(T, 1)`` column per index
     :param gamma: discount factor
     :param gae_lambda: GAE's λ
     :return: ``(T, N)`` float64 GAE advantages
     """
+    values = np.broadcast_to(np.asarray(values, dtype=np.float64), rewards.shape)
     continues = 1.0 - episode_ends
-    next_values = np.full(rewards.shape, baseline, dtype=np.float64)
-    next_values[-1] = 0.0  # zero tail, no bootstrap
-    deltas = rewards + gamma * continues * next_values - baseline
+    next_values = np.zeros(rewards.shape, dtype=np.float64)
+    next_values[:-1] = values[1:]  # zero tail, no bootstrap
+    deltas = rewards + gamma * continues * next_values - values
     advantages = np.empty(rewards.shape, dtype=np.float64)
     next_advantage = np.zeros(rewards.shape[1], dtype=np.float64)
     for t in range(rewards.shape[0] - 1, -1, -1):
@@ -143,14 +150,19 @@ def truncate(advantages: np.ndarray, advantage_clip: float | None) -> tuple[np.n
     return advantages, fraction
 
 
-#: ``(rewards, episode_ends, returns, mean_return, gamma, gae_lambda) -> signal`` that the per-index
-#: z-score of eqs. (4)-(5) normalises: the MC return (GR2PO), the immediate reward (the paper's GRPO
-#: baseline), or GAE(λ) with the rollout's mean return over the whole group, ``mean_return``, as a
-#: constant baseline (the paper's GAE variant).
-ADVANTAGE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, float, float, float], np.ndarray]] = {
-    "return": lambda rewards, episode_ends, returns, mean_return, gamma, gae_lambda: returns,
-    "reward": lambda rewards, episode_ends, returns, mean_return, gamma, gae_lambda: rewards,
-    "gae_group": lambda rewards, episode_ends, returns, mean_return, gamma, gae_lambda: gae_with_constant_baseline(
-        rewards, episode_ends, mean_return, gamma, gae_lambda
+#: ``(rewards, episode_ends, returns, index_mean_returns, gamma, gae_lambda) -> signal`` that the
+#: per-index z-score of eqs. (4)-(5) normalises; ``index_mean_returns`` is the ``(T,)`` group mean
+#: ``μ_t`` of the MC returns at each rollout index (over the whole group). The MC return (GR2PO), the
+#: immediate reward (the paper's GRPO baseline), or the paper's GAE variant in its two readings: GAE(λ)
+#: with the rollout's mean return as one constant baseline (``gae_group``), or with the per-index group
+#: mean ``μ_t`` as ``V_t`` (``gae_group_index``).
+ADVANTAGE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float], np.ndarray]] = {
+    "return": lambda rewards, episode_ends, returns, index_mean, gamma, gae_lambda: returns,
+    "reward": lambda rewards, episode_ends, returns, index_mean, gamma, gae_lambda: rewards,
+    "gae_group": lambda rewards, episode_ends, returns, index_mean, gamma, gae_lambda: gae_with_baseline(
+        rewards, episode_ends, float(index_mean.mean()), gamma, gae_lambda
+    ),
+    "gae_group_index": lambda rewards, episode_ends, returns, index_mean, gamma, gae_lambda: gae_with_baseline(
+        rewards, episode_ends, index_mean[:, None], gamma, gae_lambda
     ),
 }

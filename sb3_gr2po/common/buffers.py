@@ -71,8 +71,9 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
     :param gamma: discount factor γ
     :param n_envs: group size ``N``; at least 2 (the group statistics need a sample std)
     :param advantage_estimator: ``"return"`` (GR2PO, z-scored MC returns), ``"reward"`` (the paper's
-        GRPO baseline, z-scored immediate rewards) or ``"gae_group"`` (GAE with the group's mean
-        return as a constant baseline, then z-scored)
+        GRPO baseline, z-scored immediate rewards), ``"gae_group"`` (GAE with the group's mean return
+        as a constant baseline, then z-scored) or ``"gae_group_index"`` (GAE with the per-index group
+        mean return ``μ_t`` as ``V_t``, then z-scored: the other reading of the paper's GAE variant)
     :param normalize_eps: ``δ`` added to the group std in eq. (5)
     :param advantage_clip: ``c`` of eq. (7); ``None`` disables the truncation
     :param group: where the rest of the group is: :data:`~sb3_gr2po.common.group.LOCAL_GROUP` (the
@@ -157,14 +158,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
             )
         self.returns[:] = returns
         returns = self.returns.astype(np.float64)  # the stored values: advantages and logs agree with the buffer
-        count_and_sum = self.group.sum(np.array([float(returns.size), returns.sum()]))
-        self.return_mean = float(count_and_sum[1] / count_and_sum[0])  # over the whole group
+        return_moments = group_moments(returns, self.group)  # μ_t, σ_t of the returns over the whole group
+        index_mean, self.return_std, _ = return_moments  # σ_t logged as train/return_std_mean, whatever the estimator
+        self.return_mean = float(index_mean.mean())
         signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
-            self.rewards, episode_ends, returns, self.return_mean, self.gamma, self.gae_lambda
+            self.rewards, episode_ends, returns, index_mean, self.gamma, self.gae_lambda
         )
-        advantages, signal_std = group_zscore(signal, self.normalize_eps, self.group)  # eqs. (4)-(5)
-        # the group std of the returns, logged (train/return_std_mean) whatever the estimator
-        self.return_std = signal_std if signal is returns else group_moments(returns, self.group)[1]
+        moments = return_moments if signal is returns else None
+        advantages, _ = group_zscore(signal, self.normalize_eps, self.group, moments)  # eqs. (4)-(5)
         advantages, self.advantage_clip_fraction = truncate(advantages, self.advantage_clip)  # eq. (7)
         self.advantages[:] = advantages
         if self._flat is not None:  # built for the log-prob pass: refresh its advantages, keep its observations

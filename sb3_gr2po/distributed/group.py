@@ -187,7 +187,7 @@ def bytes_per_update(
     :param target_kl: whether the KL is all-reduced at every minibatch
     :return: bytes
     """
-    statistics = 2 * 8 + 5 * n_steps * 8 * (1 if estimator_is_return else 2)  # mean return; counts, sums, squares, extremes
+    statistics = 5 * n_steps * 8 * (1 if estimator_is_return else 2)  # counts, sums, squared deviations, extremes
     normalization = (1 + 2 * normalized_observation_size) * 8 if normalized_observation_size else 0
     normalization += 3 * 8 if normalized_reward else 0
     per_minibatch = parameters * 4 + (8 if target_kl else 0)

@@ -174,9 +174,10 @@ class GR2PO(OnPolicyAlgorithm):
         to the rollout policy exceeds ``1.5 * target_kl`` (SB3's PPO rule); ``None`` never stops
     :param max_grad_norm: gradient-norm clip
     :param advantage_estimator: ``"return"`` (GR2PO), ``"reward"`` (the paper's GRPO baseline:
-        immediate reward z-scored per timestep) or ``"gae_group"`` (the paper's GAE variant: a
-        constant baseline, the rollout's mean return, in GAE(λ), then z-scored per timestep)
-    :param gae_lambda: λ of the ``"gae_group"`` estimator
+        immediate reward z-scored per timestep), ``"gae_group"`` (the paper's GAE variant as we read
+        it: a constant baseline, the rollout's mean return, in GAE(λ), then z-scored per timestep) or
+        ``"gae_group_index"`` (its other reading: the per-index group mean return ``μ_t`` as ``V_t``)
+    :param gae_lambda: λ of the ``"gae_group"`` and ``"gae_group_index"`` estimators
     :param n_envs: group size used when ``env`` is an env id (ignored for a VecEnv)
     :param use_sde: use generalised State-Dependent Exploration (Box actions)
     :param sde_sample_freq: with gSDE, sample a new noise matrix every n steps (-1: once per rollout)
