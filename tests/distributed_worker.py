@@ -19,6 +19,13 @@ from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 GROUP, STEPS, BATCH, EPOCHS = 8, 16, 32, 2
+#: (name, target_kl, learning rate, further GR2PO arguments)
+CASES = [
+    ("plain", None, 3e-4, {}),
+    ("kl_stop", 0.002, 3e-2, {}),
+    ("by_episode_step", None, 3e-4, {"group_by": "episode_step"}),
+    ("gae_index", None, 3e-4, {"advantage_estimator": "gae_group_index"}),
+]
 
 
 def synthetic_rollout(seed: int = 0) -> dict[str, np.ndarray]:
@@ -55,13 +62,15 @@ def union_orders(world: int) -> list[np.ndarray]:
     return orders
 
 
-def run(rank: int, world: int, target_kl: float | None, learning_rate: float, group=None) -> dict[str, np.ndarray]:
+def run(rank: int, world: int, target_kl: float | None, learning_rate: float, group=None, **options) -> dict[str, np.ndarray]:
     """Fill the buffer with this process's share, compute the advantages, run one update."""
     from sb3_gr2po import GR2PO
 
     local_envs = GROUP // world
     env = DummyVecEnv([lambda: gym.make("Pendulum-v1")] * local_envs)
-    kwargs = dict(n_steps=STEPS, batch_size=BATCH, n_epochs=EPOCHS, seed=0, target_kl=target_kl, learning_rate=learning_rate)
+    kwargs = dict(
+        n_steps=STEPS, batch_size=BATCH, n_epochs=EPOCHS, seed=0, target_kl=target_kl, learning_rate=learning_rate, **options
+    )
     if group is None:
         model = GR2PO("MlpPolicy", env, **kwargs)
     else:
@@ -114,8 +123,8 @@ def main() -> None:
     group = init_group("gloo", timeout_s=60)
     rank = group.rank
     results = {}
-    for name, target_kl, lr in (("plain", None, 3e-4), ("kl_stop", 0.002, 3e-2)):
-        for key, value in run(rank, group.world_size, target_kl, lr, group).items():
+    for name, target_kl, lr, options in CASES:
+        for key, value in run(rank, group.world_size, target_kl, lr, group, **options).items():
             results[f"{name}_{key}"] = value
     results["running_stats"] = merged_running_stats(rank, group.world_size, group)
     np.savez(os.path.join(out, f"rank{rank}.npz"), **results)

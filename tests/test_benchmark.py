@@ -262,3 +262,14 @@ def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
     # evaluations spread over the seconds (every 2 s), not over the (unreached) budget
     seconds = [float(point["wall_s"]) for point in curve]
     assert len(curve) >= 4 and seconds == sorted(seconds) and all(b - a < 4.0 for a, b in itertools.pairwise(seconds))
+
+
+def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
+    resolved = resolve_config("gr2po", "default", "Hopper-v5")
+    assert resolved["hyperparams"]["group_by"] == "rollout_index"
+    without = copy.deepcopy(resolved)
+    del without["hyperparams"]["group_by"]  # as resolved before the argument existed
+    assert config_hash(without) == config_hash(resolved) == "9ede4413990f"  # the hash of the committed rows
+    other = copy.deepcopy(resolved)
+    other["hyperparams"]["group_by"] = "episode_step"
+    assert config_hash(other) != config_hash(resolved)

@@ -224,3 +224,49 @@ def test_the_rollout_is_flattened_once(monkeypatch):
     assert len(calls) == 2
     flat = model.rollout_buffer.flat_tensors()
     np.testing.assert_array_equal(flat.advantages.numpy(), model.rollout_buffer.advantages.reshape(-1))
+
+
+def _reference_by_episode_step(values, starts, steps_before):
+    """Hand computation: group every transition with those at the same step of their episodes."""
+    n_steps, n_envs = values.shape
+    steps = np.zeros((n_steps, n_envs), dtype=int)
+    for i in range(n_envs):
+        previous = steps_before[i]
+        for t in range(n_steps):
+            previous = 0 if starts[t, i] > 0.5 else previous + 1
+            steps[t, i] = previous
+    out = np.zeros((n_steps, n_envs))
+    for key in np.unique(steps):
+        members = [(t, i) for t in range(n_steps) for i in range(n_envs) if steps[t, i] == key]
+        group = np.array([values[t, i] for t, i in members])
+        if len(group) < 2 or group.max() == group.min():
+            continue
+        mean, std = group.mean(), group.std(ddof=1)
+        for t, i in members:
+            out[t, i] = (values[t, i] - mean) / (std + 1e-8)
+    return out, steps
+
+
+def test_group_by_episode_step_matches_a_hand_computation_across_rollouts():
+    from sb3_gr2po.common.advantages import discounted_returns, episode_ends_from_starts
+
+    buffer = make_buffer(group_by="episode_step", advantage_clip=None, gamma=0.9)
+    steps_before = np.full(buffer.n_envs, -1)
+    for seed in (5, 6):  # the second rollout continues the episodes of the first
+        rewards, starts = random_rollout(seed)
+        if seed == 6:
+            starts[0] = 0.0  # no reset at the rollout boundary: the step counts carry over
+        buffer.reset()
+        fill(buffer, rewards, starts)
+        buffer.compute_returns_and_advantage()
+        returns = discounted_returns(rewards.astype(np.float64), episode_ends_from_starts(starts), 0.9)
+        expected, steps = _reference_by_episode_step(returns, starts, steps_before)
+        np.testing.assert_allclose(buffer.advantages, expected, rtol=1e-5, atol=1e-5)
+        if seed == 6:
+            assert (steps[0] >= 1).all()  # the episodes carried over: their step counts went on
+        steps_before = steps[-1]
+    # not the rollout-index grouping
+    by_index = make_buffer(advantage_clip=None, gamma=0.9)
+    fill(by_index, rewards, starts)
+    by_index.compute_returns_and_advantage()
+    assert np.abs(by_index.advantages - buffer.advantages).max() > 0.1

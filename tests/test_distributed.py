@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from distributed_worker import GROUP, run, synthetic_rollout
+from distributed_worker import CASES, GROUP, run, synthetic_rollout
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from sb3_gr2po import GR2PO
@@ -60,9 +60,9 @@ def two_ranks(tmp_path_factory) -> list[dict[str, np.ndarray]]:
     return [dict(np.load(out / f"rank{rank}.npz")) for rank in range(2)]
 
 
-@pytest.mark.parametrize("case, target_kl, learning_rate", [("plain", None, 3e-4), ("kl_stop", 0.002, 3e-2)])
-def test_two_halves_give_the_advantages_and_weights_of_the_whole_group(two_ranks, case, target_kl, learning_rate):
-    single = run(0, 1, target_kl, learning_rate)
+@pytest.mark.parametrize("case, target_kl, learning_rate, options", CASES, ids=[case[0] for case in CASES])
+def test_two_halves_give_the_advantages_and_weights_of_the_whole_group(two_ranks, case, target_kl, learning_rate, options):
+    single = run(0, 1, target_kl, learning_rate, **options)
     halves = np.concatenate([two_ranks[rank][f"{case}_advantages"] for rank in range(2)], axis=1)
     assert halves.shape == single["advantages"].shape == (16, GROUP)
     np.testing.assert_allclose(halves, single["advantages"], atol=1e-6, rtol=0)

@@ -24,6 +24,7 @@ from sb3_gr2po import GR2PO
         (dict(advantage_clip=0.0), r"advantage_clip must be a number in \(0.0"),
         (dict(advantage_clip=-1.0), "advantage_clip"),
         (dict(advantage_estimator="td"), "advantage_estimator must be one of"),
+        (dict(group_by="episode"), r"group_by must be one of \(.rollout_index., .episode_step.\)"),
         (dict(gamma=1.5), r"gamma must be a number in \[0.0, 1.0\]"),
         (dict(gae_lambda=-0.1), "gae_lambda"),
         (dict(normalize_eps=0.0), "normalize_eps"),

@@ -245,10 +245,20 @@ def _canonical(value: Any) -> Any:
     return repr(value)
 
 
+#: constructor arguments added after benchmark rows were made, with the value that reproduces the code
+#: before them: left out of the hash at that value, so those rows stay current (any other value is hashed)
+NEUTRAL_DEFAULTS: dict[str, Any] = {"group_by": "rollout_index"}
+
+
 def config_hash(resolved: dict[str, Any]) -> str:
     """
     :param resolved: the output of :func:`resolve_config`
     :return: 12 hex digits of the SHA-256 of its canonical JSON
     """
-    text = json.dumps(_canonical(resolved), sort_keys=True, separators=(",", ":"))
+    hyperparams = {
+        key: value
+        for key, value in resolved.get("hyperparams", {}).items()
+        if not (key in NEUTRAL_DEFAULTS and value == NEUTRAL_DEFAULTS[key])
+    }
+    text = json.dumps(_canonical({**resolved, "hyperparams": hyperparams}), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]

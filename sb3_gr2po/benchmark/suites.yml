@@ -58,6 +58,10 @@ configs:
     ent-0.01:
       like: [gr2po, default]
       hyperparams: {ent_coef: 0.01}
+    group-by-episode-step:
+      # not the paper's grouping (an option): the group is the transitions at the same step of their episodes
+      like: [gr2po, default]
+      hyperparams: {group_by: episode_step, n_steps: 1024}
     # Ablations (issue 13): config names state the one value changed from gr2po/default.
     # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 256
     # and 10 epochs of 4 minibatches (batch = 64 N) for every N, so every update takes 40 optimizer
@@ -175,6 +179,7 @@ suites:
       - {algo: gr2po, config: lr-1e-3, seeds: [1000, 1001]}
       - {algo: gr2po, config: epochs-20, seeds: [1000, 1001]}
       - {algo: gr2po, config: ent-0.01, seeds: [1000, 1001]}
+      - {algo: gr2po, config: group-by-episode-step, seeds: [1000, 1001]}
       - {algo: ppo, config: same-sampler, seeds: [1000, 1001]}
 
   ablations:

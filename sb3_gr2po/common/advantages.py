@@ -15,6 +15,9 @@ import numpy as np
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
 AdvantageEstimator = Literal["return", "reward", "gae_group", "gae_group_index"]
+#: how the group of eqs. (4)-(5) is formed: by rollout index (the paper), or by step within the episode (an option)
+GroupBy = Literal["rollout_index", "episode_step"]
+GROUPINGS = ("rollout_index", "episode_step")
 
 
 def episode_ends_from_starts(episode_starts: np.ndarray) -> np.ndarray:
@@ -104,6 +107,57 @@ def group_zscore(
     zscores = (values - mean[:, None]) / (std[:, None] + normalize_eps)
     zscores[flat_group] = 0.0
     return zscores, std
+
+
+def steps_into_episode(episode_starts: np.ndarray, steps_before: np.ndarray) -> np.ndarray:
+    """
+    How many steps into its episode each transition is (0 at an episode's first step).
+
+    :param episode_starts: ``(T, N)`` episode-start flags of the rollout buffer
+    :param steps_before: ``(N,)`` the step index, within its episode, of the transition before the
+        rollout's first (``-1`` when unknown: the first step then counts as the episode's first)
+    :return: ``(T, N)`` int64 step indices
+    """
+    steps = np.empty(episode_starts.shape, dtype=np.int64)
+    previous = steps_before.astype(np.int64)
+    for t in range(episode_starts.shape[0]):
+        previous = np.where(episode_starts[t] > 0.5, 0, previous + 1)
+        steps[t] = previous
+    return steps
+
+
+def zscore_by_episode_step(
+    values: np.ndarray, episode_steps: np.ndarray, normalize_eps: float, group: LocalGroup = LOCAL_GROUP
+) -> np.ndarray:
+    """
+    Not the paper's method (an option, ``group_by="episode_step"``): eqs. (4)-(5) with the group formed
+    by the transitions at the same step *within their episodes* (all envs, all rollout indices), as the
+    time-indexed baselines of GPG and A-GRPO, instead of by rollout index. A step that only one
+    transition of the group reached, or a flat one, gets zero advantage.
+
+    :param values: ``(T, n)`` signal (this process's share of the group)
+    :param episode_steps: ``(T, n)`` steps into the episode (:func:`steps_into_episode`)
+    :param normalize_eps: ``δ``
+    :param group: where the rest of the group is
+    :return: ``(T, n)`` z-scores
+    """
+    values = values.astype(np.float64, copy=False).ravel()
+    keys = episode_steps.ravel()
+    n_keys = int(group.max(np.array([float(keys.max(initial=0))]))[0]) + 1
+    count = group.sum(np.bincount(keys, minlength=n_keys).astype(np.float64))
+    mean = group.sum(np.bincount(keys, weights=values, minlength=n_keys)) / np.maximum(count, 1.0)
+    squared = group.sum(np.bincount(keys, weights=np.square(values - mean[keys]), minlength=n_keys))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        std = np.sqrt(squared / (count - 1.0))
+    highest, lowest = np.full(n_keys, -np.inf), np.full(n_keys, np.inf)
+    np.maximum.at(highest, keys, values)
+    np.minimum.at(lowest, keys, values)
+    extremes = group.max(np.concatenate([highest, -lowest]))
+    comparable = (count >= 2) & (extremes[:n_keys] != -extremes[n_keys:])
+    zscores = np.zeros_like(values)
+    rows = comparable[keys]
+    zscores[rows] = (values[rows] - mean[keys[rows]]) / (std[keys[rows]] + normalize_eps)
+    return zscores.reshape(episode_steps.shape)
 
 
 def gae_with_baseline(

@@ -13,12 +13,16 @@ from stable_baselines3.common.type_aliases import PyTorchObs, TensorDict
 
 from sb3_gr2po.common.advantages import (
     ADVANTAGE_ESTIMATORS,
+    GROUPINGS,
     AdvantageEstimator,
+    GroupBy,
     discounted_returns,
     episode_ends_from_starts,
     group_moments,
     group_zscore,
+    steps_into_episode,
     truncate,
+    zscore_by_episode_step,
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
@@ -80,6 +84,9 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         default) when all ``n_envs`` are here; a distributed group (``sb3_gr2po.distributed``) when
         this buffer holds one process's share, then the group statistics are over every process's envs
         and ``n_envs`` may be 1 as long as the whole group has at least 2
+    :param group_by: ``"rollout_index"`` (the paper: the group at index ``t`` is the envs' transitions at
+        ``t``) or ``"episode_step"`` (not the paper's method: the transitions at the same step within
+        their episodes, over the whole rollout)
     """
 
     def __init__(
@@ -95,11 +102,17 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         normalize_eps: float = 1e-8,
         advantage_clip: float | None = 3.0,
         group: LocalGroup = LOCAL_GROUP,
+        group_by: GroupBy = "rollout_index",
     ):
         group_size = n_envs * group.world_size  # every process holds an equal share
         if group_size < 2:
             raise ValueError(f"n_envs (the group size N) must be >= 2 for the group statistics, got {group_size}")
         self.group = group
+        if group_by not in GROUPINGS:
+            raise ValueError(f"group_by must be one of {GROUPINGS}, got {group_by!r}")
+        self.group_by = group_by
+        # steps into the episode of each env's last transition, carried from rollout to rollout
+        self._steps_before = np.full(n_envs, -1, dtype=np.int64)
         if advantage_estimator not in ADVANTAGE_ESTIMATORS:
             raise ValueError(f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {advantage_estimator!r}")
         self.advantage_estimator = advantage_estimator
@@ -164,8 +177,13 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
             self.rewards, episode_ends, returns, index_mean, self.gamma, self.gae_lambda
         )
-        moments = return_moments if signal is returns else None
-        advantages, _ = group_zscore(signal, self.normalize_eps, self.group, moments)  # eqs. (4)-(5)
+        if self.group_by == "episode_step":  # an option, not the paper's grouping
+            steps = steps_into_episode(self.episode_starts, self._steps_before)
+            self._steps_before = steps[-1].copy()
+            advantages = zscore_by_episode_step(signal, steps, self.normalize_eps, self.group)
+        else:
+            moments = return_moments if signal is returns else None
+            advantages, _ = group_zscore(signal, self.normalize_eps, self.group, moments)  # eqs. (4)-(5)
         advantages, self.advantage_clip_fraction = truncate(advantages, self.advantage_clip)  # eq. (7)
         self.advantages[:] = advantages
         if self._flat is not None:  # built for the log-prob pass: refresh its advantages, keep its observations

@@ -25,7 +25,7 @@ from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS, AdvantageEstimator
+from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS, GROUPINGS, AdvantageEstimator, GroupBy
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
@@ -36,7 +36,7 @@ SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
 #: ``batch_size=None`` takes the largest divisor of the rollout size up to this.
 DEFAULT_MAX_BATCH_SIZE = 1024
 #: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
-BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps")
+BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "group_by")
 
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -134,6 +134,8 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     checked["max_grad_norm"] = check_float(
         "max_grad_norm", values["max_grad_norm"], 0.0, low_inclusive=False, high_inclusive=True
     )
+    if values.get("group_by", "rollout_index") not in GROUPINGS:
+        raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
     if values["advantage_estimator"] not in ADVANTAGE_ESTIMATORS:
         raise ValueError(
             f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {values['advantage_estimator']!r}"
@@ -178,6 +180,11 @@ class GR2PO(OnPolicyAlgorithm):
         it: a constant baseline, the rollout's mean return, in GAE(λ), then z-scored per timestep) or
         ``"gae_group_index"`` (its other reading: the per-index group mean return ``μ_t`` as ``V_t``)
     :param gae_lambda: λ of the ``"gae_group"`` and ``"gae_group_index"`` estimators
+    :param group_by: how the group of eqs. (4)-(5) is formed: ``"rollout_index"`` (the paper's: the
+        envs' transitions at the same rollout index, whatever their episodes' phase) or
+        ``"episode_step"`` (**not the paper's method**, an option: the transitions at the same step
+        within their episodes, over every env and rollout index, as the time-indexed baselines of GPG
+        and A-GRPO; a step only one transition reached gets zero advantage)
     :param n_envs: group size used when ``env`` is an env id (ignored for a VecEnv)
     :param use_sde: use generalised State-Dependent Exploration (Box actions)
     :param sde_sample_freq: with gSDE, sample a new noise matrix every n steps (-1: once per rollout)
@@ -221,6 +228,7 @@ class GR2PO(OnPolicyAlgorithm):
         target_kl: float | None = None,
         max_grad_norm: float = 0.5,
         advantage_estimator: AdvantageEstimator = "return",
+        group_by: GroupBy = "rollout_index",
         gae_lambda: float = 0.95,
         n_envs: int = 16,
         use_sde: bool = False,
@@ -252,6 +260,7 @@ class GR2PO(OnPolicyAlgorithm):
                 target_kl=target_kl,
                 max_grad_norm=max_grad_norm,
                 advantage_estimator=advantage_estimator,
+                group_by=group_by,
                 rollout_buffer_kwargs=rollout_buffer_kwargs,
             )
             n_steps, n_epochs, batch_size = checked["n_steps"], checked["n_epochs"], checked["batch_size"]
@@ -306,6 +315,7 @@ class GR2PO(OnPolicyAlgorithm):
         self.normalize_eps = normalize_eps
         self.target_kl = target_kl
         self.advantage_estimator = advantage_estimator
+        self.group_by = group_by
 
         if _init_setup_model:
             self._setup_model()
@@ -395,6 +405,7 @@ class GR2PO(OnPolicyAlgorithm):
             target_kl=self.target_kl,
             max_grad_norm=self.max_grad_norm,
             advantage_estimator=self.advantage_estimator,
+            group_by=self.group_by,
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
             loading=True,  # batch_size against the (possibly new) group: checked by learn(), not here
         )
@@ -415,6 +426,7 @@ class GR2PO(OnPolicyAlgorithm):
                 n_envs=self.n_envs,
                 **{
                     "advantage_estimator": self.advantage_estimator,
+                    "group_by": self.group_by,
                     "normalize_eps": self.normalize_eps,
                     "advantage_clip": self.advantage_clip,
                     "group": self.group,
