@@ -262,6 +262,18 @@ def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
     # evaluations spread over the seconds (every 2 s), not over the (unreached) budget
     seconds = [float(point["wall_s"]) for point in curve]
     assert len(curve) >= 4 and seconds == sorted(seconds) and all(b - a < 4.0 for a, b in itertools.pairwise(seconds))
+    # The report states the wall-clock budget and the time to reach a return, from the curve.
+    out = tmp_path / "docs" / "benchmark.md"
+    _benchmark("--results-dir", str(results), "--suites-file", str(suites), "report", "--out", str(out), cwd=tmp_path)
+    page = out.read_text()
+    assert "Budget: 6 s of training a run (evaluations excluded; at most 10,000,000 transitions)" in page
+    evaluations = [float(point["eval_return"]) for point in curve]
+    target = evaluations[0] + 0.5 * (row["eval_return"] - evaluations[0])
+    if row["eval_return"] > evaluations[0]:  # it learned something in 6 s: a target exists
+        first = next(float(p["wall_s"]) for p in curve if float(p["eval_return"]) >= target)
+        from sb3_gr2po.benchmark.report import _fmt
+
+        assert "**Time to reach a return**" in page and f"| {_fmt(target)} | {_fmt(first)} s (1/1) |" in page, page
 
 
 def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
@@ -273,3 +285,31 @@ def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
     other = copy.deepcopy(resolved)
     other["hyperparams"]["group_by"] = "episode_step"
     assert config_hash(other) != config_hash(resolved)
+
+
+def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.report import SuiteResults, time_to_reach_table
+    from sb3_gr2po.benchmark.results import curve_csv, suite_csv, write_curve
+
+    runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}, {"algo": "ppo", "config": "same-sampler", "seeds": [1]}]
+    suites = _suites_file(tmp_path, {"clock": {"envs": ["Hopper-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}})
+    suite = load_suites(suites)["clock"]
+    results = tmp_path / "results"
+    # untrained return 0 everywhere; best mean final return 100 (gr2po) -> target 50
+    curves = {
+        ("gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # reaches 50 at 20 s
+        ("gr2po", "default", 2): [(0, 0.0), (15, 55.0), (30, 100.0)],  # at 15 s
+        ("ppo", "same-sampler", 1): [(0, 0.0), (30, 45.0)],  # never
+    }
+    for (algo, config, seed), points in curves.items():
+        row = _row(env="Hopper-v5", algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1])
+        row["config_hash"] = config_hash(resolve_config(algo, config, "Hopper-v5", suites))
+        append_row(suite_csv(results, "clock"), row)
+        run_id = Run("clock", "Hopper-v5", algo, config, seed, 1000).run_id
+        curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0}
+                 for i, (t, r) in enumerate(points)]  # fmt: skip
+        write_curve(curve_csv(results, "clock", run_id), curve)
+    table = time_to_reach_table(SuiteResults(suite, results))
+    assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
+    assert table[2] == "| Hopper-v5 | 50.0 | 17.5 s (2/2) | not reached (0/1) |"  # median of 20 s and 15 s

@@ -209,6 +209,39 @@ def plot_curves(results: SuiteResults, path: Path) -> bool:
     return True
 
 
+def time_to_reach_table(results: SuiteResults) -> list[str]:
+    """
+    A wall-clock suite's question: how long each algorithm needs to reach a fixed return. Per task the
+    target is halfway from the untrained policies' return (the curves' first evaluations) to the best
+    (algo, config)'s mean final evaluation; per (algo, config) the median over seeds of the training
+    seconds of the first evaluation at or above it, with how many seeds got there.
+    """
+    suite = results.suite
+    learners = [(algo, config) for algo, config in results.labels if algo != "random"]
+    header = "| env | target return | " + " | ".join(_label(algo, config) for algo, config in learners) + " |"
+    lines = [header, "|" + "---|" * (len(learners) + 2)]
+    for env in suite.envs:
+        curves: dict[tuple[str, str], list[list[dict[str, float]]]] = {}
+        for label in learners:
+            paths = [
+                curve_csv(results.results_dir, suite.name, _run_id(suite, row)) for row in results.rows.get((env, *label), [])
+            ]
+            curves[label] = [read_curve(path) for path in paths if path.exists()]
+        starts = [curve[0]["eval_return"] for found in curves.values() for curve in found if curve]
+        finals = [np.mean([row["eval_return"] for row in results.rows[(env, *label)]]) for label in learners if curves[label]]
+        if not starts or not finals or max(finals) <= np.mean(starts):
+            continue
+        target = float(np.mean(starts) + 0.5 * (max(finals) - np.mean(starts)))
+        cells = [env, _fmt(target)]
+        for label in learners:
+            times = [next(p["wall_s"] for p in curve if p["eval_return"] >= target) for curve in curves[label]
+                     if any(p["eval_return"] >= target for p in curve)]  # fmt: skip
+            total = len(curves[label])
+            cells.append(f"{_fmt(float(np.median(times)))} s ({len(times)}/{total})" if times else f"not reached (0/{total})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def _run_id(suite: Suite, row: dict[str, Any]) -> str:
     from sb3_gr2po.benchmark.configs import Run
 
@@ -218,12 +251,21 @@ def _run_id(suite: Suite, row: dict[str, Any]) -> str:
 def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> list[str]:
     suite = results.suite
     seeds = sorted({seed for _, _, entry_seeds in suite.entries for seed in entry_seeds})
+    if suite.wall_clock_s is not None:
+        budget = (
+            f"Budget: {suite.wall_clock_s:,.0f} s of training a run (evaluations excluded; at most {suite.budget:,} "
+            f"transitions); seeds {seeds[0]}–{seeds[-1]}; evaluation every {suite.wall_clock_s / suite.evaluations:,.0f} s"
+        )
+    else:
+        budget = (
+            f"Budget: {suite.budget:,} transitions a run; seeds {seeds[0]}–{seeds[-1]}; "
+            f"evaluation every {suite.budget // suite.evaluations:,} transitions"
+        )
     lines = [
         f"## Suite `{suite.name}`",
         "",
-        f"{suite.description} Budget: {suite.budget:,} transitions a run; seeds {seeds[0]}–{seeds[-1]}; "
-        f"evaluation every {suite.budget // suite.evaluations:,} transitions and at the end, "
-        f"{suite.eval_episodes} episodes each. Command: `python -m sb3_gr2po.benchmark run {suite.name}`.",
+        f"{suite.description} {budget} and at the end, {suite.eval_episodes} episodes each. "
+        f"Command: `python -m sb3_gr2po.benchmark run {suite.name}`.",
         "",
         f"Rows: {sum(len(rows) for rows in results.rows.values())} current"
         + (
@@ -280,6 +322,14 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         ]
         if note:
             lines += [f"Left out of the aggregate: {note}.", ""]
+    if suite.wall_clock_s is not None and results.rows:
+        lines += [
+            "**Time to reach a return** (halfway from the untrained policies' return to the best mean final "
+            "return of the task): median training seconds over the seeds that reached it.",
+            "",
+            *time_to_reach_table(results),
+            "",
+        ]
     if figure is not None:
         lines += [f"![{suite.name} learning curves]({figure.relative_to(out_dir).as_posix()})", ""]
     return lines
