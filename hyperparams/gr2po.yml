@@ -8,6 +8,8 @@
 # that budget, and they have not been validated on longer runs or on held-out seeds.
 # Studies ran without VecNormalize.
 # NOT TUNED entries say what they were derived from.
+# None of the entries below is validated: each says so on the line above its name. A validated entry
+# will state its n_timesteps as the budget it was validated at and its mean +- std on >= 3 fresh seeds.
 
 default:
   # not tuned: GR2PO's constructor defaults, smaller rollouts
@@ -18,6 +20,8 @@ default:
   batch_size: 256
 
 # tuned at 20k transitions, 16 trials (8 complete, 8 pruned); best trial 5: eval 500.0 (the maximum)
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 CartPole-v1:
   n_envs: 8
   n_timesteps: !!float 2e4
@@ -34,6 +38,8 @@ CartPole-v1:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.385)"
 
 # tuned at 150k transitions, 16 trials (10 complete, 6 pruned); best trial 13: eval -137.1
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Pendulum-v1:
   n_envs: 8
   n_timesteps: !!float 1.5e5
@@ -50,6 +56,8 @@ Pendulum-v1:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=0.386)"
 
 # tuned at 50k transitions, 16 trials (8 complete, 8 pruned); best trial 1: eval 1000.0 (the maximum)
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 InvertedPendulum-v5:
   n_envs: 8
   n_timesteps: !!float 5e4
@@ -66,6 +74,8 @@ InvertedPendulum-v5:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
 
 # tuned at 100k transitions, 12 trials (8 complete, 4 pruned); best trial 9: eval 6669.5
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 InvertedDoublePendulum-v5:
   n_envs: 8
   n_timesteps: !!float 1e5
@@ -82,6 +92,8 @@ InvertedDoublePendulum-v5:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.634)"
 
 # tuned at 100k transitions, 12 trials (11 complete, 1 pruned); best trial 8: eval -6.05
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Reacher-v5:
   n_envs: 64
   n_timesteps: !!float 1e5
@@ -98,6 +110,8 @@ Reacher-v5:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.158)"
 
 # tuned at 150k transitions, 12 trials (7 complete, 5 pruned); best trial 11: eval 39.7
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Swimmer-v5:
   n_envs: 8
   n_timesteps: !!float 1.5e5
@@ -114,6 +128,8 @@ Swimmer-v5:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, log_std_init=-0.649)"
 
 # tuned at 150k transitions, 14 trials (7 complete, 7 pruned); best trial 5: eval 629.8
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Hopper-v5:
   n_envs: 8
   n_timesteps: !!float 1.5e5
@@ -132,6 +148,8 @@ Hopper-v5:
 # tuned at 100k transitions, 10 trials (9 complete, 1 pruned); best trial 7: eval -0.1. GR2PO did
 # NOT learn to run at this budget (random policy: about -290; the best trial stands still): these
 # are the best of a weak study, not a recommendation.
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 HalfCheetah-v5:
   n_envs: 64
   n_timesteps: !!float 1e5
@@ -148,6 +166,8 @@ HalfCheetah-v5:
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.817)"
 
 # tuned at 150k transitions, 10 trials (8 complete, 2 pruned); best trial 1: eval 321.3
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Walker2d-v5:
   n_envs: 8
   n_timesteps: !!float 1.5e5
@@ -164,6 +184,8 @@ Walker2d-v5:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
 
 # tuned at 100k transitions, 8 trials (7 complete, 1 pruned); best trial 7: eval -37.4
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Pusher-v5:
   n_envs: 8
   n_timesteps: !!float 1e5
@@ -182,6 +204,8 @@ Pusher-v5:
 # tuned at 100k transitions, 6 trials (6 complete); best trial 5: eval 997.7. Caution: Ant-v5's
 # healthy reward alone gives about 1000 for surviving 1000 steps, and this trial's tiny learning
 # rate with 1 epoch barely moves the initial policy: the study found "don't fall", not locomotion.
+# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
+# (identical across studies); the issue on learning re-tunes it at real budgets.
 Ant-v5:
   n_envs: 64
   n_timesteps: !!float 1e5
@@ -199,6 +223,7 @@ Ant-v5:
 
 # NOT TUNED (too slow to tune meaningfully on 2 cores): Walker2d-v5's tuned values, the closest
 # tuned task (bipedal), with 16 envs, VecNormalize and the zoo's usual 10M budget. Nothing measured.
+# NOT VALIDATED: not tuned at all (above); nothing measured.
 Humanoid-v5:
   n_envs: 16
   n_timesteps: !!float 1e7
