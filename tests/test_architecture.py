@@ -24,9 +24,10 @@ def part_of(module: str) -> str | None:
 
 
 def imports(path: Path) -> set[str]:
-    """Every module imported anywhere in the file (inside functions too)."""
+    """Every module imported anywhere in the file (inside functions too); relative imports are refused."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
+        assert not (isinstance(node, ast.ImportFrom) and node.level > 0), f"{path}: a relative import (write it absolute)"
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:

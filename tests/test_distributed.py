@@ -140,12 +140,17 @@ def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is
     assert checkpoint_stats.obs_rms.count >= steps  # the group's statistics (merged), not rank 0's half
     # ... and a run resumes from it on another world size (one rank with 2 envs), to exactly -n.
     resume = subprocess.run(
-        [*_train_command(tmp_path / "resumed", "-n", str(steps + 1024), "--resume", str(last))],
+        [*_train_command(tmp_path / "resumed", "-n", str(steps + 1024), "--resume", str(last), "--eval-freq", "512",
+                         "--eval-episodes", "2")],
         env=rank_env(0, 1, free_port()), capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )  # fmt: skip
     assert resume.returncode == 0, resume.stderr[-3000:]
     resumed = GR2PO.load(tmp_path / "resumed" / "model.zip")
     assert resumed.num_timesteps == steps + 1024
+    # rank 0 evaluated (at a rollout start) and kept the best model with the statistics it was evaluated with
+    assert (tmp_path / "resumed" / "eval" / "evaluations.npz").is_file()
+    assert (tmp_path / "resumed" / "best" / "best_model.zip").is_file()
+    assert (tmp_path / "resumed" / "best" / "vecnormalize.pkl").is_file()
     with open(tmp_path / "resumed" / "vecnormalize.pkl", "rb") as handle:
         assert pickle.load(handle).obs_rms.count >= checkpoint_stats.obs_rms.count + 1024  # continued, not restarted
     # The payload all-reduced per update is what bytes_per_update computes (Pendulum: 3 observations normalised).

@@ -205,7 +205,12 @@ class RolloutEval(EvalCallback):
     def _on_rollout_start(self) -> None:
         if self.num_timesteps >= self.next:
             self.next = (self.num_timesteps // self.every + 1) * self.every
+            best = self.best_mean_reward
             super()._on_step()
+            vec_normalize = self.model.get_vec_normalize_env()
+            if self.best_mean_reward > best and vec_normalize is not None and self.best_model_save_path is not None:
+                # the statistics the new best model was evaluated with, beside it
+                _save_atomically(vec_normalize, Path(self.best_model_save_path) / "vecnormalize.pkl")
 
 
 def _write_summary(args: argparse.Namespace, model: DistributedGR2PO, world: int, wall_s: float) -> None:
