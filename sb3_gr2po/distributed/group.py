@@ -48,18 +48,22 @@ class TorchDistributedGroup(LocalGroup):
         self.bytes_reduced = 0
 
     # -- the collectives -------------------------------------------------------------------------
-    def _all_reduce(self, tensor: th.Tensor, op: Any, what: str) -> th.Tensor:
-        self.bytes_reduced += tensor.numel() * tensor.element_size()
+    def _collective(self, run: Any, what: str) -> None:
+        """Run one collective; a dead or silent peer becomes :class:`GroupLostError` naming this rank."""
         try:
-            dist.all_reduce(tensor, op=op)
+            run()
         except Exception as error:  # gloo raises RuntimeError, newer torch DistBackendError / DistNetworkError
             waited = f" within the {self.timeout_s:g} s timeout" if self.timeout_s else ""
             cause = str(error).splitlines()[0] if str(error) else ""
             raise GroupLostError(
-                f"rank {self.rank} of {self.world_size}: the all-reduce of {what} failed: another rank of the group "
+                f"rank {self.rank} of {self.world_size}: the {what} failed: another rank of the group "
                 f"died or did not answer{waited} ({type(error).__name__}: {cause}). "
                 "Every rank stops; resume from the last checkpoint rank 0 saved."
             ) from error
+
+    def _all_reduce(self, tensor: th.Tensor, op: Any, what: str) -> th.Tensor:
+        self.bytes_reduced += tensor.numel() * tensor.element_size()
+        self._collective(lambda: dist.all_reduce(tensor, op=op), f"all-reduce of {what}")
         return tensor
 
     def sum(self, array: np.ndarray) -> np.ndarray:
@@ -89,13 +93,7 @@ class TorchDistributedGroup(LocalGroup):
             offset += grad.numel()
 
     def _broadcast(self, tensor: th.Tensor, what: str) -> None:
-        try:
-            dist.broadcast(tensor, src=0)
-        except Exception as error:
-            raise GroupLostError(
-                f"rank {self.rank} of {self.world_size}: the broadcast of {what} failed: another rank of the group "
-                f"died or did not answer ({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})"
-            ) from error
+        self._collective(lambda: dist.broadcast(tensor, src=0), f"broadcast of {what}")
 
     def broadcast_module(self, module: th.nn.Module) -> None:
         """Give every rank rank 0's parameters and buffers (all ranks start the same policy)."""
