@@ -121,3 +121,25 @@ def test_the_learning_check_numbers_are_the_committed_ones():
         assert len(scores) == 5
         text = f"{shown(sum(scores) / len(scores))}"
         assert text in page and f"({shown(max(scores))} to {shown(min(scores))})" in page, (estimator, text)
+
+
+def test_the_distributed_projection_is_computed():
+    """docs/distributed.md's 8-host x 8-GPU projection is bytes_per_update of the paper's Walker2d actor, not typed."""
+    import gymnasium as gym
+    import numpy as np
+
+    from sb3_gr2po.distributed.group import bytes_per_update
+    from sb3_gr2po.gr2po.policies import ActorPolicy
+
+    observation_space = gym.spaces.Box(-np.inf, np.inf, (17,), np.float32)  # Walker2d-v5
+    action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+    policy = ActorPolicy(observation_space, action_space, lambda _: 3e-4, net_arch=[256, 256, 128])
+    parameters = sum(p.numel() for p in policy.parameters())
+    # 17*256+256 + 256*256+256 + 256*128+128 + 128*6+6 + 6 (log-std), by hand
+    assert parameters == 104_076
+    total = bytes_per_update(n_steps=256, minibatch_steps=40, parameters=parameters, normalized_observation_size=17)
+    gradients, statistics = 40 * parameters * 4, 40 * 256
+    assert total == gradients + statistics + (1 + 2 * 17) * 8
+    page = (README.parent / "docs" / "distributed.md").read_text()
+    assert f"P = {parameters:,}" in page
+    assert f"40 × {parameters * 4 / 1000:.0f} kB = {gradients / 1e6:.1f} MB of gradients and {statistics / 1000:.0f} kB" in page
