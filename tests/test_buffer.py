@@ -95,34 +95,37 @@ def test_reward_estimator_zscores_immediate_rewards():
     np.testing.assert_allclose(buffer.returns, reference_returns(rewards.tolist(), starts.tolist(), 0.99), rtol=1e-5)
 
 
-@pytest.mark.parametrize("gae_lambda", [0.0, 0.95, 1.0])
-def test_gae_group_estimator_matches_reference(gae_lambda):
-    rewards, starts = random_rollout(3)
-    buffer = make_buffer(advantage_estimator="gae_group", gae_lambda=gae_lambda, gamma=0.9, advantage_clip=None)
+def gae_advantages(estimator: str, gae_lambda: float, seed: int):
+    """The buffer's z-scored GAE-variant advantages for one random rollout (gamma 0.9, no truncation)."""
+    rewards, starts = random_rollout(seed)
+    buffer = make_buffer(advantage_estimator=estimator, gae_lambda=gae_lambda, gamma=0.9, advantage_clip=None)
     fill(buffer, rewards, starts)
     buffer.compute_returns_and_advantage()
-    gae = reference_gae_constant_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda)
-    np.testing.assert_allclose(buffer.advantages, reference_zscores(gae, 1e-8), rtol=1e-4, atol=1e-4)
+    return buffer.advantages, rewards.tolist(), starts.tolist()
 
 
 @pytest.mark.parametrize("gae_lambda", [0.0, 0.95, 1.0])
-def test_gae_group_index_estimator_matches_reference(gae_lambda):
-    rewards, starts = random_rollout(4)
-    buffer = make_buffer(advantage_estimator="gae_group_index", gae_lambda=gae_lambda, gamma=0.9, advantage_clip=None)
-    fill(buffer, rewards, starts)
-    buffer.compute_returns_and_advantage()
-    gae = reference_gae_index_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda)
-    np.testing.assert_allclose(buffer.advantages, reference_zscores(gae, 1e-8), rtol=1e-4, atol=1e-4)
+@pytest.mark.parametrize(
+    "estimator, reference",
+    [("gae_group", reference_gae_constant_baseline), ("gae_group_index", reference_gae_index_baseline)],
+)
+def test_gae_variant_estimators_match_reference(estimator, reference, gae_lambda):
+    advantages, rewards, starts = gae_advantages(estimator, gae_lambda, seed=3)
+    expected = reference_zscores(reference(rewards, starts, 0.9, gae_lambda), 1e-8)
+    np.testing.assert_allclose(advantages, expected, rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.parametrize("gae_lambda", [0.0, 0.95, 1.0])
+def test_the_two_gae_readings_differ_below_lambda_one(gae_lambda):
     # The two readings of the paper's GAE variant differ for λ < 1 (a constant baseline is not the
     # per-index mean); at λ = 1 both are G_t minus a per-index constant, which the z-score removes: GR2PO.
-    constant = np.asarray(
-        reference_zscores(reference_gae_constant_baseline(rewards.tolist(), starts.tolist(), 0.9, gae_lambda), 1e-8)
-    )
+    constant, rewards, starts = gae_advantages("gae_group", gae_lambda, seed=4)
+    index, _, _ = gae_advantages("gae_group_index", gae_lambda, seed=4)
     if gae_lambda < 1.0:
-        assert np.abs(constant - buffer.advantages).max() > 1e-3
+        assert np.abs(constant - index).max() > 1e-3
     else:
-        gr2po = reference_zscores(reference_returns(rewards.tolist(), starts.tolist(), 0.9), 1e-8)
-        np.testing.assert_allclose(buffer.advantages, gr2po, rtol=1e-4, atol=1e-4)
+        gr2po = reference_zscores(reference_returns(rewards, starts, 0.9), 1e-8)
+        np.testing.assert_allclose(index, gr2po, rtol=1e-4, atol=1e-4)
         np.testing.assert_allclose(constant, gr2po, rtol=1e-4, atol=1e-4)
 
 
