@@ -142,4 +142,6 @@ def test_the_distributed_projection_is_computed():
     assert total == gradients + statistics + (1 + 2 * 17) * 8
     page = (README.parent / "docs" / "distributed.md").read_text()
     assert f"P = {parameters:,}" in page
-    assert f"40 × {parameters * 4 / 1000:.0f} kB = {gradients / 1e6:.1f} MB of gradients and {statistics / 1000:.0f} kB" in page
+    assert (
+        f"40 × {parameters * 4 / 1000:.0f} kB = {gradients / 1e6:.1f} MB of gradients and {statistics / 1000:.0f} kB" in page
+    )
