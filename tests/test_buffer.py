@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 from gymnasium import spaces
 from reference import (
     reference_clip,
@@ -273,3 +274,64 @@ def test_group_by_episode_step_matches_a_hand_computation_across_rollouts():
     fill(by_index, rewards, starts)
     by_index.compute_returns_and_advantage()
     assert np.abs(by_index.advantages - buffer.advantages).max() > 0.1
+
+
+def test_return_lookahead_trains_each_transition_once_with_completed_returns():
+    """T = 4, H = 2, N = 5 over a stream of 14 steps: rollout 1 collects stream rows 0-5 and trains on
+    0-3; rollout 2 carries 4-5, collects 6-9, trains on 4-7; rollout 3 trains on 8-11. A trained row's
+    return is the reference return of the stream cut at the rollout's last row (at least H ahead)."""
+    steps, lookahead, gamma = 4, 2, 0.9
+    rng = np.random.default_rng(11)
+    rewards = rng.normal(size=(14, N_ENVS)).astype(np.float32)
+    starts = (rng.random((14, N_ENVS)) < 0.2).astype(np.float32)
+    starts[0] = 1.0
+    observations = np.arange(14 * N_ENVS * 3, dtype=np.float32).reshape(14, N_ENVS, 3)  # row-identifying
+    buffer = GroupReturnRolloutBuffer(
+        steps, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,)), device="cpu", n_envs=N_ENVS, gamma=gamma,
+        advantage_clip=None, return_lookahead=lookahead,
+    )  # fmt: skip
+    stream_row, trained = 0, []
+    for rollout in range(3):
+        to_collect = buffer.start_rollout()
+        assert to_collect == (steps + lookahead if rollout == 0 else steps)
+        first = stream_row - (lookahead if rollout else 0)  # the stream row the buffer's row 0 holds
+        assert buffer.first_new_row == (lookahead if rollout else 0)
+        for _ in range(to_collect):
+            buffer.add(observations[stream_row], np.zeros((N_ENVS, 2), np.float32), rewards[stream_row], starts[stream_row])
+            stream_row += 1
+        log_probs = np.full((to_collect, N_ENVS), -float(rollout + 1), np.float32)
+        buffer.set_log_probs(th.as_tensor(log_probs.reshape(-1)))
+        buffer.compute_returns_and_advantage()
+        window = slice(first, stream_row)
+        expected_returns = np.asarray(reference_returns(rewards[window].tolist(), starts[window].tolist(), gamma))
+        np.testing.assert_allclose(buffer.returns, expected_returns, rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(buffer.advantages, reference_zscores(expected_returns.tolist(), 1e-8), rtol=1e-4, atol=1e-5)
+        if rollout:  # the carried rows keep the log-probabilities of the policy that collected them
+            np.testing.assert_array_equal(buffer.log_probs[:lookahead], -float(rollout))
+        (batch,) = list(buffer.get(batch_size=None))
+        assert batch.observations.shape[0] == steps * N_ENVS
+        trained.append(np.unique(batch.observations[:, 0].numpy() // (N_ENVS * 3)))
+    np.testing.assert_array_equal(np.concatenate(trained), np.arange(12))  # stream rows 0-11, each once
+    with pytest.raises(ValueError, match=r"return_lookahead must be in \[0, n_steps=4\], got 5"):
+        GroupReturnRolloutBuffer(4, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,)), n_envs=2, return_lookahead=5)
+
+
+def test_return_lookahead_in_learn_collects_the_extra_steps_once_and_saves(tmp_path):
+    """GR2PO with H = 4, T = 8, N = 2: 24 transitions in the first rollout, 16 in each after; it survives save/load."""
+    env = make_vec_env("Pendulum-v1", n_envs=2, seed=0)
+    model = GR2PO("MlpPolicy", env, n_steps=8, batch_size=8, n_epochs=1, return_lookahead=4, seed=0)
+    counts = []
+
+    class Count(BaseCallback):
+        def _on_rollout_end(self) -> None:
+            counts.append(self.model.num_timesteps)
+
+        def _on_step(self) -> bool:
+            return True
+
+    model.learn(56, callback=Count())
+    assert counts == [24, 40, 56]
+    assert model.rollout_buffer.buffer_size == 12 and model.rollout_buffer.trained_steps == 8
+    model.save(tmp_path / "model")
+    loaded = GR2PO.load(tmp_path / "model", env=env)
+    assert loaded.return_lookahead == 4 and loaded.rollout_buffer.buffer_size == 12

@@ -67,7 +67,8 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
     ``G_t`` of eq. (3) whatever the estimator, and ``advantages`` holds exactly what the loss uses:
     the truncated group advantage of eq. (7). ``values`` is never written: there is no critic.
 
-    :param buffer_size: rollout length ``T`` (``n_steps``)
+    :param buffer_size: rollout length ``T`` (``n_steps``): the rows each update trains on (the arrays
+        hold ``T + return_lookahead`` rows)
     :param observation_space: observation space
     :param action_space: action space
     :param device: PyTorch device of the minibatches
@@ -87,6 +88,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
     :param group_by: ``"rollout_index"`` (the paper: the group at index ``t`` is the envs' transitions at
         ``t``) or ``"episode_step"`` (not the paper's method: the transitions at the same step within
         their episodes, over the whole rollout)
+    :param return_lookahead: ``H``, in ``[0, buffer_size]``; 0 (the paper) trains on every transition of
+        the rollout it was collected in. **Not the paper's method** when > 0: the arrays hold
+        ``buffer_size + H`` rows, the update trains on the first ``buffer_size`` and the last ``H`` are
+        carried to the front of the next rollout (:meth:`start_rollout`), to be trained on there once
+        ``H`` more steps of rewards complete their returns. Every trained return then sums at least ``H``
+        steps (or up to its episode's end) instead of the zero tail's 1 to ``T``; each transition is
+        still trained on exactly once, a carried one with its behaviour policy's log-probability, one
+        update old.
     """
 
     def __init__(
@@ -103,7 +112,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         advantage_clip: float | None = 3.0,
         group: LocalGroup = LOCAL_GROUP,
         group_by: GroupBy = "rollout_index",
+        return_lookahead: int = 0,
     ):
+        if not 0 <= return_lookahead <= buffer_size:
+            raise ValueError(f"return_lookahead must be in [0, n_steps={buffer_size}], got {return_lookahead}")
+        self.trained_steps = buffer_size  # T: the rows every update trains on
+        self.return_lookahead = return_lookahead
+        #: the first row the current rollout collects (``H`` when rows were carried from the previous one, else 0)
+        self.first_new_row = 0
         group_size = n_envs * group.world_size  # every process holds an equal share
         if group_size < 2:
             raise ValueError(f"n_envs (the group size N) must be >= 2 for the group statistics, got {group_size}")
@@ -118,15 +134,36 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         self.advantage_estimator = advantage_estimator
         self.normalize_eps = normalize_eps
         self.advantage_clip = advantage_clip
-        self.return_std = np.zeros(buffer_size, dtype=np.float64)
+        self.return_std = np.zeros(buffer_size + return_lookahead, dtype=np.float64)
         self.return_mean = 0.0
         self.advantage_clip_fraction = 0.0
         self._flat: FlatRollout | None = None
-        super().__init__(buffer_size, observation_space, action_space, device, gae_lambda, gamma, n_envs)
+        rows = buffer_size + return_lookahead
+        super().__init__(rows, observation_space, action_space, device, gae_lambda, gamma, n_envs)
 
     def reset(self) -> None:
         super().reset()
+        self.first_new_row = 0
         self._flat = None
+
+    def start_rollout(self) -> int:
+        """
+        Begin a rollout: after a complete one, with ``return_lookahead`` ``H > 0``, its last ``H`` rows
+        (not yet trained on) move to the front; otherwise the buffer is emptied (:meth:`reset`).
+
+        :return: how many steps per env the rollout must collect to fill the buffer
+        """
+        lookahead = self.return_lookahead
+        if lookahead and self.full:
+            for array in (*self._observation_arrays(), self.actions, self.rewards, self.episode_starts, self.log_probs):
+                array[:lookahead] = array[self.trained_steps :]  # disjoint: H <= T
+            self.pos, self.full, self.first_new_row, self._flat = lookahead, False, lookahead, None
+        else:
+            self.reset()
+        return self.buffer_size - self.pos
+
+    def _observation_arrays(self) -> list[np.ndarray]:
+        return [self.observations]
 
     def add(  # type: ignore[override]
         self,
@@ -179,7 +216,7 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         )
         if self.group_by == "episode_step":  # an option, not the paper's grouping
             steps = steps_into_episode(self.episode_starts, self._steps_before)
-            self._steps_before = steps[-1].copy()
+            self._steps_before = steps[self.trained_steps - 1].copy()  # the row before the next rollout's first
             advantages = zscore_by_episode_step(signal, steps, self.normalize_eps, self.group)
         else:
             moments = return_moments if signal is returns else None
@@ -222,17 +259,18 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
 
     def set_log_probs(self, log_probs: th.Tensor) -> None:
         """
-        Store the behaviour policy's log-probabilities of the stored actions.
+        Store the behaviour policy's log-probabilities of the actions this rollout collected (rows
+        from :attr:`first_new_row` on; carried rows keep those of the policy that collected them).
 
-        :param log_probs: flat ``(n_steps * n_envs,)`` tensor, in :meth:`flat_tensors` order
+        :param log_probs: flat ``((buffer_size - first_new_row) * n_envs,)`` tensor, in :meth:`flat_tensors` order
         """
-        self.log_probs[:] = log_probs.detach().cpu().numpy().reshape(self.buffer_size, self.n_envs)
+        self.log_probs[self.first_new_row :] = log_probs.detach().cpu().numpy().reshape(-1, self.n_envs)
         if self._flat is not None:
             self._flat = self._flat._replace(log_probs=th.as_tensor(self.log_probs.reshape(-1), device=self.device))
 
     def minibatch_order(self, size: int) -> np.ndarray:
         """
-        The order in which one epoch visits the rollout's rows (a fresh permutation each call).
+        The order in which one epoch visits the trained rows (a fresh permutation each call).
 
         :param size: ``n_steps * n_envs``
         """
@@ -240,14 +278,14 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
 
     def get(self, batch_size: int | None = None) -> Generator[GroupRolloutBufferSamples, None, None]:  # type: ignore[override]
         """
-        Shuffled minibatches over the whole rollout (the last one is smaller when
-        ``batch_size`` does not divide ``n_steps * n_envs``).
+        Shuffled minibatches over the trained rows, the first ``n_steps`` (the last minibatch is smaller
+        when ``batch_size`` does not divide ``n_steps * n_envs``).
 
-        :param batch_size: minibatch size; ``None`` yields the whole rollout at once
+        :param batch_size: minibatch size; ``None`` yields all trained rows at once
         """
         assert self.full, "the rollout buffer is not full"
         flat = self.flat_tensors()
-        size = self.buffer_size * self.n_envs
+        size = self.trained_steps * self.n_envs  # row-major (t, i): the first T rows lead the flat arrays
         batch_size = size if batch_size is None else batch_size
         indices = th.as_tensor(self.minibatch_order(size), device=self.device)
         for start in range(0, size, batch_size):
@@ -272,6 +310,9 @@ class DictGroupReturnRolloutBuffer(GroupReturnRolloutBuffer, DictRolloutBuffer):
     def _store_observation(self, obs: dict[str, np.ndarray]) -> None:  # type: ignore[override]
         for key, array in self.observations.items():
             array[self.pos] = obs[key].reshape((self.n_envs, *self.obs_shape[key]))
+
+    def _observation_arrays(self) -> list[np.ndarray]:
+        return list(self.observations.values())
 
     def _flat_observations(self) -> TensorDict:
         return {key: self._observations_to_torch(array) for key, array in self.observations.items()}

@@ -83,6 +83,7 @@ class DistributedGR2PO(GR2PO):
         values = {
             "n_envs": self.n_envs,
             "n_steps": self.n_steps,
+            "return_lookahead": self.return_lookahead,
             "batch_size": self.batch_size,
             "n_epochs": self.n_epochs,
             "target_kl set": int(self.target_kl is not None),

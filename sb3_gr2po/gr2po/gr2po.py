@@ -36,7 +36,7 @@ SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
 #: ``batch_size=None`` takes the largest divisor of the rollout size up to this.
 DEFAULT_MAX_BATCH_SIZE = 1024
 #: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
-BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "group_by")
+BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "group_by", "return_lookahead")
 
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -134,6 +134,7 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     checked["max_grad_norm"] = check_float(
         "max_grad_norm", values["max_grad_norm"], 0.0, low_inclusive=False, high_inclusive=True
     )
+    checked["return_lookahead"] = check_int("return_lookahead", values.get("return_lookahead", 0), 0, checked["n_steps"])
     if values.get("group_by", "rollout_index") not in GROUPINGS:
         raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
     if values["advantage_estimator"] not in ADVANTAGE_ESTIMATORS:
@@ -185,14 +186,22 @@ class GR2PO(OnPolicyAlgorithm):
         ``"episode_step"`` (**not the paper's method**, an option: the transitions at the same step
         within their episodes, over every env and rollout index, as the time-indexed baselines of GPG
         and A-GRPO; a step only one transition reached gets zero advantage)
+    :param return_lookahead: ``H``, in ``[0, n_steps]``. 0 (default) is the paper's rollout: every
+        transition is trained on in the update after it was collected, so the zero tail (eq. 3) leaves
+        the returns of a rollout's last steps with only 1 to ``~1/(1-γ)`` rewards. ``H > 0`` is **not the
+        paper's method**, an option: each rollout's last ``H`` steps are trained on in the *next*
+        update, once ``H`` more steps of rewards complete their returns, so every trained return sums at
+        least ``H`` rewards (or reaches its episode's end). Each update still trains on ``n_steps *
+        n_envs`` transitions, each transition once (a carried one with the log-probability of the policy
+        that collected it, one update old); the first rollout collects ``H`` extra steps per env.
     :param n_envs: group size used when ``env`` is an env id (ignored for a VecEnv)
     :param use_sde: use generalised State-Dependent Exploration (Box actions)
     :param sde_sample_freq: with gSDE, sample a new noise matrix every n steps (-1: once per rollout)
     :param rollout_buffer_class: rollout buffer class; by default :class:`GroupReturnRolloutBuffer`
         (or its Dict variant)
     :param rollout_buffer_kwargs: extra keyword arguments of the rollout buffer (GR2PO's own
-        ``advantage_estimator``, ``advantage_clip`` and ``normalize_eps`` are refused here: pass them
-        as arguments of GR2PO)
+        ``advantage_estimator``, ``advantage_clip``, ``normalize_eps``, ``group_by`` and
+        ``return_lookahead`` are refused here: pass them as arguments of GR2PO)
     :param stats_window_size: episodes averaged in the ``rollout/`` logs
     :param tensorboard_log: tensorboard log folder (``None``: no tensorboard)
     :param policy_kwargs: keyword arguments of the policy (``net_arch=[64, 64]`` or ``dict(pi=[...])``)
@@ -229,6 +238,7 @@ class GR2PO(OnPolicyAlgorithm):
         max_grad_norm: float = 0.5,
         advantage_estimator: AdvantageEstimator = "return",
         group_by: GroupBy = "rollout_index",
+        return_lookahead: int = 0,
         gae_lambda: float = 0.95,
         n_envs: int = 16,
         use_sde: bool = False,
@@ -261,12 +271,13 @@ class GR2PO(OnPolicyAlgorithm):
                 max_grad_norm=max_grad_norm,
                 advantage_estimator=advantage_estimator,
                 group_by=group_by,
+                return_lookahead=return_lookahead,
                 rollout_buffer_kwargs=rollout_buffer_kwargs,
             )
             n_steps, n_epochs, batch_size = checked["n_steps"], checked["n_epochs"], checked["batch_size"]
             gamma, gae_lambda, advantage_clip = checked["gamma"], checked["gae_lambda"], checked["advantage_clip"]
             normalize_eps, ent_coef, target_kl = checked["normalize_eps"], checked["ent_coef"], checked["target_kl"]
-            max_grad_norm = checked["max_grad_norm"]
+            max_grad_norm, return_lookahead = checked["max_grad_norm"], checked["return_lookahead"]
             if isinstance(env, str):
                 n_envs = check_int("n_envs", n_envs, 2)
                 env = make_vec_env(env, n_envs=n_envs)
@@ -316,6 +327,7 @@ class GR2PO(OnPolicyAlgorithm):
         self.target_kl = target_kl
         self.advantage_estimator = advantage_estimator
         self.group_by = group_by
+        self.return_lookahead = return_lookahead
 
         if _init_setup_model:
             self._setup_model()
@@ -406,6 +418,7 @@ class GR2PO(OnPolicyAlgorithm):
             max_grad_norm=self.max_grad_norm,
             advantage_estimator=self.advantage_estimator,
             group_by=self.group_by,
+            return_lookahead=self.return_lookahead,
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
             loading=True,  # batch_size against the (possibly new) group: checked by learn(), not here
         )
@@ -427,6 +440,7 @@ class GR2PO(OnPolicyAlgorithm):
                 **{
                     "advantage_estimator": self.advantage_estimator,
                     "group_by": self.group_by,
+                    "return_lookahead": self.return_lookahead,
                     "normalize_eps": self.normalize_eps,
                     "advantage_clip": self.advantage_clip,
                     "group": self.group,
@@ -459,13 +473,15 @@ class GR2PO(OnPolicyAlgorithm):
         :param env: the training environment
         :param callback: called at every step, and at the start and end of the rollout
         :param rollout_buffer: buffer to fill (a :class:`GroupReturnRolloutBuffer`)
-        :param n_rollout_steps: steps to collect per env
+        :param n_rollout_steps: steps per env that the update trains on (``n_steps``); with
+            ``return_lookahead`` ``H``, the first rollout collects ``H`` more (later ones carry them)
         :return: ``True`` if the rollout completed, ``False`` if a callback stopped it
         """
         assert isinstance(rollout_buffer, GroupReturnRolloutBuffer), "GR2PO needs a GroupReturnRolloutBuffer"
         assert self._last_obs is not None, "No previous observation was provided"
+        assert n_rollout_steps == rollout_buffer.trained_steps, "the rollout buffer was made for another n_steps"
         self.policy.set_training_mode(False)
-        rollout_buffer.reset()
+        n_rollout_steps = rollout_buffer.start_rollout()
         if self.use_sde:
             self.policy.reset_noise(env.num_envs)
         callback.on_rollout_start()
@@ -594,15 +610,15 @@ class GR2PO(OnPolicyAlgorithm):
         )
 
     def _rollout_log_probs(self, rollout_buffer: GroupReturnRolloutBuffer) -> th.Tensor:
-        """log π_θold(a|s) of every stored action: the denominator of the ratio, eq. (6)."""
+        """log π_θold(a|s) of every action this rollout collected: the denominator of the ratio, eq. (6)."""
         flat = rollout_buffer.flat_tensors()
-        size = rollout_buffer.buffer_size * rollout_buffer.n_envs
+        first, size = rollout_buffer.first_new_row * rollout_buffer.n_envs, rollout_buffer.buffer_size * rollout_buffer.n_envs
         chunk = max(self.batch_size, 4096)  # bounded memory for image observations
         with th.no_grad():
             return th.cat(
                 [
                     self.policy.evaluate_actions(index_observations(flat.observations, rows), flat.actions[rows])[0]
-                    for rows in (slice(start, start + chunk) for start in range(0, size, chunk))
+                    for rows in (slice(start, min(start + chunk, size)) for start in range(first, size, chunk))
                 ]
             )
 
