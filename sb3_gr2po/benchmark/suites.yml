@@ -62,6 +62,19 @@ configs:
       # not the paper's grouping (an option): the group is the transitions at the same step of their episodes
       like: [gr2po, default]
       hyperparams: {group_by: episode_step, n_steps: 1024}
+    lookahead-256:
+      # not the paper's method (an option): every trained return sums at least 256 rewards
+      like: [gr2po, default]
+      hyperparams: {return_lookahead: 256}
+    log-std-1:
+      # less initial exploration noise (std 0.37 instead of 1): on Ant-v5 the control cost of
+      # std-1 actions (about 2.4 a step) outweighs the healthy reward (1 a step), so the MC return
+      # teaches the default to end its episodes early
+      like: [gr2po, default]
+      hyperparams: {policy_kwargs: "dict(log_std_init=-1.0)"}
+    lookahead-256-log-std-1:
+      like: [gr2po, default]
+      hyperparams: {return_lookahead: 256, policy_kwargs: "dict(log_std_init=-1.0)"}
     # Ablations (issue 13): config names state the one value changed from gr2po/default.
     # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 256
     # and 10 epochs of 4 minibatches (batch = 64 N) for every N, so every update takes 40 optimizer
@@ -181,6 +194,18 @@ suites:
       - {algo: gr2po, config: ent-0.01, seeds: [1000, 1001]}
       - {algo: gr2po, config: group-by-episode-step, seeds: [1000, 1001]}
       - {algo: ppo, config: same-sampler, seeds: [1000, 1001]}
+
+  candidates-1m:
+    description: >-
+      Candidate defaults (issue 9) from the diagnosis, on all four tasks, on a tuning seed (1000),
+      not the reported 42-46: the default, the return lookahead, less initial noise, and both.
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
+    budget: 1000000
+    runs:
+      - {algo: gr2po, config: default, seeds: [1000]}
+      - {algo: gr2po, config: lookahead-256, seeds: [1000]}
+      - {algo: gr2po, config: log-std-1, seeds: [1000]}
+      - {algo: gr2po, config: lookahead-256-log-std-1, seeds: [1000]}
 
   ablations:
     description: >-
