@@ -247,7 +247,7 @@ def _canonical(value: Any) -> Any:
 
 #: constructor arguments added after benchmark rows were made, with the value that reproduces the code
 #: before them: left out of the hash at that value, so those rows stay current (any other value is hashed)
-NEUTRAL_DEFAULTS: dict[str, Any] = {"group_by": "rollout_index", "return_lookahead": 0}
+NEUTRAL_DEFAULTS: dict[str, Any] = {"group_by": "rollout_index", "return_lookahead": 0, "state_baseline": False}
 
 
 def config_hash(resolved: dict[str, Any]) -> str:

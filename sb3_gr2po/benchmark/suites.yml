@@ -75,6 +75,14 @@ configs:
     lookahead-256-log-std-1:
       like: [gr2po, default]
       hyperparams: {return_lookahead: 256, policy_kwargs: "dict(log_std_init=-1.0)"}
+    state-baseline:
+      # not the paper's method (an option that adds a critic): the returns minus a regression of the
+      # return on the state, fitted on earlier rollouts, before the per-index z-score
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true}
+    state-baseline-log-std-1:
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true, policy_kwargs: "dict(log_std_init=-1.0)"}
     # Ablations (issue 13): config names state the one value changed from gr2po/default.
     # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 256
     # and 10 epochs of 4 minibatches (batch = 64 N) for every N, so every update takes 40 optimizer
@@ -198,7 +206,8 @@ suites:
   candidates-1m:
     description: >-
       Candidate defaults (issue 9) from the diagnosis, on all four tasks, on a tuning seed (1000),
-      not the reported 42-46: the default, the return lookahead, less initial noise, and both.
+      not the reported 42-46: the default, the return lookahead, less initial noise, both, and the
+      fitted state baseline (with and without less initial noise).
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
@@ -206,6 +215,8 @@ suites:
       - {algo: gr2po, config: lookahead-256, seeds: [1000]}
       - {algo: gr2po, config: log-std-1, seeds: [1000]}
       - {algo: gr2po, config: lookahead-256-log-std-1, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline-log-std-1, seeds: [1000]}
 
   ablations:
     description: >-

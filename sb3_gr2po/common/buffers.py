@@ -137,6 +137,7 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         self.return_std = np.zeros(buffer_size + return_lookahead, dtype=np.float64)
         self.return_mean = 0.0
         self.advantage_clip_fraction = 0.0
+        self.baseline_explained_variance = float("nan")  # set when state values are given
         self._flat: FlatRollout | None = None
         rows = buffer_size + return_lookahead
         super().__init__(rows, observation_space, action_space, device, gae_lambda, gamma, n_envs)
@@ -191,12 +192,18 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
     def _store_observation(self, obs: np.ndarray) -> None:
         self.observations[self.pos] = obs.reshape((self.n_envs, *self.obs_shape))
 
-    def compute_returns_and_advantage(self, last_values: th.Tensor | None = None, dones: np.ndarray | None = None) -> None:
+    def compute_returns_and_advantage(
+        self, last_values: th.Tensor | None = None, dones: np.ndarray | None = None, state_values: np.ndarray | None = None
+    ) -> None:
         """
         Fill ``returns`` (eq. 3) and ``advantages`` (eqs. 4, 5, 7) from the rewards and episode starts.
 
         ``last_values`` and ``dones`` are accepted for SB3 signature compatibility and ignored: the
         tail is zero (no bootstrap), so the last step's done flag changes nothing.
+
+        :param state_values: **not the paper's method** (GR2PO's ``state_baseline`` option): ``(T, N)``
+            predicted returns ``V(s_t)``, subtracted from the returns before the group statistics of
+            eqs. (4)-(5); the ``"return"`` estimator only
         """
         del last_values, dones
         episode_ends = episode_ends_from_starts(self.episode_starts)
@@ -214,6 +221,12 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
             self.rewards, episode_ends, returns, index_mean, self.gamma, self.gae_lambda
         )
+        if state_values is not None:
+            if self.advantage_estimator != "return":
+                raise ValueError(f"state_values need advantage_estimator='return', got {self.advantage_estimator!r}")
+            signal = returns - state_values.reshape(returns.shape)
+            # 1 - Var(G - V) / Var(G): the share of the return's variance the baseline explains (logged)
+            self.baseline_explained_variance = float(1.0 - np.var(signal) / max(float(np.var(returns)), 1e-12))
         if self.group_by == "episode_step":  # an option, not the paper's grouping
             steps = steps_into_episode(self.episode_starts, self._steps_before)
             self._steps_before = steps[self.trained_steps - 1].copy()  # the row before the next rollout's first

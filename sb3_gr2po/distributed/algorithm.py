@@ -101,6 +101,11 @@ class DistributedGR2PO(GR2PO):
             )
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
+        if self.state_baseline:
+            raise ValueError(
+                "state_baseline=True is not supported across processes yet (each rank would fit its own "
+                "regressor): train it on one process, or leave state_baseline=False"
+            )
         self._check_ranks_agree()
         self.timings = []
         self._common_statistics: list[tuple[np.ndarray, np.ndarray, float]] = []

@@ -26,6 +26,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS, GROUPINGS, AdvantageEstimator, GroupBy
+from sb3_gr2po.common.baselines import StateBaseline
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
@@ -134,6 +135,13 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     checked["max_grad_norm"] = check_float(
         "max_grad_norm", values["max_grad_norm"], 0.0, low_inclusive=False, high_inclusive=True
     )
+    if values.get("state_baseline", False) not in (True, False):
+        raise ValueError(f"state_baseline must be True or False, got {values['state_baseline']!r}")
+    if values.get("state_baseline", False) and values["advantage_estimator"] != "return":
+        raise ValueError(
+            f"state_baseline=True needs advantage_estimator='return' (it is subtracted from the returns), "
+            f"got {values['advantage_estimator']!r}"
+        )
     checked["return_lookahead"] = check_int("return_lookahead", values.get("return_lookahead", 0), 0, checked["n_steps"])
     if values.get("group_by", "rollout_index") not in GROUPINGS:
         raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
@@ -180,7 +188,14 @@ class GR2PO(OnPolicyAlgorithm):
         immediate reward z-scored per timestep), ``"gae_group"`` (the paper's GAE variant as we read
         it: a constant baseline, the rollout's mean return, in GAE(λ), then z-scored per timestep) or
         ``"gae_group_index"`` (its other reading: the per-index group mean return ``μ_t`` as ``V_t``)
-    :param gae_lambda: λ of the ``"gae_group"`` and ``"gae_group_index"`` estimators
+    :param state_baseline: ``False`` (default) is the paper's critic-free method. ``True`` is **not the
+        paper's method**, an option that adds a critic: a regressor of the return on the observation and
+        the rollout index (:class:`~sb3_gr2po.common.baselines.StateBaseline`, a 64 x 64 tanh MLP, Adam
+        1e-3, fitted with the update's ``batch_size`` and ``n_epochs`` on Monte-Carlo returns, kept on the
+        CPU) is subtracted from each return before the group statistics of eqs. (4)-(5). A rollout is
+        scored by the regressor fitted on the earlier rollouts, then the regressor is fitted on it, so
+        the baseline never depends on the actions it scores. Needs ``advantage_estimator="return"`` and
+        flat ``Box`` observations; not across processes (``sb3_gr2po.distributed``) yet
     :param group_by: how the group of eqs. (4)-(5) is formed: ``"rollout_index"`` (the paper's: the
         envs' transitions at the same rollout index, whatever their episodes' phase) or
         ``"episode_step"`` (**not the paper's method**, an option: the transitions at the same step
@@ -239,6 +254,7 @@ class GR2PO(OnPolicyAlgorithm):
         advantage_estimator: AdvantageEstimator = "return",
         group_by: GroupBy = "rollout_index",
         return_lookahead: int = 0,
+        state_baseline: bool = False,
         gae_lambda: float = 0.95,
         n_envs: int = 16,
         use_sde: bool = False,
@@ -272,6 +288,7 @@ class GR2PO(OnPolicyAlgorithm):
                 advantage_estimator=advantage_estimator,
                 group_by=group_by,
                 return_lookahead=return_lookahead,
+                state_baseline=state_baseline,
                 rollout_buffer_kwargs=rollout_buffer_kwargs,
             )
             n_steps, n_epochs, batch_size = checked["n_steps"], checked["n_epochs"], checked["batch_size"]
@@ -328,6 +345,8 @@ class GR2PO(OnPolicyAlgorithm):
         self.advantage_estimator = advantage_estimator
         self.group_by = group_by
         self.return_lookahead = return_lookahead
+        self.state_baseline = state_baseline
+        self.baseline: StateBaseline | None = None
 
         if _init_setup_model:
             self._setup_model()
@@ -377,6 +396,12 @@ class GR2PO(OnPolicyAlgorithm):
             pathlib.Path(tmp_name).unlink(missing_ok=True)
             raise
 
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, variables = super()._get_torch_save_params()
+        if self.baseline is not None:  # the state_baseline option's regressor and its optimizer
+            state_dicts = [*state_dicts, "baseline", "baseline.optimizer"]
+        return state_dicts, variables
+
     def _excluded_save_params(self) -> list[str]:
         # The rollout's numpy noise generator: reseeded from ``seed`` at load (``_setup_model``), as
         # SB3 treats its other generators; pickling it would only store state that is thrown away.
@@ -419,6 +444,7 @@ class GR2PO(OnPolicyAlgorithm):
             advantage_estimator=self.advantage_estimator,
             group_by=self.group_by,
             return_lookahead=self.return_lookahead,
+            state_baseline=self.state_baseline,
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
             loading=True,  # batch_size against the (possibly new) group: checked by learn(), not here
         )
@@ -452,6 +478,12 @@ class GR2PO(OnPolicyAlgorithm):
         )
         self.policy = self.policy.to(self.device)
         self._maybe_recommend_cpu("ActorPolicy")
+        if self.state_baseline:
+            if not isinstance(self.observation_space, spaces.Box):
+                raise ValueError(
+                    f"state_baseline=True needs a flat Box observation space, got {type(self.observation_space).__name__}"
+                )
+            self.baseline = StateBaseline(int(np.prod(self.observation_space.shape)))
         if self.clip_range is not None:
             self.clip_range = FloatSchedule(self.clip_range)
 
@@ -492,7 +524,10 @@ class GR2PO(OnPolicyAlgorithm):
                 return False
 
         rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
-        rollout_buffer.compute_returns_and_advantage()
+        state_values = None
+        if self.baseline is not None:  # fitted on earlier rollouts only: independent of this rollout's actions
+            state_values = self.baseline.predict(StateBaseline.features(rollout_buffer.observations))
+        rollout_buffer.compute_returns_and_advantage(state_values=state_values)
 
         callback.update_locals(locals())
         callback.on_rollout_end()
@@ -696,6 +731,12 @@ class GR2PO(OnPolicyAlgorithm):
             self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
 
         buffer = self.rollout_buffer
+        if self.baseline is not None:  # fitted on the trained rows only: they are never scored again
+            trained = buffer.trained_steps
+            inputs = StateBaseline.features(buffer.observations[:trained])
+            baseline_loss = self.baseline.fit(inputs, buffer.returns[:trained].reshape(-1), self.batch_size, self.n_epochs)
+            self.logger.record("train/baseline_loss", baseline_loss)
+            self.logger.record("train/baseline_explained_variance", buffer.baseline_explained_variance)
         self.logger.record("train/policy_gradient_loss", th.stack(pg_losses).mean().item())
         self.logger.record("train/entropy_loss", th.stack(entropy_losses).mean().item())
         self.logger.record("train/approx_kl", th.stack(approx_kl_divs).mean().item())
