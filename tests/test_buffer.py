@@ -335,3 +335,88 @@ def test_return_lookahead_in_learn_collects_the_extra_steps_once_and_saves(tmp_p
     model.save(tmp_path / "model")
     loaded = GR2PO.load(tmp_path / "model", env=env)
     assert loaded.return_lookahead == 4 and loaded.rollout_buffer.buffer_size == 12
+
+
+def test_state_values_are_subtracted_before_the_group_statistics():
+    rewards, starts = random_rollout(8)
+    returns = np.asarray(reference_returns(rewards.tolist(), starts.tolist(), 0.99))
+    rng = np.random.default_rng(0)
+    values = rng.normal(size=returns.shape) * 2.0
+    buffer = make_buffer(advantage_clip=None)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage(state_values=values)
+    np.testing.assert_allclose(buffer.advantages, reference_zscores((returns - values).tolist(), 1e-8), rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(buffer.returns, returns, rtol=1e-5, atol=1e-5)  # the returns stay the MC returns
+    assert buffer.baseline_explained_variance == pytest.approx(1 - np.var(returns - values) / np.var(returns), rel=1e-4)
+    # a baseline of the rollout index alone is what the per-index mean already removes: nothing changes
+    plain = make_buffer(advantage_clip=None)
+    fill(plain, rewards, starts)
+    plain.compute_returns_and_advantage()
+    index_only = make_buffer(advantage_clip=None)
+    fill(index_only, rewards, starts)
+    index_only.compute_returns_and_advantage(state_values=np.broadcast_to(rng.normal(size=(N_STEPS, 1)) * 50, returns.shape))
+    np.testing.assert_allclose(index_only.advantages, plain.advantages, atol=1e-5)
+    # a baseline that predicts every return leaves nothing to score
+    exact = make_buffer(advantage_clip=None)
+    fill(exact, rewards, starts)
+    exact_returns = buffer.returns.astype(np.float64)
+    exact.compute_returns_and_advantage(state_values=exact_returns)
+    assert np.all(exact.advantages == 0.0) and exact_returns.std() > 1.0
+    with pytest.raises(ValueError, match="state_values need advantage_estimator='return'"):
+        reward_buffer = make_buffer(advantage_estimator="reward")
+        fill(reward_buffer, rewards, starts)
+        reward_buffer.compute_returns_and_advantage(state_values=values)
+
+
+def test_state_baseline_regressor_fits_and_keeps_exact_running_statistics():
+    from sb3_gr2po.common.baselines import StateBaseline
+
+    th.manual_seed(0)
+    rng = np.random.default_rng(0)
+    observations = rng.uniform(-2, 2, size=(64, 32, 3)).astype(np.float32)
+    targets = 40.0 + 15.0 * np.sin(observations[..., 0]) * np.cos(observations[..., 1])  # far from N(0, 1)
+    baseline = StateBaseline(3, learning_rate=3e-3)
+    inputs = StateBaseline.features(observations)
+    assert inputs.shape == (64 * 32, 4)
+    np.testing.assert_allclose(inputs[:32, 3].numpy(), 0.0)  # row-major (t, i): t / T is the last input
+    np.testing.assert_allclose(inputs[-32:, 3].numpy(), 63 / 64)
+    before = np.mean((baseline.predict(inputs) - targets.reshape(-1)) ** 2)
+    first, second = targets[:32].reshape(-1), targets[32:].reshape(-1)
+    for _ in range(30):
+        baseline.fit(inputs[: 32 * 32], first, batch_size=256, n_epochs=1)
+        baseline.fit(inputs[32 * 32 :], second, batch_size=256, n_epochs=1)
+    seen = np.concatenate([first, second] * 30)
+    assert float(baseline.return_mean) == pytest.approx(seen.mean(), rel=1e-9)
+    assert float(baseline.return_var) == pytest.approx(seen.var(), rel=1e-6)
+    after = np.mean((baseline.predict(inputs) - targets.reshape(-1)) ** 2)
+    assert after < 0.1 * np.var(targets) < before
+
+
+def test_state_baseline_scores_a_rollout_with_the_regressor_of_before_it(tmp_path):
+    """The advantages are the z-scores of G - V(s) with V as it was before this rollout's fit; then V is fitted."""
+    from sb3_gr2po.common.baselines import StateBaseline
+
+    env = make_vec_env("Pendulum-v1", n_envs=4, seed=0)
+    model = GR2PO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=2, state_baseline=True, advantage_clip=None, seed=0)
+    seen = []
+
+    class Check(BaseCallback):
+        def _on_rollout_end(self) -> None:
+            buffer = self.model.rollout_buffer
+            values = self.model.baseline.predict(StateBaseline.features(buffer.observations)).reshape(buffer.returns.shape)
+            expected = reference_zscores((buffer.returns.astype(np.float64) - values).tolist(), 1e-8)
+            np.testing.assert_allclose(buffer.advantages, expected, rtol=1e-4, atol=1e-4)
+            seen.append(values)
+
+        def _on_step(self) -> bool:
+            return True
+
+    model.learn(3 * 32 * 4, callback=Check())
+    assert len(seen) == 3 and np.abs(seen[1] - seen[0]).max() > 1e-3  # fitted between rollouts
+    probe = th.randn(7, 4)
+    model.save(tmp_path / "model")
+    loaded = GR2PO.load(tmp_path / "model", env=env)
+    assert loaded.state_baseline and loaded.baseline is not model.baseline
+    np.testing.assert_allclose(loaded.baseline.predict(probe), model.baseline.predict(probe))
+    assert float(loaded.baseline.return_count) == float(model.baseline.return_count) == 3 * 32 * 4
+    assert loaded.baseline.optimizer.state_dict()["state"]  # Adam's moments came back too

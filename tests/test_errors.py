@@ -27,6 +27,8 @@ from sb3_gr2po import GR2PO
         (dict(group_by="episode"), r"group_by must be one of \(.rollout_index., .episode_step.\)"),
         (dict(return_lookahead=9, n_steps=8), r"return_lookahead must be an integer in \[0, 8\]"),
         (dict(return_lookahead=-1), r"return_lookahead must be an integer in \[0"),
+        (dict(state_baseline="yes"), "state_baseline must be True or False, got 'yes'"),
+        (dict(state_baseline=True, advantage_estimator="reward"), "state_baseline=True needs advantage_estimator='return'"),
         (dict(gamma=1.5), r"gamma must be a number in \[0.0, 1.0\]"),
         (dict(gae_lambda=-0.1), "gae_lambda"),
         (dict(normalize_eps=0.0), "normalize_eps"),
