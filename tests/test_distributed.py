@@ -177,3 +177,12 @@ def test_ranks_with_different_settings_all_refuse(tmp_path):
     for rank, (_, stderr) in zip(ranks, outputs, strict=True):
         assert rank.returncode != 0
         assert "the ranks of the group disagree on ['n_envs'" in stderr, stderr[-2000:]
+
+
+def test_state_baseline_is_refused_across_processes_before_any_group_is_needed():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_gr2po.distributed import DistributedGR2PO
+
+    with pytest.raises(ValueError, match="state_baseline=True is not supported across processes"):
+        DistributedGR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), state_baseline=True)

@@ -14,6 +14,12 @@ from sb3_gr2po.distributed.group import TorchDistributedGroup, running_stats_of,
 from sb3_gr2po.gr2po import GR2PO
 
 
+_NO_STATE_BASELINE = (
+    "state_baseline=True is not supported across processes yet (each rank would fit its own regressor): "
+    "train it on one process, or leave state_baseline=False"
+)
+
+
 class DistributedGR2PO(GR2PO):
     """
     GR2PO with one group spread over every rank of the default ``torch.distributed`` process group.
@@ -42,6 +48,8 @@ class DistributedGR2PO(GR2PO):
     group: TorchDistributedGroup
 
     def __init__(self, *args: Any, group: TorchDistributedGroup | None = None, **kwargs: Any):
+        if kwargs.get("state_baseline"):
+            raise ValueError(_NO_STATE_BASELINE)
         self.group = group if group is not None else TorchDistributedGroup()
         #: (rollout seconds, update seconds, bytes all-reduced) of every rollout + update of the last learn()
         self.timings: list[tuple[float, float, int]] = []
@@ -101,11 +109,8 @@ class DistributedGR2PO(GR2PO):
             )
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
-        if self.state_baseline:
-            raise ValueError(
-                "state_baseline=True is not supported across processes yet (each rank would fit its own "
-                "regressor): train it on one process, or leave state_baseline=False"
-            )
+        if self.state_baseline:  # a loaded model
+            raise ValueError(_NO_STATE_BASELINE)
         self._check_ranks_agree()
         self.timings = []
         self._common_statistics: list[tuple[np.ndarray, np.ndarray, float]] = []
