@@ -13,7 +13,6 @@ from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
 from sb3_gr2po.distributed.group import TorchDistributedGroup, running_stats_of, snapshot
 from sb3_gr2po.gr2po import GR2PO
 
-
 _NO_STATE_BASELINE = (
     "state_baseline=True is not supported across processes yet (each rank would fit its own regressor): "
     "train it on one process, or leave state_baseline=False"
