@@ -83,6 +83,14 @@ configs:
     state-baseline-log-std-1:
       like: [gr2po, default]
       hyperparams: {state_baseline: true, policy_kwargs: "dict(log_std_init=-1.0)"}
+    state-baseline-minibatch-256:
+      # with cleaner advantages, more optimizer steps per transition (160 per rollout instead of 40)
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true, batch_size: 256}
+    state-baseline-ppo-like-update:
+      # and PPO same-sampler's schedule (T = 128, minibatch 64: 16x the default's steps per transition)
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true, n_steps: 128, batch_size: 64}
     # Ablations (issue 13): config names state the one value changed from gr2po/default.
     # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 256
     # and 10 epochs of 4 minibatches (batch = 64 N) for every N, so every update takes 40 optimizer
@@ -217,6 +225,8 @@ suites:
       - {algo: gr2po, config: lookahead-256-log-std-1, seeds: [1000]}
       - {algo: gr2po, config: state-baseline, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-log-std-1, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
 
   ablations:
     description: >-
