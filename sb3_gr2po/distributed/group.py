@@ -176,7 +176,7 @@ def bytes_per_update(
     The payload one rank puts into all-reduces for one rollout and its update, as
     :class:`TorchDistributedGroup` sends it (a ring all-reduce moves about twice this over each link).
 
-    :param n_steps: rollout length ``T``
+    :param n_steps: rows of the rollout buffer: ``T``, plus ``return_lookahead`` when set
     :param minibatch_steps: optimizer steps of the update (``n_epochs`` x minibatches, unless the KL stopped it)
     :param parameters: number of policy parameters (float32 gradients)
     :param normalized_observation_size: observation size VecNormalize normalises (0: none)
