@@ -362,7 +362,7 @@ def test_state_values_are_subtracted_before_the_group_statistics():
     exact_returns = buffer.returns.astype(np.float64)
     exact.compute_returns_and_advantage(state_values=exact_returns)
     assert np.all(exact.advantages == 0.0) and exact_returns.std() > 1.0
-    with pytest.raises(ValueError, match="state_values need advantage_estimator='return'"):
+    with pytest.raises(ValueError, match="state_values need advantage_estimator in \\('return', 'gae_state'\\)"):
         reward_buffer = make_buffer(advantage_estimator="reward")
         fill(reward_buffer, rewards, starts)
         reward_buffer.compute_returns_and_advantage(state_values=values)
@@ -420,3 +420,31 @@ def test_state_baseline_scores_a_rollout_with_the_regressor_of_before_it(tmp_pat
     np.testing.assert_allclose(loaded.baseline.predict(probe), model.baseline.predict(probe))
     assert float(loaded.baseline.return_count) == float(model.baseline.return_count) == 3 * 32 * 4
     assert loaded.baseline.optimizer.state_dict()["state"]  # Adam's moments came back too
+
+
+@pytest.mark.parametrize("gae_lambda", [0.0, 0.9, 1.0])
+def test_gae_state_estimator_is_gae_with_the_state_values(gae_lambda):
+    """GAE(λ) by hand with V_t = the given state values (zero tail: V_T = 0, A_T = 0), then z-scored per index."""
+    rewards, starts = random_rollout(9)
+    values = np.random.default_rng(1).normal(size=rewards.shape) * 2.0
+    buffer = make_buffer(advantage_estimator="gae_state", gae_lambda=gae_lambda, gamma=0.9, advantage_clip=None)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage(state_values=values)
+    gae = np.zeros(rewards.shape)
+    for i in range(N_ENVS):
+        advantage = 0.0
+        for t in reversed(range(N_STEPS)):
+            ends = starts[t + 1, i] if t + 1 < N_STEPS else 0.0
+            next_value = values[t + 1, i] if t + 1 < N_STEPS else 0.0
+            delta = rewards[t, i] + 0.9 * (1 - ends) * next_value - values[t, i]
+            advantage = delta + 0.9 * gae_lambda * (1 - ends) * advantage
+            gae[t, i] = advantage
+    np.testing.assert_allclose(buffer.advantages, reference_zscores(gae.tolist(), 1e-8), rtol=1e-4, atol=1e-4)
+    if gae_lambda == 1.0:  # λ = 1 telescopes to G_t - V(s_t): the "return" estimator with the same values
+        as_return = make_buffer(gamma=0.9, advantage_clip=None)
+        fill(as_return, rewards, starts)
+        as_return.compute_returns_and_advantage(state_values=values)
+        np.testing.assert_allclose(buffer.advantages, as_return.advantages, rtol=1e-4, atol=1e-4)
+    with pytest.raises(ValueError, match="needs state_values"):
+        fill(without := make_buffer(advantage_estimator="gae_state"), rewards, starts)
+        without.compute_returns_and_advantage()

@@ -83,6 +83,11 @@ configs:
     state-baseline-log-std-1:
       like: [gr2po, default]
       hyperparams: {state_baseline: true, policy_kwargs: "dict(log_std_init=-1.0)"}
+    state-baseline-gae:
+      # and GAE(0.95) with the fitted baseline as V_t (advantage_estimator gae_state): PPO's advantage
+      # with a critic fitted on Monte-Carlo returns, z-scored per rollout index
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true, advantage_estimator: gae_state}
     state-baseline-minibatch-256:
       # with cleaner advantages, more optimizer steps per transition (160 per rollout instead of 40)
       like: [gr2po, default]
@@ -225,6 +230,7 @@ suites:
       - {algo: gr2po, config: lookahead-256-log-std-1, seeds: [1000]}
       - {algo: gr2po, config: state-baseline, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-log-std-1, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline-gae, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
-AdvantageEstimator = Literal["return", "reward", "gae_group", "gae_group_index"]
+AdvantageEstimator = Literal["return", "reward", "gae_group", "gae_group_index", "gae_state"]
 #: how the group of eqs. (4)-(5) is formed: by rollout index (the paper), or by step within the episode (an option)
 GroupBy = Literal["rollout_index", "episode_step"]
 GROUPINGS = ("rollout_index", "episode_step")
@@ -220,3 +220,15 @@ ADVANTAGE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, np
         rewards, episode_ends, index_mean[:, None], gamma, gae_lambda
     ),
 }
+
+#: Not the paper's method (GR2PO's ``state_baseline`` option): ``(rewards, episode_ends, returns,
+#: state_values, gamma, gae_lambda) -> signal`` with the fitted state baseline ``V(s_t)`` (``(T, N)``):
+#: the return minus it (``return``), or GAE(λ) with it as ``V_t`` (``gae_state``, zero tail as above).
+STATE_BASELINE_ESTIMATORS: dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float], np.ndarray]] = {
+    "return": lambda rewards, episode_ends, returns, state_values, gamma, gae_lambda: returns - state_values,
+    "gae_state": lambda rewards, episode_ends, returns, state_values, gamma, gae_lambda: gae_with_baseline(
+        rewards, episode_ends, state_values, gamma, gae_lambda
+    ),
+}
+#: every ``advantage_estimator`` name
+ESTIMATOR_NAMES = (*ADVANTAGE_ESTIMATORS, "gae_state")

@@ -13,7 +13,9 @@ from stable_baselines3.common.type_aliases import PyTorchObs, TensorDict
 
 from sb3_gr2po.common.advantages import (
     ADVANTAGE_ESTIMATORS,
+    ESTIMATOR_NAMES,
     GROUPINGS,
+    STATE_BASELINE_ESTIMATORS,
     AdvantageEstimator,
     GroupBy,
     discounted_returns,
@@ -78,7 +80,9 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
     :param advantage_estimator: ``"return"`` (GR2PO, z-scored MC returns), ``"reward"`` (the paper's
         GRPO baseline, z-scored immediate rewards), ``"gae_group"`` (GAE with the group's mean return
         as a constant baseline, then z-scored) or ``"gae_group_index"`` (GAE with the per-index group
-        mean return ``μ_t`` as ``V_t``, then z-scored: the other reading of the paper's GAE variant)
+        mean return ``μ_t`` as ``V_t``, then z-scored: the other reading of the paper's GAE variant), or
+        ``"gae_state"`` (not the paper's: GAE with the ``state_values`` given to
+        :meth:`compute_returns_and_advantage` as ``V_t``)
     :param normalize_eps: ``δ`` added to the group std in eq. (5)
     :param advantage_clip: ``c`` of eq. (7); ``None`` disables the truncation
     :param group: where the rest of the group is: :data:`~sb3_gr2po.common.group.LOCAL_GROUP` (the
@@ -129,8 +133,8 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         self.group_by = group_by
         # steps into the episode of each env's last transition, carried from rollout to rollout
         self._steps_before = np.full(n_envs, -1, dtype=np.int64)
-        if advantage_estimator not in ADVANTAGE_ESTIMATORS:
-            raise ValueError(f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {advantage_estimator!r}")
+        if advantage_estimator not in ESTIMATOR_NAMES:
+            raise ValueError(f"advantage_estimator must be one of {ESTIMATOR_NAMES}, got {advantage_estimator!r}")
         self.advantage_estimator = advantage_estimator
         self.normalize_eps = normalize_eps
         self.advantage_clip = advantage_clip
@@ -218,15 +222,24 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         return_moments = group_moments(returns, self.group)  # μ_t, σ_t of the returns over the whole group
         index_mean, self.return_std, _ = return_moments  # σ_t logged as train/return_std_mean, whatever the estimator
         self.return_mean = float(index_mean.mean())
-        signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
-            self.rewards, episode_ends, returns, index_mean, self.gamma, self.gae_lambda
-        )
-        if state_values is not None:
-            if self.advantage_estimator != "return":
-                raise ValueError(f"state_values need advantage_estimator='return', got {self.advantage_estimator!r}")
-            signal = returns - state_values.reshape(returns.shape)
+        if state_values is not None:  # the state_baseline option, not the paper's method
+            if self.advantage_estimator not in STATE_BASELINE_ESTIMATORS:
+                allowed = tuple(STATE_BASELINE_ESTIMATORS)
+                raise ValueError(f"state_values need advantage_estimator in {allowed}, got {self.advantage_estimator!r}")
+            state_values = state_values.reshape(returns.shape)
             # 1 - Var(G - V) / Var(G): the share of the return's variance the baseline explains (logged)
-            self.baseline_explained_variance = float(1.0 - np.var(signal) / max(float(np.var(returns)), 1e-12))
+            self.baseline_explained_variance = float(1.0 - np.var(returns - state_values) / max(float(np.var(returns)), 1e-12))
+            signal = STATE_BASELINE_ESTIMATORS[self.advantage_estimator](
+                self.rewards, episode_ends, returns, state_values, self.gamma, self.gae_lambda
+            )
+        elif self.advantage_estimator in ADVANTAGE_ESTIMATORS:
+            signal = ADVANTAGE_ESTIMATORS[self.advantage_estimator](
+                self.rewards, episode_ends, returns, index_mean, self.gamma, self.gae_lambda
+            )
+        else:
+            raise ValueError(
+                f"advantage_estimator={self.advantage_estimator!r} needs state_values (GR2PO(state_baseline=True))"
+            )
         if self.group_by == "episode_step":  # an option, not the paper's grouping
             steps = steps_into_episode(self.episode_starts, self._steps_before)
             self._steps_before = steps[self.trained_steps - 1].copy()  # the row before the next rollout's first

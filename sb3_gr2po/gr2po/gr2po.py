@@ -25,7 +25,7 @@ from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from sb3_gr2po.common.advantages import ADVANTAGE_ESTIMATORS, GROUPINGS, AdvantageEstimator, GroupBy
+from sb3_gr2po.common.advantages import ESTIMATOR_NAMES, GROUPINGS, STATE_BASELINE_ESTIMATORS, AdvantageEstimator, GroupBy
 from sb3_gr2po.common.baselines import StateBaseline
 from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
@@ -137,18 +137,18 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     )
     if values.get("state_baseline", False) not in (True, False):
         raise ValueError(f"state_baseline must be True or False, got {values['state_baseline']!r}")
-    if values.get("state_baseline", False) and values["advantage_estimator"] != "return":
+    if values.get("state_baseline", False) and values["advantage_estimator"] not in STATE_BASELINE_ESTIMATORS:
         raise ValueError(
-            f"state_baseline=True needs advantage_estimator='return' (it is subtracted from the returns), "
+            f"state_baseline=True needs advantage_estimator in {tuple(STATE_BASELINE_ESTIMATORS)}, "
             f"got {values['advantage_estimator']!r}"
         )
+    if values["advantage_estimator"] == "gae_state" and not values.get("state_baseline", False):
+        raise ValueError("advantage_estimator='gae_state' needs state_baseline=True (its V_t is the fitted state baseline)")
     checked["return_lookahead"] = check_int("return_lookahead", values.get("return_lookahead", 0), 0, checked["n_steps"])
     if values.get("group_by", "rollout_index") not in GROUPINGS:
         raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
-    if values["advantage_estimator"] not in ADVANTAGE_ESTIMATORS:
-        raise ValueError(
-            f"advantage_estimator must be one of {tuple(ADVANTAGE_ESTIMATORS)}, got {values['advantage_estimator']!r}"
-        )
+    if values["advantage_estimator"] not in ESTIMATOR_NAMES:
+        raise ValueError(f"advantage_estimator must be one of {ESTIMATOR_NAMES}, got {values['advantage_estimator']!r}")
     return checked
 
 
@@ -187,14 +187,17 @@ class GR2PO(OnPolicyAlgorithm):
     :param advantage_estimator: ``"return"`` (GR2PO), ``"reward"`` (the paper's GRPO baseline:
         immediate reward z-scored per timestep), ``"gae_group"`` (the paper's GAE variant as we read
         it: a constant baseline, the rollout's mean return, in GAE(λ), then z-scored per timestep) or
-        ``"gae_group_index"`` (its other reading: the per-index group mean return ``μ_t`` as ``V_t``)
+        ``"gae_group_index"`` (its other reading: the per-index group mean return ``μ_t`` as ``V_t``);
+        with ``state_baseline=True`` also ``"gae_state"`` (**not the paper's method**: GAE(λ) with the
+        fitted state baseline ``V(s_t)`` as ``V_t``, zero tail as eq. 3, then z-scored per timestep)
     :param state_baseline: ``False`` (default) is the paper's critic-free method. ``True`` is **not the
         paper's method**, an option that adds a critic: a regressor of the return on the observation and
         the rollout index (:class:`~sb3_gr2po.common.baselines.StateBaseline`, a 64 x 64 tanh MLP, Adam
         1e-3, fitted with the update's ``batch_size`` and ``n_epochs`` on Monte-Carlo returns, kept on the
-        CPU) is subtracted from each return before the group statistics of eqs. (4)-(5). A rollout is
+        CPU) is subtracted from each return (or is GAE's ``V_t``, ``advantage_estimator="gae_state"``)
+        before the group statistics of eqs. (4)-(5). A rollout is
         scored by the regressor fitted on the earlier rollouts, then the regressor is fitted on it, so
-        the baseline never depends on the actions it scores. Needs ``advantage_estimator="return"`` and
+        the baseline never depends on the actions it scores. Needs ``advantage_estimator`` ``"return"`` or ``"gae_state"`` and
         flat ``Box`` observations; not across processes (``sb3_gr2po.distributed``) yet
     :param group_by: how the group of eqs. (4)-(5) is formed: ``"rollout_index"`` (the paper's: the
         envs' transitions at the same rollout index, whatever their episodes' phase) or
