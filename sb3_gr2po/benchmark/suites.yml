@@ -220,7 +220,7 @@ suites:
     description: >-
       Candidate defaults (issue 9) from the diagnosis, on all four tasks, on a tuning seed (1000),
       not the reported 42-46: the default, the return lookahead, less initial noise, both, and the
-      fitted state baseline (with and without less initial noise).
+      fitted state baseline (alone, with GAE, with more optimizer steps, with less initial noise).
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
