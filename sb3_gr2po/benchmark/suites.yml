@@ -88,6 +88,12 @@ configs:
       # with a critic fitted on Monte-Carlo returns, z-scored per rollout index
       like: [gr2po, default]
       hyperparams: {state_baseline: true, advantage_estimator: gae_state}
+    state-baseline-gae-ppo-like-update:
+      # the fitted baseline with GAE and PPO same-sampler's schedule (T = 128, minibatch 64), so the
+      # regressor is also fitted as often as PPO's critic: what is left of the difference to PPO is the
+      # critic's targets (Monte-Carlo, zero tail) and the per-index z-score
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true, advantage_estimator: gae_state, n_steps: 128, batch_size: 64}
     state-baseline-minibatch-256:
       # with cleaner advantages, more optimizer steps per transition (160 per rollout instead of 40)
       like: [gr2po, default]
@@ -231,6 +237,7 @@ suites:
       - {algo: gr2po, config: state-baseline, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-log-std-1, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-gae, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline-gae-ppo-like-update, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
 
