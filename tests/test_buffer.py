@@ -448,3 +448,17 @@ def test_gae_state_estimator_is_gae_with_the_state_values(gae_lambda):
     with pytest.raises(ValueError, match="needs state_values"):
         fill(without := make_buffer(advantage_estimator="gae_state"), rewards, starts)
         without.compute_returns_and_advantage()
+
+
+def test_group_by_rollout_is_one_zscore_over_the_whole_rollout():
+    rewards, starts = random_rollout(12)
+    buffer = make_buffer(group_by="rollout", advantage_clip=None, gamma=0.9)
+    fill(buffer, rewards, starts)
+    buffer.compute_returns_and_advantage()
+    returns = np.asarray(reference_returns(rewards.tolist(), starts.tolist(), 0.9))
+    expected = (returns - returns.mean()) / (returns.std(ddof=1) + 1e-8)  # one mean and sample std for all T * N
+    np.testing.assert_allclose(buffer.advantages, expected, rtol=1e-5, atol=1e-5)
+    by_index = make_buffer(advantage_clip=None, gamma=0.9)
+    fill(by_index, rewards, starts)
+    by_index.compute_returns_and_advantage()
+    assert np.abs(by_index.advantages - buffer.advantages).max() > 0.1

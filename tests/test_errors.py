@@ -24,7 +24,7 @@ from sb3_gr2po import GR2PO
         (dict(advantage_clip=0.0), r"advantage_clip must be a number in \(0.0"),
         (dict(advantage_clip=-1.0), "advantage_clip"),
         (dict(advantage_estimator="td"), "advantage_estimator must be one of"),
-        (dict(group_by="episode"), r"group_by must be one of \(.rollout_index., .episode_step.\)"),
+        (dict(group_by="episode"), r"group_by must be one of \(.rollout_index., .episode_step., .rollout.\)"),
         (dict(return_lookahead=9, n_steps=8), r"return_lookahead must be an integer in \[0, 8\]"),
         (dict(return_lookahead=-1), r"return_lookahead must be an integer in \[0"),
         (dict(state_baseline="yes"), "state_baseline must be True or False, got 'yes'"),

@@ -94,6 +94,11 @@ configs:
       # critic's targets (Monte-Carlo, zero tail) and the per-index z-score
       like: [gr2po, default]
       hyperparams: {state_baseline: true, advantage_estimator: gae_state, n_steps: 128, batch_size: 64}
+    state-baseline-gae-rollout-norm:
+      # and one z-score over the whole rollout instead of one per rollout index (group_by rollout):
+      # PPO's advantage normalisation, per rollout
+      like: [gr2po, default]
+      hyperparams: {state_baseline: true, advantage_estimator: gae_state, group_by: rollout}
     state-baseline-minibatch-256:
       # with cleaner advantages, more optimizer steps per transition (160 per rollout instead of 40)
       like: [gr2po, default]
@@ -238,6 +243,7 @@ suites:
       - {algo: gr2po, config: state-baseline-log-std-1, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-gae, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-gae-ppo-like-update, seeds: [1000]}
+      - {algo: gr2po, config: state-baseline-gae-rollout-norm, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
 

@@ -15,9 +15,10 @@ import numpy as np
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
 AdvantageEstimator = Literal["return", "reward", "gae_group", "gae_group_index", "gae_state"]
-#: how the group of eqs. (4)-(5) is formed: by rollout index (the paper), or by step within the episode (an option)
-GroupBy = Literal["rollout_index", "episode_step"]
-GROUPINGS = ("rollout_index", "episode_step")
+#: how the group of eqs. (4)-(5) is formed: by rollout index (the paper); by step within the episode,
+#: or the whole rollout as one group (options, not the paper's method)
+GroupBy = Literal["rollout_index", "episode_step", "rollout"]
+GROUPINGS = ("rollout_index", "episode_step", "rollout")
 
 
 def episode_ends_from_starts(episode_starts: np.ndarray) -> np.ndarray:
@@ -126,23 +127,24 @@ def steps_into_episode(episode_starts: np.ndarray, steps_before: np.ndarray) -> 
     return steps
 
 
-def zscore_by_episode_step(
-    values: np.ndarray, episode_steps: np.ndarray, normalize_eps: float, group: LocalGroup = LOCAL_GROUP
-) -> np.ndarray:
+def zscore_by_key(values: np.ndarray, keys: np.ndarray, normalize_eps: float, group: LocalGroup = LOCAL_GROUP) -> np.ndarray:
     """
-    Not the paper's method (an option, ``group_by="episode_step"``): eqs. (4)-(5) with the group formed
-    by the transitions at the same step *within their episodes* (all envs, all rollout indices), as the
-    time-indexed baselines of GPG and A-GRPO, instead of by rollout index. A step that only one
-    transition of the group reached, or a flat one, gets zero advantage.
+    Not the paper's method (the options ``group_by="episode_step"`` and ``"rollout"``): eqs. (4)-(5)
+    with the group of a transition formed by every transition of the rollout (all envs, all rollout
+    indices) with the same key, instead of by rollout index. With the step within the episode as the
+    key (:func:`steps_into_episode`), as the time-indexed baselines of GPG and A-GRPO; with one key for
+    all, the whole rollout is one group (PPO's advantage normalisation, per rollout). A key that only
+    one transition of the group has, or a flat one, gets zero advantage.
 
     :param values: ``(T, n)`` signal (this process's share of the group)
-    :param episode_steps: ``(T, n)`` steps into the episode (:func:`steps_into_episode`)
+    :param keys: ``(T, n)`` non-negative integer group keys
     :param normalize_eps: ``δ``
     :param group: where the rest of the group is
     :return: ``(T, n)`` z-scores
     """
+    shape = keys.shape
     values = values.astype(np.float64, copy=False).ravel()
-    keys = episode_steps.ravel()
+    keys = keys.ravel()
     n_keys = int(group.max(np.array([float(keys.max(initial=0))]))[0]) + 1
     count = group.sum(np.bincount(keys, minlength=n_keys).astype(np.float64))
     mean = group.sum(np.bincount(keys, weights=values, minlength=n_keys)) / np.maximum(count, 1.0)
@@ -157,7 +159,7 @@ def zscore_by_episode_step(
     zscores = np.zeros_like(values)
     rows = comparable[keys]
     zscores[rows] = (values[rows] - mean[keys[rows]]) / (std[keys[rows]] + normalize_eps)
-    return zscores.reshape(episode_steps.shape)
+    return zscores.reshape(shape)
 
 
 def gae_with_baseline(

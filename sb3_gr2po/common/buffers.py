@@ -24,7 +24,7 @@ from sb3_gr2po.common.advantages import (
     group_zscore,
     steps_into_episode,
     truncate,
-    zscore_by_episode_step,
+    zscore_by_key,
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
@@ -90,8 +90,9 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         this buffer holds one process's share, then the group statistics are over every process's envs
         and ``n_envs`` may be 1 as long as the whole group has at least 2
     :param group_by: ``"rollout_index"`` (the paper: the group at index ``t`` is the envs' transitions at
-        ``t``) or ``"episode_step"`` (not the paper's method: the transitions at the same step within
-        their episodes, over the whole rollout)
+        ``t``), ``"episode_step"`` (not the paper's method: the transitions at the same step within
+        their episodes, over the whole rollout) or ``"rollout"`` (not the paper's method: the whole
+        rollout is one group)
     :param return_lookahead: ``H``, in ``[0, buffer_size]``; 0 (the paper) trains on every transition of
         the rollout it was collected in. **Not the paper's method** when > 0: the arrays hold
         ``buffer_size + H`` rows, the update trains on the first ``buffer_size`` and the last ``H`` are
@@ -243,7 +244,9 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         if self.group_by == "episode_step":  # an option, not the paper's grouping
             steps = steps_into_episode(self.episode_starts, self._steps_before)
             self._steps_before = steps[self.trained_steps - 1].copy()  # the row before the next rollout's first
-            advantages = zscore_by_episode_step(signal, steps, self.normalize_eps, self.group)
+            advantages = zscore_by_key(signal, steps, self.normalize_eps, self.group)
+        elif self.group_by == "rollout":  # an option, not the paper's: one group of all T * N transitions
+            advantages = zscore_by_key(signal, np.zeros(signal.shape, dtype=np.int64), self.normalize_eps, self.group)
         else:
             moments = return_moments if signal is returns else None
             advantages, _ = group_zscore(signal, self.normalize_eps, self.group, moments)  # eqs. (4)-(5)

@@ -203,7 +203,9 @@ class GR2PO(OnPolicyAlgorithm):
         envs' transitions at the same rollout index, whatever their episodes' phase) or
         ``"episode_step"`` (**not the paper's method**, an option: the transitions at the same step
         within their episodes, over every env and rollout index, as the time-indexed baselines of GPG
-        and A-GRPO; a step only one transition reached gets zero advantage)
+        and A-GRPO; a step only one transition reached gets zero advantage) or ``"rollout"`` (**not
+        the paper's method**: one group of all ``n_steps * n_envs`` transitions, one mean and std, as
+        PPO normalises its advantages, per rollout instead of per minibatch)
     :param return_lookahead: ``H``, in ``[0, n_steps]``. 0 (default) is the paper's rollout: every
         transition is trained on in the update after it was collected, so the zero tail (eq. 3) leaves
         the returns of a rollout's last steps with only 1 to ``~1/(1-γ)`` rewards. ``H > 0`` is **not the
