@@ -145,3 +145,60 @@ def test_the_distributed_projection_is_computed():
     assert (
         f"40 × {parameters * 4 / 1000:.0f} kB = {gradients / 1e6:.1f} MB of gradients and {statistics / 1000:.0f} kB" in page
     )
+
+
+def test_the_diagnosis_numbers_are_the_committed_rows():
+    """Every number docs/gr2po.md's diagnosis cites is a mean (or std) of committed benchmark rows or JSON."""
+    import csv
+    import json
+    import statistics
+
+    root = README.parent
+    page = (root / "docs" / "gr2po.md").read_text()
+    section = " ".join(page[page.index("## Why GR2PO lags PPO") : page.index("## How to replicate")].split())
+
+    def rows(suite: str) -> list[dict[str, str]]:
+        with open(root / "benchmarks" / "results" / f"{suite}.csv") as file:
+            return list(csv.DictReader(file))
+
+    def evals(suite: str, algo: str, config: str, env: str) -> list[float]:
+        values = [float(r["eval_return"]) for r in rows(suite) if (r["algo"], r["config"], r["env"]) == (algo, config, env)]
+        assert values, (suite, algo, config, env)
+        return values
+
+    def shown(value: float) -> str:
+        return f"{value:,.0f}"
+
+    cited = {
+        ("mujoco-1m", "ppo", "same-sampler"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
+        ("mujoco-1m", "gr2po", "default"): ["Ant-v5"],
+        ("mujoco-1m", "grpo", "default"): ["Ant-v5"],
+        ("diagnosis-1m", "gr2po", "default"): ["Hopper-v5", "Walker2d-v5"],
+        ("diagnosis-1m", "gr2po", "ppo-like-update"): ["Hopper-v5", "Walker2d-v5"],
+        ("diagnosis-1m", "gr2po", "T-128"): ["Hopper-v5", "Walker2d-v5"],
+        ("diagnosis-1m", "gr2po", "T-1024"): ["Hopper-v5", "Walker2d-v5"],
+        ("candidates-1m", "gr2po", "lookahead-256"): ["Hopper-v5", "Walker2d-v5"],
+        ("candidates-1m", "gr2po", "default"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
+        ("candidates-1m", "gr2po", "state-baseline"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
+        ("candidates-1m", "gr2po", "state-baseline-gae"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
+    }
+    for (suite, algo, config), envs in cited.items():
+        for env in envs:
+            value = shown(statistics.mean(evals(suite, algo, config, env)))
+            assert value in section, (suite, algo, config, env, value)
+    hopper, walker = (
+        shown(statistics.stdev(evals("mujoco-1m", "gr2po", "default", env))) for env in ("Hopper-v5", "Walker2d-v5")
+    )
+    assert f"std of {hopper} (Hopper) and {walker} (Walker2d)" in section
+    tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
+    order = ("Hopper-v5", "Walker2d-v5", "Ant-v5", "HalfCheetah-v5")
+    state = [f"{100 * tasks[env]['advantage_r2_state']:.0f} %" for env in order]
+    hopper, walker, ant, cheetah = state
+    assert (
+        f"predicts {hopper} of its variance on Hopper, {walker} on Walker2d, {ant} on Ant and {cheetah} on HalfCheetah"
+        in section
+    )
+    both = [f"{100 * tasks[env]['advantage_r2_state_and_action']:.0f} %" for env in order]
+    assert f"predicts no more ({', '.join(both)})" in section
+    removed = [f"{100 * tasks[env]['return_variance_removed_by_index_mean']:.0f} %" for env in order[:2]]
+    assert f"removes only {removed[0]} and {removed[1]} of the returns' variance" in section
