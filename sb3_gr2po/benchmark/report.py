@@ -251,14 +251,15 @@ def _run_id(suite: Suite, row: dict[str, Any]) -> str:
 def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> list[str]:
     suite = results.suite
     seeds = sorted({seed for _, _, entry_seeds in suite.entries for seed in entry_seeds})
+    seed_range = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}–{seeds[-1]}"
     if suite.wall_clock_s is not None:
         budget = (
             f"Budget: {suite.wall_clock_s:,.0f} s of training a run (evaluations excluded; at most {suite.budget:,} "
-            f"transitions); seeds {seeds[0]}–{seeds[-1]}; evaluation every {suite.wall_clock_s / suite.evaluations:,.0f} s"
+            f"transitions); {seed_range}; evaluation every {suite.wall_clock_s / suite.evaluations:,.0f} s"
         )
     else:
         budget = (
-            f"Budget: {suite.budget:,} transitions a run; seeds {seeds[0]}–{seeds[-1]}; "
+            f"Budget: {suite.budget:,} transitions a run; {seed_range}; "
             f"evaluation every {suite.budget // suite.evaluations:,} transitions"
         )
     lines = [
