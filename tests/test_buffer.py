@@ -331,6 +331,12 @@ def test_return_lookahead_in_learn_collects_the_extra_steps_once_and_saves(tmp_p
 
     model.learn(56, callback=Count())
     assert counts == [24, 40, 56]
+    counts.clear()
+    model.learn(32, callback=Count(), reset_num_timesteps=False)  # the same episodes go on: rows still carried
+    assert counts == [72, 88]
+    counts.clear()
+    model.learn(24, callback=Count())  # the envs are reset: nothing carried across, H extra steps again
+    assert counts == [24]
     assert model.rollout_buffer.buffer_size == 12 and model.rollout_buffer.trained_steps == 8
     model.save(tmp_path / "model")
     loaded = GR2PO.load(tmp_path / "model", env=env)

@@ -28,6 +28,10 @@ from sb3_gr2po.common.advantages import (
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 
+#: with ``return_lookahead``, the carried (untrained) rows are rows of their own rollout indices; a group
+#: over several indices would mix them into the trained rows' statistics
+LOOKAHEAD_NEEDS_INDEX_GROUPS = "return_lookahead > 0 needs group_by='rollout_index' (its carried rows would join other groups)"
+
 
 class GroupRolloutBufferSamples(NamedTuple):
     """A minibatch: what the clipped surrogate of eq. (8) needs, and nothing of a critic."""
@@ -132,6 +136,8 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         if group_by not in GROUPINGS:
             raise ValueError(f"group_by must be one of {GROUPINGS}, got {group_by!r}")
         self.group_by = group_by
+        if return_lookahead and group_by != "rollout_index":
+            raise ValueError(LOOKAHEAD_NEEDS_INDEX_GROUPS)
         # steps into the episode of each env's last transition, carried from rollout to rollout
         self._steps_before = np.full(n_envs, -1, dtype=np.int64)
         if advantage_estimator not in ESTIMATOR_NAMES:
@@ -165,8 +171,15 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
                 array[:lookahead] = array[self.trained_steps :]  # disjoint: H <= T
             self.pos, self.full, self.first_new_row, self._flat = lookahead, False, lookahead, None
         else:
+            if self.pos:  # a rollout stopped part-way (by a callback): its steps were not counted
+                self._steps_before[:] = -1
             self.reset()
         return self.buffer_size - self.pos
+
+    def forget_episodes(self) -> None:
+        """After the envs were reset: carry no rows into the next rollout and restart the step counts."""
+        self.reset()
+        self._steps_before[:] = -1
 
     def _observation_arrays(self) -> list[np.ndarray]:
         return [self.observations]
@@ -250,7 +263,10 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         else:
             moments = return_moments if signal is returns else None
             advantages, _ = group_zscore(signal, self.normalize_eps, self.group, moments)  # eqs. (4)-(5)
-        advantages, self.advantage_clip_fraction = truncate(advantages, self.advantage_clip)  # eq. (7)
+        trained = self.trained_steps
+        clipped = 0.0 if self.advantage_clip is None else float(np.mean(np.abs(advantages[:trained]) > self.advantage_clip))
+        advantages, _ = truncate(advantages, self.advantage_clip)  # eq. (7)
+        self.advantage_clip_fraction = clipped  # of the trained rows
         self.advantages[:] = advantages
         if self._flat is not None:  # built for the log-prob pass: refresh its advantages, keep its observations
             size = self.buffer_size * self.n_envs

@@ -9,6 +9,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_gr2po.common.advantages import ESTIMATOR_NAMES, GROUPINGS
 from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
 from sb3_gr2po.distributed.group import TorchDistributedGroup, running_stats_of, snapshot
 from sb3_gr2po.gr2po import GR2PO
@@ -91,6 +92,8 @@ class DistributedGR2PO(GR2PO):
             "n_envs": self.n_envs,
             "n_steps": self.n_steps,
             "return_lookahead": self.return_lookahead,
+            "group_by": GROUPINGS.index(self.group_by),  # another grouping calls other collectives
+            "advantage_estimator": ESTIMATOR_NAMES.index(self.advantage_estimator),
             "batch_size": self.batch_size,
             "n_epochs": self.n_epochs,
             "target_kl set": int(self.target_kl is not None),

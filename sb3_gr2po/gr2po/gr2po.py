@@ -27,7 +27,12 @@ from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ESTIMATOR_NAMES, GROUPINGS, STATE_BASELINE_ESTIMATORS, AdvantageEstimator, GroupBy
 from sb3_gr2po.common.baselines import StateBaseline
-from sb3_gr2po.common.buffers import DictGroupReturnRolloutBuffer, GroupReturnRolloutBuffer, index_observations
+from sb3_gr2po.common.buffers import (
+    LOOKAHEAD_NEEDS_INDEX_GROUPS,
+    DictGroupReturnRolloutBuffer,
+    GroupReturnRolloutBuffer,
+    index_observations,
+)
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
 from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
@@ -145,6 +150,11 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     if values["advantage_estimator"] == "gae_state" and not values.get("state_baseline", False):
         raise ValueError("advantage_estimator='gae_state' needs state_baseline=True (its V_t is the fitted state baseline)")
     checked["return_lookahead"] = check_int("return_lookahead", values.get("return_lookahead", 0), 0, checked["n_steps"])
+    if checked["return_lookahead"] and values.get("group_by", "rollout_index") != "rollout_index":
+        raise ValueError(LOOKAHEAD_NEEDS_INDEX_GROUPS)
+    if values.get("state_baseline", False) and checked["return_lookahead"]:
+        # a carried row's return would reach the regressor (through the rows before it) before the row is scored
+        raise ValueError("state_baseline=True and return_lookahead > 0 cannot be combined; use one of them")
     if values.get("group_by", "rollout_index") not in GROUPINGS:
         raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
     if values["advantage_estimator"] not in ESTIMATOR_NAMES:
@@ -213,7 +223,9 @@ class GR2PO(OnPolicyAlgorithm):
         update, once ``H`` more steps of rewards complete their returns, so every trained return sums at
         least ``H`` rewards (or reaches its episode's end). Each update still trains on ``n_steps *
         n_envs`` transitions, each transition once (a carried one with the log-probability of the policy
-        that collected it, one update old); the first rollout collects ``H`` extra steps per env.
+        that collected it, one update old); the first rollout after the envs are reset (a ``learn``
+        that resets them) collects ``H`` extra steps per env. Only with ``group_by="rollout_index"``,
+        and not with ``state_baseline``
     :param n_envs: group size used when ``env`` is an env id (ignored for a VecEnv)
     :param use_sde: use generalised State-Dependent Exploration (Box actions)
     :param sde_sample_freq: with gSDE, sample a new noise matrix every n steps (-1: once per rollout)
@@ -400,6 +412,14 @@ class GR2PO(OnPolicyAlgorithm):
         except BaseException:
             pathlib.Path(tmp_name).unlink(missing_ok=True)
             raise
+
+    def _setup_learn(self, total_timesteps: int, callback: MaybeCallback = None, reset_num_timesteps: bool = True,
+                     tb_log_name: str = "run", progress_bar: bool = False) -> tuple[int, BaseCallback]:  # fmt: skip
+        resets_env = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
+        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        if resets_env and getattr(self, "rollout_buffer", None) is not None:
+            self.rollout_buffer.forget_episodes()  # no rows carried, no step counts continued, across a reset
+        return result
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, variables = super()._get_torch_save_params()
@@ -736,10 +756,9 @@ class GR2PO(OnPolicyAlgorithm):
             self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
 
         buffer = self.rollout_buffer
-        if self.baseline is not None:  # fitted on the trained rows only: they are never scored again
-            trained = buffer.trained_steps
-            inputs = StateBaseline.features(buffer.observations[:trained])
-            baseline_loss = self.baseline.fit(inputs, buffer.returns[:trained].reshape(-1), self.batch_size, self.n_epochs)
+        if self.baseline is not None:  # fitted on this rollout, after scoring it (no lookahead: all rows are trained)
+            inputs = StateBaseline.features(buffer.observations)  # the features the rollout was scored with
+            baseline_loss = self.baseline.fit(inputs, buffer.returns.reshape(-1), self.batch_size, self.n_epochs)
             self.logger.record("train/baseline_loss", baseline_loss)
             self.logger.record("train/baseline_explained_variance", buffer.baseline_explained_variance)
         self.logger.record("train/policy_gradient_loss", th.stack(pg_losses).mean().item())
