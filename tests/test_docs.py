@@ -181,6 +181,7 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         ("candidates-1m", "gr2po", "default"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
         ("candidates-1m", "gr2po", "state-baseline"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
         ("candidates-1m", "gr2po", "state-baseline-gae"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
+        ("candidates-1m", "gr2po", "log-std-1"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
     }
     for (suite, algo, config), envs in cited.items():
         for env in envs:
