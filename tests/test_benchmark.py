@@ -313,3 +313,20 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     table = time_to_reach_table(SuiteResults(suite, results))
     assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
     assert table[2] == "| Hopper-v5 | 50.0 | 17.5 s (2/2) | not reached (0/1) |"  # median of 20 s and 15 s
+
+
+def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did():
+    """rliable resamples with np.random.choice (the global generator): the table must not depend on it."""
+    import numpy as np
+
+    from sb3_gr2po.benchmark.report import aggregate_table
+
+    rng = np.random.default_rng(0)
+    scores = {"a/x": rng.normal(0.5, 0.2, (5, 4)), "b/y": rng.normal(0.8, 0.3, (5, 4))}
+    np.random.seed(1)
+    first = aggregate_table(scores)
+    np.random.seed(2)
+    after = np.random.random()
+    np.random.seed(2)
+    assert aggregate_table(scores) == first
+    assert np.random.random() == after  # the caller's global state is put back

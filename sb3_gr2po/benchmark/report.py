@@ -133,12 +133,19 @@ def aggregate_table(scores: dict[str, np.ndarray]) -> list[str]:
     def aggregates(matrix: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(matrix), metrics.aggregate_mean(matrix)])
 
-    with warnings.catch_warnings():
-        # arch (rliable's bootstrap) deprecates the RandomState that rliable 1.2 passes it
-        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-        point, interval = rly.get_interval_estimates(
-            scores, aggregates, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
-        )
+    # rliable's StratifiedBootstrap draws its indices from numpy's *global* generator (np.random.choice),
+    # whatever random_state it is given: seeded here, and put back after, so the page is reproducible.
+    global_state = np.random.get_state()
+    np.random.seed(BOOTSTRAP_SEED)
+    try:
+        with warnings.catch_warnings():
+            # arch (rliable's bootstrap) deprecates the RandomState that rliable 1.2 passes it
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            point, interval = rly.get_interval_estimates(
+                scores, aggregates, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
+            )
+    finally:
+        np.random.set_state(global_state)
     lines = ["| algo/config | runs per task | IQM [95 % CI] | mean [95 % CI] |", "|---|---|---|---|"]
     for label in scores:
         (iqm, mean), ci = point[label], interval[label]
