@@ -364,6 +364,7 @@ class GR2PO(OnPolicyAlgorithm):
         self.return_lookahead = return_lookahead
         self.state_baseline = state_baseline
         self.baseline: StateBaseline | None = None
+        self._baseline_inputs: th.Tensor | None = None  # the rollout's regressor inputs, scored and then fitted on
 
         if _init_setup_model:
             self._setup_model()
@@ -431,7 +432,8 @@ class GR2PO(OnPolicyAlgorithm):
         # The rollout's numpy noise generator: reseeded from ``seed`` at load (``_setup_model``), as
         # SB3 treats its other generators; pickling it would only store state that is thrown away.
         # ``group`` says where this run's group lives (a process-local fact, like ``env``).
-        return [*super()._excluded_save_params(), "_action_noise_rng", "group"]
+        # ``_baseline_inputs`` is the last rollout's regressor inputs, rebuilt by every rollout.
+        return [*super()._excluded_save_params(), "_action_noise_rng", "group", "_baseline_inputs"]
 
     @staticmethod
     def _check_group(env: GymEnv | None, world_size: int = 1) -> None:
@@ -551,7 +553,8 @@ class GR2PO(OnPolicyAlgorithm):
         rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
         state_values = None
         if self.baseline is not None:  # fitted on earlier rollouts only: independent of this rollout's actions
-            state_values = self.baseline.predict(StateBaseline.features(rollout_buffer.observations))
+            self._baseline_inputs = StateBaseline.features(rollout_buffer.observations)  # fitted on in train()
+            state_values = self.baseline.predict(self._baseline_inputs)
         rollout_buffer.compute_returns_and_advantage(state_values=state_values)
 
         callback.update_locals(locals())
@@ -678,7 +681,7 @@ class GR2PO(OnPolicyAlgorithm):
             return th.cat(
                 [
                     self.policy.evaluate_actions(index_observations(flat.observations, rows), flat.actions[rows])[0]
-                    for rows in (slice(start, min(start + chunk, size)) for start in range(first, size, chunk))
+                    for rows in (slice(start, start + chunk) for start in range(first, size, chunk))
                 ]
             )
 
@@ -757,7 +760,8 @@ class GR2PO(OnPolicyAlgorithm):
 
         buffer = self.rollout_buffer
         if self.baseline is not None:  # fitted on this rollout, after scoring it (no lookahead: all rows are trained)
-            inputs = StateBaseline.features(buffer.observations)  # the features the rollout was scored with
+            inputs = self._baseline_inputs  # the features the rollout was scored with
+            assert inputs is not None
             baseline_loss = self.baseline.fit(inputs, buffer.returns.reshape(-1), self.batch_size, self.n_epochs)
             self.logger.record("train/baseline_loss", baseline_loss)
             self.logger.record("train/baseline_explained_variance", buffer.baseline_explained_variance)
