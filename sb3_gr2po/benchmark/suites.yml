@@ -72,6 +72,14 @@ configs:
       # teaches the default to end its episodes early
       like: [gr2po, default]
       hyperparams: {policy_kwargs: "dict(log_std_init=-1.0)"}
+    log-std-0.5:
+      # between the two (std 0.61)
+      like: [gr2po, default]
+      hyperparams: {policy_kwargs: "dict(log_std_init=-0.5)"}
+    log-std-1-T-1024:
+      # less initial noise and a longer rollout (T-1024 was the best single change on Hopper)
+      like: [gr2po, default]
+      hyperparams: {n_steps: 1024, policy_kwargs: "dict(log_std_init=-1.0)"}
     lookahead-256-log-std-1:
       like: [gr2po, default]
       hyperparams: {return_lookahead: 256, policy_kwargs: "dict(log_std_init=-1.0)"}
@@ -232,12 +240,15 @@ suites:
       Candidate defaults (issue 9) from the diagnosis, on all four tasks, on a tuning seed (1000),
       not the reported 42-46: the default, the return lookahead, less initial noise, both, and the
       fitted state baseline (alone, with GAE, with more optimizer steps, with less initial noise).
+      The critic-free candidates for a new default (the initial noise) are confirmed on 1001-1002.
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
-      - {algo: gr2po, config: default, seeds: [1000]}
+      - {algo: gr2po, config: default, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: lookahead-256, seeds: [1000]}
-      - {algo: gr2po, config: log-std-1, seeds: [1000]}
+      - {algo: gr2po, config: log-std-1, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: log-std-0.5, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: log-std-1-T-1024, seeds: [1000]}
       - {algo: gr2po, config: lookahead-256-log-std-1, seeds: [1000]}
       - {algo: gr2po, config: state-baseline, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-log-std-1, seeds: [1000]}
