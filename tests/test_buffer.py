@@ -392,10 +392,18 @@ def test_state_baseline_regressor_fits_and_keeps_exact_running_statistics():
         baseline.fit(inputs[: 32 * 32], first, batch_size=256, n_epochs=1)
         baseline.fit(inputs[32 * 32 :], second, batch_size=256, n_epochs=1)
     seen = np.concatenate([first, second] * 30)
-    assert float(baseline.return_mean) == pytest.approx(seen.mean(), rel=1e-9)
-    assert float(baseline.return_var) == pytest.approx(seen.var(), rel=1e-6)
+    statistics = baseline.return_statistics
+    assert float(statistics.mean) == pytest.approx(seen.mean(), rel=1e-9)
+    assert float(statistics.var) == pytest.approx(seen.var(), rel=1e-6)
+    assert statistics.count == seen.size
     after = np.mean((baseline.predict(inputs) - targets.reshape(-1)) ** 2)
     assert after < 0.1 * np.var(targets) < before
+    # the statistics travel in the state dict: a fresh regressor given it predicts the same returns
+    fresh = StateBaseline(3)
+    assert np.abs(fresh.predict(inputs) - baseline.predict(inputs)).max() > 1.0
+    fresh.load_state_dict(baseline.state_dict())
+    np.testing.assert_allclose(fresh.predict(inputs), baseline.predict(inputs), rtol=1e-12)
+    assert fresh.return_statistics.count == seen.size
 
 
 def test_state_baseline_scores_a_rollout_with_the_regressor_of_before_it(tmp_path):
@@ -424,7 +432,7 @@ def test_state_baseline_scores_a_rollout_with_the_regressor_of_before_it(tmp_pat
     loaded = GR2PO.load(tmp_path / "model", env=env)
     assert loaded.state_baseline and loaded.baseline is not model.baseline
     np.testing.assert_allclose(loaded.baseline.predict(probe), model.baseline.predict(probe))
-    assert float(loaded.baseline.return_count) == float(model.baseline.return_count) == 3 * 32 * 4
+    assert loaded.baseline.return_statistics.count == model.baseline.return_statistics.count == 3 * 32 * 4
     assert loaded.baseline.optimizer.state_dict()["state"]  # Adam's moments came back too
 
 

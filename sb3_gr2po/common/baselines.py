@@ -19,22 +19,20 @@ from __future__ import annotations
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from torch import nn
 
 
 class StateBaseline(nn.Module):
     """
     ``V(s, t/T) ≈ G_t``: an MLP on the flat observation and the rollout index, fitted by MSE on
-    standardised returns (a running mean and variance of all returns seen, kept in the state dict).
+    standardised returns (SB3's :class:`~stable_baselines3.common.running_mean_std.RunningMeanStd` of
+    all returns seen, saved with the weights as the module's extra state).
 
     :param observation_dim: size of the flat observation
     :param net_arch: hidden layer sizes
     :param learning_rate: Adam's learning rate
     """
-
-    return_mean: th.Tensor
-    return_var: th.Tensor
-    return_count: th.Tensor
 
     def __init__(self, observation_dim: int, net_arch: tuple[int, ...] = (64, 64), learning_rate: float = 1e-3):
         super().__init__()
@@ -45,10 +43,23 @@ class StateBaseline(nn.Module):
             size = hidden
         layers.append(nn.Linear(size, 1))
         self.net = nn.Sequential(*layers)
-        self.register_buffer("return_mean", th.zeros((), dtype=th.float64))
-        self.register_buffer("return_var", th.ones((), dtype=th.float64))
-        self.register_buffer("return_count", th.zeros((), dtype=th.float64))
+        # epsilon=0: the statistics are exactly those of the returns seen (no pseudo-count of 1e-4)
+        self.return_statistics = RunningMeanStd(epsilon=0.0, shape=())
         self.optimizer = th.optim.Adam(self.net.parameters(), lr=learning_rate)
+
+    def get_extra_state(self) -> dict[str, float]:
+        """The return statistics, in the state dict (plain floats, so SB3's ``weights_only`` load reads them)."""
+        stats = self.return_statistics
+        return {"mean": float(stats.mean), "var": float(stats.var), "count": float(stats.count)}
+
+    def set_extra_state(self, state: dict[str, float]) -> None:
+        stats = self.return_statistics
+        stats.mean, stats.var = np.asarray(state["mean"], dtype=np.float64), np.asarray(state["var"], dtype=np.float64)
+        stats.count = float(state["count"])
+
+    @property
+    def _return_std(self) -> float:
+        return float(np.sqrt(max(float(self.return_statistics.var), 1e-8)))
 
     @staticmethod
     def features(observations: np.ndarray) -> th.Tensor:
@@ -67,20 +78,8 @@ class StateBaseline(nn.Module):
         :return: ``(rows,)`` float64 predicted returns
         """
         with th.no_grad():
-            standardised = self.net(inputs).squeeze(-1).double()
-        return (standardised * th.sqrt(self.return_var) + self.return_mean).numpy()
-
-    def _update_return_statistics(self, returns: np.ndarray) -> None:
-        """Chan et al.'s parallel update of the running mean and variance (SB3's ``RunningMeanStd``)."""
-        batch_mean, batch_var, batch_count = float(returns.mean()), float(returns.var()), float(returns.size)
-        count = float(self.return_count)
-        total = count + batch_count
-        delta = batch_mean - float(self.return_mean)
-        mean = float(self.return_mean) + delta * batch_count / total
-        m2 = float(self.return_var) * count + batch_var * batch_count + delta**2 * count * batch_count / total
-        self.return_mean.fill_(mean)
-        self.return_var.fill_(max(m2 / total, 1e-8))
-        self.return_count.fill_(total)
+            standardised = self.net(inputs).squeeze(-1).double().numpy()
+        return standardised * self._return_std + float(self.return_statistics.mean)
 
     def fit(self, inputs: th.Tensor, returns: np.ndarray, batch_size: int, n_epochs: int) -> float:
         """
@@ -92,8 +91,9 @@ class StateBaseline(nn.Module):
         :param n_epochs: passes over the rows
         :return: the last epoch's mean squared error (standardised units)
         """
-        self._update_return_statistics(returns)
-        targets = th.as_tensor((returns - float(self.return_mean)) / np.sqrt(float(self.return_var)), dtype=th.float32)
+        self.return_statistics.update(np.asarray(returns, dtype=np.float64).reshape(-1))
+        standardised = (returns - float(self.return_statistics.mean)) / self._return_std
+        targets = th.as_tensor(standardised, dtype=th.float32)
         losses: list[float] = []
         for _ in range(n_epochs):
             losses = []
