@@ -330,3 +330,19 @@ def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did()
     np.random.seed(2)
     assert aggregate_table(scores) == first
     assert np.random.random() == after  # the caller's global state is put back
+
+
+def test_the_noise_s_control_cost_is_its_closed_form_and_a_monte_carlo_estimate():
+    """E[clip(σZ, -1, 1)²] by formula, by sampling, and as Ant-v5 charges it (0.5 Σ a² over 8 joints)."""
+    from sb3_gr2po.benchmark.action_cost import expected_clipped_square, measure
+
+    samples = np.random.default_rng(0).standard_normal(2_000_000)
+    for std in (0.1, 0.37, 1.0, 3.0):
+        assert expected_clipped_square(std) == pytest.approx(np.mean(np.clip(std * samples, -1, 1) ** 2), abs=2e-3)
+    assert expected_clipped_square(1e-3) == pytest.approx(1e-6, rel=1e-3)  # no clipping: σ²
+    assert expected_clipped_square(1e3) == pytest.approx(1.0, abs=1e-3)  # always clipped: 1
+    row = measure("Ant-v5", std=1.0, steps=3000, seed=0)
+    assert row["ctrl_cost_weight"] == 0.5 and row["steps"] >= 3000 and row["episodes"] >= 1
+    # the env's own reward_ctrl, averaged over the steps, is minus the closed form (within sampling error)
+    assert -row["per_step"]["reward_ctrl"] == pytest.approx(row["ctrl_cost_closed_form"], rel=0.03)
+    assert row["ctrl_cost_closed_form"] == pytest.approx(0.5 * 8 * 0.5161, rel=1e-3)  # E[clip(Z)²] = 0.5161

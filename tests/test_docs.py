@@ -203,3 +203,9 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     assert f"predicts no more ({', '.join(both)})" in section
     removed = [f"{100 * tasks[env]['return_variance_removed_by_index_mean']:.0f} %" for env in order[:2]]
     assert f"removes only {removed[0]} and {removed[1]} of the returns' variance" in section
+    ant = json.loads((root / "benchmarks" / "results" / "action_cost.json").read_text())["results"]["Ant-v5"]
+    noise = {row["log_std_init"]: row for row in ant}
+    assert f"control cost (0.5 Σ a² over 8 joints) is {-noise[0.0]['per_step']['reward_ctrl']:.2f} a step" in section
+    assert f"healthy reward ({noise[0.0]['per_step']['reward_survive']:.2f} a step" in section
+    assert f"0.5 · 8 · E[clip(σZ)²]: {noise[0.0]['ctrl_cost_closed_form']:.2f})" in section
+    assert f"std 0.37, control cost {-noise[-1.0]['per_step']['reward_ctrl']:.2f} a step" in section

@@ -68,7 +68,7 @@ configs:
       hyperparams: {return_lookahead: 256}
     log-std-1:
       # less initial exploration noise (std 0.37 instead of 1): on Ant-v5 the control cost of
-      # std-1 actions (about 2.4 a step) outweighs the healthy reward (1 a step), so the MC return
+      # std-1 actions (2.07 a step, benchmarks/results/action_cost.json) outweighs the healthy reward (0.99), so the MC return
       # teaches the default to end its episodes early
       like: [gr2po, default]
       hyperparams: {policy_kwargs: "dict(log_std_init=-1.0)"}
