@@ -319,3 +319,37 @@ def test_killed_worker_leaves_the_study_usable(tmp_path):
         states = [t.state.name for t in optuna.load_study(study_name="faulty", storage=url).trials]
         # the victim's trial failed, its parameters were retried, and the study went on
         assert states.count("FAIL") == 1 and states.count("COMPLETE") == 2, states
+
+
+def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_one(tmp_path):
+    """benchmarks/tuning/tune.sh: TRIALS is the study's total; a study cut off mid-way is continued, not restarted."""
+    import shutil
+    from pathlib import Path
+
+    source = Path(__file__).resolve().parents[1] / "benchmarks" / "tuning"
+    folder = tmp_path / "tuning"
+    folder.mkdir()
+    for name in ("tune.sh", "best_to_yml.py", "export_trials.py"):
+        shutil.copy(source / name, folder / name)
+    storage = f"sqlite:///{folder / 'studies.db'}"
+    study_name = "gr2po-CartPole-v1-1024"
+    # a session that ended mid-study: one trial in the storage, no results written
+    run([*optimize_command(storage, study_name, 1024, 1), "-f", "logs0"], tmp_path)
+    first = optuna.load_study(study_name=study_name, storage=storage).trials[0]
+    tune = ["bash", str(folder / "tune.sh"), "CartPole-v1", "1024"]
+    # the script runs `python`: this interpreter's
+    settings = {"SEED": "7", "N_EVALUATIONS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    out = run([*tune, "2"], tmp_path, settings)
+    assert f"study {study_name} exists in {storage} and is not finished: continuing it up to 2 trials" in out.stderr
+    trials = optuna.load_study(study_name=study_name, storage=storage).trials
+    assert len(trials) == 2 and trials[0].params == first.params and trials[0].value == first.value
+    report, best = folder / "CartPole-v1-report.csv", folder / "CartPole-v1-best.yml"
+    with open(folder / f"{study_name}-trials.csv") as file:
+        assert len(file.read().strip().splitlines()) == 1 + 2
+    committed = {path: path.read_bytes() for path in (report, best)}
+    # the study is over: the same command starts a new, suffixed study and leaves these files alone
+    out = run([*tune, "1"], tmp_path, settings)
+    assert "results for CartPole-v1 exist already and are kept" in out.stderr
+    assert all(path.read_bytes() == content for path, content in committed.items())
+    names = optuna.get_all_study_names(storage)
+    assert len(names) == 2 and len(optuna.load_study(study_name=max(names), storage=storage).trials) == 1

@@ -12,8 +12,14 @@
 # (ENV-best.yml), and every trial with the pruner's intermediate values (export_trials.py:
 # gr2po-ENV-BUDGET-trials.csv and the study's row in studies.csv). The study itself goes to
 # studies.db and the zoo's output to ENV.log, local files that git ignores.
-# Never overwrites: when this env's results exist already (or the study name is taken in studies.db),
-# the study and its files get a UTC timestamp suffix (gr2po-ENV-BUDGET-STAMP, ENV-STAMP-report.csv, ...).
+# Resumes: TRIALS is the study's total (the zoo's --max-total-trials), so when the study exists in the
+# storage and its results have not been written yet (a session ended mid-study, or another machine runs
+# the same command on a shared STORAGE), the same command continues it (or joins it) up to TRIALS; a
+# trial killed mid-way is failed by the heartbeat and re-run with its parameters.
+# Never overwrites: when this env's results (report, best yml) exist already, a new study and its files
+# get a UTC timestamp suffix (gr2po-ENV-BUDGET-STAMP, ENV-STAMP-report.csv, ...).
+# A study in progress can be exported (and committed) at any time without ending it:
+#   python benchmarks/tuning/export_trials.py sqlite:///benchmarks/tuning/studies.db --study gr2po-ENV-BUDGET
 set -euo pipefail
 if [ $# -ne 3 ]; then
   echo "usage: $0 ENV BUDGET TRIALS" >&2
@@ -31,30 +37,31 @@ conf=()
 [ -n "${CONF:-}" ] && conf=(--conf-file "$CONF")
 study="gr2po-$env_id-$budget" name=$env_id
 
-taken() {  # do results of $name / $study exist already, in this folder or in the storage?
-  local file
-  for file in "$here/$name-report.csv" "$here/$name-best.yml" "$here/$study-trials.csv"; do
-    [ -e "$file" ] && return 0
-  done
+finished() {  # were the results of $name written already (the study is over)?
+  [ -e "$here/$name-report.csv" ] || [ -e "$here/$name-best.yml" ]
+}
+in_storage() {  # does the storage hold study $study?
   python -c 'import sys, optuna; sys.exit(sys.argv[2] not in optuna.get_all_study_names(sys.argv[1]))' "$storage" "$study"
 }
-if taken; then
+if finished; then
   stamp=$(date -u +%Y%m%dT%H%M%SZ)
   study="$study-$stamp" name="$env_id-$stamp"
-  if taken; then
+  if finished || in_storage; then
     echo "tune.sh: refusing to overwrite: results named $name or study $study exist already" >&2
     exit 1
   fi
   echo "tune.sh: results for $env_id exist already and are kept; this run writes $name-* and study $study" >&2
+elif in_storage; then
+  echo "tune.sh: study $study exists in $storage and is not finished: continuing it up to $trials trials" >&2
 fi
 
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 python -m rl_zoo3.train --algo gr2po --env "$env_id" -n "$budget" -optimize \
-  --n-trials "$trials" --n-jobs 1 --sampler tpe --pruner median --n-startup-trials 5 \
+  --max-total-trials "$trials" --n-jobs 1 --sampler tpe --pruner median --n-startup-trials 5 \
   --n-evaluations "${N_EVALUATIONS:-4}" --eval-episodes 10 --seed "$seed" --no-optim-plots \
   --storage "$storage" --study-name "$study" -f "$work/logs" "${conf[@]}" \
-  > "$here/$name.log" 2>&1
+  >> "$here/$name.log" 2>&1
 # every result is complete in $work before it is moved next to the committed ones
 cp "$work"/logs/gr2po/report_*.csv "$work/report.csv"
 python "$here/best_to_yml.py" "$storage" "$study" > "$work/best.yml"
