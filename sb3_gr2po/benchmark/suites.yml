@@ -76,6 +76,10 @@ configs:
       # between the two (std 0.61)
       like: [gr2po, default]
       hyperparams: {policy_kwargs: "dict(log_std_init=-0.5)"}
+    log-std-1.5:
+      # past the trend (std 0.22): HalfCheetah and Ant improved at each step from 0 to -0.5 to -1
+      like: [gr2po, default]
+      hyperparams: {policy_kwargs: "dict(log_std_init=-1.5)"}
     log-std-1-T-1024:
       # less initial noise and a longer rollout (T-1024 was the best single change on Hopper)
       like: [gr2po, default]
@@ -248,6 +252,7 @@ suites:
       - {algo: gr2po, config: lookahead-256, seeds: [1000]}
       - {algo: gr2po, config: log-std-1, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: log-std-0.5, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: log-std-1.5, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: log-std-1-T-1024, seeds: [1000]}
       - {algo: gr2po, config: lookahead-256-log-std-1, seeds: [1000]}
       - {algo: gr2po, config: state-baseline, seeds: [1000]}
