@@ -140,6 +140,25 @@ def test_smoke_suite_end_to_end(tmp_path):
     _benchmark("--results-dir", str(results), "report", "--out", str(out), cwd=tmp_path)
     assert (out.read_text(), figure.read_bytes()) == first  # byte for byte
 
+    # a row made with an earlier default: out of the table and the aggregates, listed as it was made
+    with open(results / "smoke.csv", newline="") as file:
+        table = list(csv.DictReader(file))
+    older = next(row for row in table if row["algo"] == "gr2po")
+    older["config_hash"] = "0123456789ab"
+    with open(results / "smoke.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=list(table[0]))
+        writer.writeheader()
+        writer.writerows(table)
+    _benchmark("--results-dir", str(results), "report", "--out", str(out), cwd=tmp_path)
+    page = out.read_text()
+    assert "Rows: 3 current, 1 left out because their `config_hash` is not the configuration as shipped" in page
+    assert "| Pendulum-v1 | gr2po/default | 1/2 |" in page
+    value = float(older["eval_return"])
+    made = f"{value:.0f}" if abs(value) >= 100 else f"{value:.1f}"  # the page's rounding
+    line = next(line for line in page.splitlines() if "`0123456789ab`" in line)
+    assert line.startswith(f"| Pendulum-v1 | gr2po/default | `0123456789ab` | 1 | {made} | ")
+    assert line.endswith(f"| `{older['git_sha']}` |")
+
 
 def test_killed_runner_resumes_from_the_last_checkpoint(tmp_path):
     suites = _suites_file(

@@ -59,6 +59,8 @@ class SuiteResults:
         self.results_dir = results_dir
         hashes = current_hashes(suite)
         self.rows: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+        #: rows made with an earlier configuration of a current ``(env, algo, config)``, by their hash
+        self.stale_rows: dict[tuple[str, str, str, str], list[dict[str, Any]]] = defaultdict(list)
         self.stale = 0
         self.foreign = 0  # rows of a budget, env or configuration the suite no longer has
         for row in read_rows(suite_csv(results_dir, suite.name)):
@@ -67,9 +69,10 @@ class SuiteResults:
                 self.foreign += 1
             elif row["config_hash"] != hashes[key]:
                 self.stale += 1
+                self.stale_rows[(*key, row["config_hash"])].append(row)
             else:
                 self.rows[key].append(row)
-        for rows in self.rows.values():
+        for rows in [*self.rows.values(), *self.stale_rows.values()]:
             rows.sort(key=lambda row: row["seed"])
 
     @property
@@ -330,6 +333,21 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         ]
         if note:
             lines += [f"Left out of the aggregate: {note}.", ""]
+    if results.stale_rows:
+        lines += [
+            "**Rows made with an earlier configuration** of the entries above (their `config_hash` is not "
+            "the configuration as shipped: a default changed since): left out of the table above and of "
+            "the aggregates, shown as they were made.",
+            "",
+            "| env | algo/config | config_hash | seeds | eval return | train return | commits |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for (env, algo, config, made_with), rows in sorted(results.stale_rows.items()):
+            commits = ", ".join(sorted({f"`{row['git_sha']}`" for row in rows}))
+            cells = [env, _label(algo, config), f"`{made_with}`", str(len(rows))]
+            cells += [_mean_std([row["eval_return"] for row in rows]), _mean_std([row["train_return"] for row in rows])]
+            lines.append("| " + " | ".join([*cells, commits]) + " |")
+        lines.append("")
     if suite.wall_clock_s is not None and results.rows:
         lines += [
             "**Time to reach a return** (halfway from the untrained policies' return to the best mean final "
