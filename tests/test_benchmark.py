@@ -365,3 +365,15 @@ def test_the_noise_s_control_cost_is_its_closed_form_and_a_monte_carlo_estimate(
     # the env's own reward_ctrl, averaged over the steps, is minus the closed form (within sampling error)
     assert -row["per_step"]["reward_ctrl"] == pytest.approx(row["ctrl_cost_closed_form"], rel=0.03)
     assert row["ctrl_cost_closed_form"] == pytest.approx(0.5 * 8 * 0.5161, rel=1e-3)  # E[clip(Z)²] = 0.5161
+
+
+def test_threads_per_run_default_to_the_cores_shared_among_the_jobs_or_as_given(tmp_path, monkeypatch):
+    from sb3_gr2po.benchmark.runner import SuiteRunner
+
+    suite = load_suites()["smoke"]
+    monkeypatch.setattr(os, "cpu_count", lambda: 8)
+    assert SuiteRunner(suite, tmp_path, tmp_path, jobs=2).threads == 4
+    assert SuiteRunner(suite, tmp_path, tmp_path, jobs=16).threads == 1
+    assert SuiteRunner(suite, tmp_path, tmp_path, jobs=1, threads_per_run=1).threads == 1  # a second runner beside it
+    refused = _benchmark("run", "smoke", "--threads", "0", cwd=tmp_path, check=False)
+    assert refused.returncode == 2 and "--threads must be >= 1, got 0" in refused.stderr

@@ -61,10 +61,19 @@ def _run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print(f"--jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2
+    if args.threads is not None and args.threads < 1:
+        print(f"--threads must be >= 1, got {args.threads}", file=sys.stderr)
+        return 2
     suite = suites[args.suite]
     runs = _select(suite.runs(args.seeds), args.only, args.envs)
     runner = SuiteRunner(
-        suite, Path(args.results_dir), Path(args.work_dir), jobs=args.jobs, storage=args.storage, progress=not args.no_progress
+        suite,
+        Path(args.results_dir),
+        Path(args.work_dir),
+        jobs=args.jobs,
+        threads_per_run=args.threads,
+        storage=args.storage,
+        progress=not args.no_progress,
     )
     failures = runner.run(runs)
     if failures:
@@ -120,6 +129,12 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--only", nargs="+", metavar="ALGO[/CONFIG]", help="only these algorithms/configurations")
     run.add_argument("--envs", nargs="+", help="only these envs")
     run.add_argument("--jobs", type=int, default=2, help="runs at a time on this machine (default: %(default)s)")
+    run.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads of each run (default: the cores / --jobs); e.g. 1 for each of two runners sharing 2 cores",
+    )
     run.add_argument("--storage", help="Optuna RDB URL shared by every machine of the suite")
     run.add_argument("--work-dir", default="benchmarks/runs", help="checkpoints of unfinished runs (default: %(default)s)")
     run.add_argument("--no-progress", action="store_true", help="no progress bars")

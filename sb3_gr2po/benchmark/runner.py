@@ -97,6 +97,10 @@ class SuiteRunner:
     :param results_dir: where ``<suite>.csv`` and ``curves/`` are written
     :param work_dir: where runs keep their checkpoints (``<work_dir>/<suite>/<run_id>/``)
     :param jobs: runs at a time on this machine
+    :param threads_per_run: torch and EnvPool threads of each run; by default the machine's cores
+        shared out among the ``jobs``. Set it when other processes (a second runner) share the cores:
+        two runners of ``--jobs 1`` on this 2-core machine each took 2 threads, and a HalfCheetah-v5 run
+        took 688 s instead of about 100 s
     :param storage: Optuna RDB URL shared by several machines, or ``None``
     :param progress: show progress bars (on a terminal)
     """
@@ -105,6 +109,7 @@ class SuiteRunner:
     results_dir: Path
     work_dir: Path
     jobs: int = 2
+    threads_per_run: int | None = None
     storage: str | None = None
     progress: bool = True
     failures: list[str] = field(default_factory=list, init=False)
@@ -116,6 +121,8 @@ class SuiteRunner:
 
     @property
     def threads(self) -> int:
+        if self.threads_per_run is not None:
+            return self.threads_per_run
         return max(1, (os.cpu_count() or 1) // self.jobs)
 
     def run(self, runs: list[Run]) -> list[str]:
