@@ -1,5 +1,6 @@
 """Every action space, Box/image/Dict observations, and the actor-only parameter set."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
@@ -187,3 +188,24 @@ def test_fast_gaussian_log_prob_matches_sb3_distribution():
     samples = th.stack([fast.sample() for _ in range(4000)])
     th.testing.assert_close(samples.mean(0), mean, atol=0.05, rtol=0)
     th.testing.assert_close(samples.std(0), reference.distribution.stddev, atol=0.03, rtol=0)
+
+
+def test_the_initial_std_is_a_share_of_each_action_range_unless_given(tmp_path):
+    """log_std_init=None: std exp(-1) of each dimension's half-range (of 1 where unbounded); a float: SB3's meaning."""
+    from sb3_gr2po.gr2po.policies import initial_log_std
+
+    box = gym.spaces.Box(low=np.array([-1.0, -3.0, 0.0, -np.inf]), high=np.array([1.0, 3.0, 0.5, np.inf]), dtype=np.float32)
+    np.testing.assert_allclose(np.exp(initial_log_std(box, None)), np.exp(-1.0) * np.array([1.0, 3.0, 0.25, 1.0]), rtol=1e-6)
+    np.testing.assert_array_equal(initial_log_std(box, 0.5), np.full(4, 0.5, dtype=np.float32))
+    pendulum = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, **SMALL)  # torque in [-2, 2]
+    assert pendulum.policy.log_std.detach().exp().item() == pytest.approx(2 * np.exp(-1.0), rel=1e-6)
+    hopper_like = GR2PO("MlpPolicy", vec(ShapedBoxEnv), **SMALL)  # actions in [-1, 1]: exactly log_std_init=-1
+    np.testing.assert_allclose(hopper_like.policy.log_std.detach().numpy(), -1.0, rtol=1e-6)
+    given = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, policy_kwargs=dict(log_std_init=0.0), **SMALL)
+    assert given.policy.log_std.item() == 0.0  # SB3's default, when asked for
+    sde = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, use_sde=True, **SMALL)
+    assert th.all(sde.policy.log_std == 0.0)  # gSDE's exploration matrix: SB3's 0
+    pendulum.save(tmp_path / "model")
+    loaded = GR2PO.load(tmp_path / "model")
+    assert loaded.policy.log_std_init is None
+    assert loaded.policy.log_std.item() == pytest.approx(pendulum.policy.log_std.item())

@@ -32,8 +32,39 @@ from torch import nn
 
 from sb3_gr2po.common.distributions import FastDiagGaussianDistribution
 
+#: ``log_std_init=None`` (the default): the Gaussian's initial std is ``exp(-1) ≈ 0.37`` of each action
+#: dimension's half-range (``(high - low) / 2``; of 1 where the range is unbounded). See
+#: :func:`initial_log_std` for why.
+RELATIVE_LOG_STD_INIT = -1.0
+
 #: torch >= 2.4 has a fused Adam kernel for CPU tensors.
 FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split("+")[0].split(".")[:2]) >= (2, 4)
+
+
+def initial_log_std(action_space: spaces.Box, log_std_init: float | None) -> np.ndarray:
+    """
+    The Gaussian's initial log std per action dimension.
+
+    A float is SB3's ``log_std_init``: that log std for every dimension, whatever the action range.
+    ``None`` scales the noise to the action space: ``RELATIVE_LOG_STD_INIT + log((high - low) / 2)``,
+    i.e. an std of 0.37 on MuJoCo's ``[-1, 1]`` joints and 0.74 on Pendulum's ``[-2, 2]`` torque. Why
+    not SB3's std 1: with std-1 actions clipped to ``[-1, 1]``, an untrained policy pays more in
+    control cost than it earns by staying alive on Ant-v5 (2.07 against 0.99 a step), so the
+    Monte-Carlo return teaches GR2PO to end its episodes; and on three tuning seeds at 1M transitions
+    the smaller noise learned HalfCheetah and Ant far better, Walker2d as well and Hopper somewhat worse
+    (``docs/gr2po.md``, "Why GR2PO lags PPO"). Relative to the range, so that a task whose actions
+    span ``[-2, 2]`` keeps as much exploration as one on ``[-1, 1]``.
+
+    :param action_space: the Box action space
+    :param log_std_init: a log std, or ``None`` for the scaled default
+    :return: ``(action_dim,)`` float32 initial log standard deviations
+    """
+    dims = get_action_dim(action_space)
+    if log_std_init is not None:
+        return np.full(dims, log_std_init, dtype=np.float32)
+    half_range = (action_space.high.astype(np.float64) - action_space.low.astype(np.float64)).reshape(-1) / 2.0
+    scale = np.where(np.isfinite(half_range) & (half_range > 0), half_range, 1.0)
+    return (RELATIVE_LOG_STD_INIT + np.log(scale)).astype(np.float32)
 
 
 def actor_net_arch(net_arch: list[int] | dict[str, list[int]] | list[dict[str, list[int]]] | None) -> list[int] | None:
@@ -75,7 +106,10 @@ class ActorPolicy(BasePolicy):
     :param activation_fn: activation function of the actor MLP
     :param ortho_init: orthogonal initialisation (gains of SB3's PPO: sqrt(2), 0.01 for the head)
     :param use_sde: use generalised State-Dependent Exploration (Box actions only)
-    :param log_std_init: initial log standard deviation of the Gaussian
+    :param log_std_init: initial log standard deviation of the Gaussian: ``None`` (default) for an std
+        of 0.37 of each action dimension's half-range (0.37 on ``[-1, 1]``; see :func:`initial_log_std`
+        for why this is not SB3's std 1), or a float, SB3's meaning: that log std in every dimension.
+        With gSDE, ``None`` is SB3's 0 (the log std of its exploration matrix, not of the action)
     :param full_std: gSDE only: ``(n_features x n_actions)`` std parameters instead of ``(n_features,)``
     :param use_expln: gSDE only: ``expln()`` instead of ``exp()`` to keep the std positive
     :param squash_output: gSDE only: squash actions with ``tanh``
@@ -98,7 +132,7 @@ class ActorPolicy(BasePolicy):
         activation_fn: type[nn.Module] = nn.Tanh,
         ortho_init: bool = True,
         use_sde: bool = False,
-        log_std_init: float = 0.0,
+        log_std_init: float | None = None,
         full_std: bool = True,
         use_expln: bool = False,
         squash_output: bool = False,
@@ -158,10 +192,14 @@ class ActorPolicy(BasePolicy):
         latent_dim = self.net_arch[-1] if self.net_arch else features_dim
 
         if isinstance(self.action_dist, DiagGaussianDistribution):
-            self.action_net, self.log_std = self.action_dist.proba_distribution_net(latent_dim, self.log_std_init)
+            assert isinstance(self.action_space, spaces.Box)
+            self.action_net, self.log_std = self.action_dist.proba_distribution_net(latent_dim, 0.0)
+            with th.no_grad():
+                self.log_std.copy_(th.as_tensor(initial_log_std(self.action_space, self.log_std_init)))
         elif isinstance(self.action_dist, StateDependentNoiseDistribution):
+            log_std_init = 0.0 if self.log_std_init is None else self.log_std_init
             self.action_net, self.log_std = self.action_dist.proba_distribution_net(
-                latent_dim=latent_dim, latent_sde_dim=latent_dim, log_std_init=self.log_std_init
+                latent_dim=latent_dim, latent_sde_dim=latent_dim, log_std_init=log_std_init
             )
         elif isinstance(self.action_dist, (CategoricalDistribution, MultiCategoricalDistribution, BernoulliDistribution)):
             self.action_net = self.action_dist.proba_distribution_net(latent_dim=latent_dim)
