@@ -153,6 +153,8 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     import json
     import statistics
 
+    from sb3_gr2po.benchmark.configs import config_hash, resolve_config
+
     root = README.parent
     page = (root / "docs" / "gr2po.md").read_text()
     section = " ".join(page[page.index("## Why GR2PO lags PPO") : page.index("## How to replicate")].split())
@@ -161,34 +163,58 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         with open(root / "benchmarks" / "results" / f"{suite}.csv") as file:
             return list(csv.DictReader(file))
 
-    def evals(suite: str, algo: str, config: str, env: str) -> list[float]:
-        values = [float(r["eval_return"]) for r in rows(suite) if (r["algo"], r["config"], r["env"]) == (algo, config, env)]
-        assert values, (suite, algo, config, env)
+    def evals(suite: str, algo: str, config: str, env: str, seeds: tuple[int, ...] | None = None) -> list[float]:
+        """Eval returns of the rows; ``"<config>@earlier"``: only those made with an earlier configuration."""
+        config, _, made = config.partition("@")
+        shipped = config_hash(resolve_config(algo, config, env)) if made == "earlier" else None
+        values = [
+            float(r["eval_return"])
+            for r in rows(suite)
+            if (r["algo"], r["config"], r["env"]) == (algo, config, env)
+            and (seeds is None or int(r["seed"]) in seeds)
+            and (shipped is None or r["config_hash"] != shipped)
+        ]
+        assert values and (seeds is None or len(values) == len(seeds)), (suite, algo, config, env, seeds)
         return values
 
     def shown(value: float) -> str:
         return f"{value:,.0f}"
 
+    four = ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"]
+    # (suite, algo, config, seeds or None for all of the rows) -> the envs whose mean eval return is cited
     cited = {
-        ("mujoco-1m", "ppo", "same-sampler"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
-        ("mujoco-1m", "gr2po", "default"): ["Ant-v5"],
-        ("mujoco-1m", "grpo", "default"): ["Ant-v5"],
-        ("diagnosis-1m", "gr2po", "default"): ["Hopper-v5", "Walker2d-v5"],
-        ("diagnosis-1m", "gr2po", "ppo-like-update"): ["Hopper-v5", "Walker2d-v5"],
-        ("diagnosis-1m", "gr2po", "T-128"): ["Hopper-v5", "Walker2d-v5"],
-        ("diagnosis-1m", "gr2po", "T-1024"): ["Hopper-v5", "Walker2d-v5"],
-        ("candidates-1m", "gr2po", "lookahead-256"): ["Hopper-v5", "Walker2d-v5"],
-        ("candidates-1m", "gr2po", "default"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
-        ("candidates-1m", "gr2po", "state-baseline"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
-        ("candidates-1m", "gr2po", "state-baseline-gae"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
-        ("candidates-1m", "gr2po", "log-std-1"): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"],
+        ("mujoco-1m", "ppo", "same-sampler", None): four,
+        # the std-1 default's rows (mujoco-1m is being re-run with the default as shipped)
+        ("mujoco-1m", "gr2po", "default@earlier", None): ["Ant-v5"],
+        ("mujoco-1m", "grpo", "default@earlier", None): ["Ant-v5"],
+        ("diagnosis-1m", "gr2po", "default", None): ["Hopper-v5", "Walker2d-v5"],
+        ("diagnosis-1m", "gr2po", "ppo-like-update", None): ["Hopper-v5", "Walker2d-v5"],
+        ("diagnosis-1m", "gr2po", "T-128", None): ["Hopper-v5", "Walker2d-v5"],
+        ("diagnosis-1m", "gr2po", "T-1024", None): ["Hopper-v5", "Walker2d-v5"],
+        ("candidates-1m", "gr2po", "lookahead-256", None): ["Hopper-v5", "Walker2d-v5"],
+        ("candidates-1m", "gr2po", "default", (1000,)): four,
+        ("candidates-1m", "gr2po", "default", (1000, 1001, 1002)): four,
+        ("candidates-1m", "gr2po", "state-baseline", None): four,
+        ("candidates-1m", "gr2po", "state-baseline-gae", None): four,
+        ("candidates-1m", "gr2po", "log-std-1", (1000, 1001, 1002)): four,
+        ("candidates-1m", "gr2po", "log-std-0.5", (1000, 1001, 1002)): four,
+        ("candidates-1m", "gr2po", "log-std-1.5", (1000, 1001, 1002)): four,
+        ("candidates-1m", "gr2po", "state-baseline-gae-rollout-norm", None): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"],
     }
-    for (suite, algo, config), envs in cited.items():
+    for (suite, algo, config, seeds), envs in cited.items():
         for env in envs:
-            value = shown(statistics.mean(evals(suite, algo, config, env)))
-            assert value in section, (suite, algo, config, env, value)
+            value = shown(statistics.mean(evals(suite, algo, config, env, seeds)))
+            assert value in section, (suite, algo, config, env, seeds, value)
+    tuning = (1000, 1001, 1002)
+    std_1, std_037, std_022 = (
+        evals("candidates-1m", "gr2po", c, "Hopper-v5", tuning) for c in ("default", "log-std-1", "log-std-1.5")
+    )
+    assert f"std 1's three seeds spread from {shown(min(std_1))} to {shown(max(std_1))}" in section
+    assert f"std 0.37's from {shown(min(std_037))} to {shown(max(std_037))}" in section
+    loss = 100 * (1 - statistics.mean(std_022) / statistics.mean(std_037))
+    assert f"loses {loss:.0f} % on Hopper" in " ".join(page.split())
     hopper, walker = (
-        shown(statistics.stdev(evals("mujoco-1m", "gr2po", "default", env))) for env in ("Hopper-v5", "Walker2d-v5")
+        shown(statistics.stdev(evals("mujoco-1m", "gr2po", "default@earlier", env))) for env in ("Hopper-v5", "Walker2d-v5")
     )
     assert f"std of {hopper} (Hopper) and {walker} (Walker2d)" in section
     tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
@@ -208,4 +234,4 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     assert f"control cost (0.5 Σ a² over 8 joints) is {-noise[0.0]['per_step']['reward_ctrl']:.2f} a step" in section
     assert f"healthy reward ({noise[0.0]['per_step']['reward_survive']:.2f} a step" in section
     assert f"0.5 · 8 · E[clip(σZ)²]: {noise[0.0]['ctrl_cost_closed_form']:.2f})" in section
-    assert f"std 0.37, control cost {-noise[-1.0]['per_step']['reward_ctrl']:.2f} a step" in section
+    assert f"`log_std_init=-1`, control cost {-noise[-1.0]['per_step']['reward_ctrl']:.2f} a step" in section

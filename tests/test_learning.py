@@ -8,8 +8,9 @@ below); but swinging the pendulum up means first moving away from the top, which
 rewards.
 
 Budget, settings and thresholds come from ``python -m sb3_gr2po.benchmark.learning_check --task
-pendulum`` (benchmarks/results/pendulum_learning.json, seeds 0-4: GR2PO -200 to -676, mean -404;
-GRPO -1,272 to -1,768, mean -1,416); they are fixed here, not tuned per run.
+pendulum`` (benchmarks/results/pendulum_learning.json, seeds 0-4: GR2PO -207 to -458, mean -301;
+GRPO -1,291 to -1,529, mean -1,354; the thresholds were set on an earlier measurement with SB3's
+initial std of 1, GR2PO -200 to -676); they are fixed here, not tuned per run.
 """
 
 import numpy as np

@@ -67,7 +67,8 @@ configs:
       like: [gr2po, default]
       hyperparams: {return_lookahead: 256}
     log-std-1:
-      # less initial exploration noise (std 0.37 instead of 1): on Ant-v5 the control cost of
+      # less initial exploration noise (std 0.37 instead of 1; on these tasks' [-1, 1] actions the same
+      # as the default since it became log_std_init=None, measured here before it did): on Ant-v5 the control cost of
       # std-1 actions (2.07 a step, benchmarks/results/action_cost.json) outweighs the healthy reward (0.99), so the MC return
       # teaches the default to end its episodes early
       like: [gr2po, default]
