@@ -296,11 +296,11 @@ def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
 
 
 def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
-    resolved = resolve_config("gr2po", "default", "Hopper-v5")
+    resolved = resolve_config("gr2po", "log-std-1", "Hopper-v5")
     assert resolved["hyperparams"]["group_by"] == "rollout_index"
     without = copy.deepcopy(resolved)
     del without["hyperparams"]["group_by"]  # as resolved before the argument existed
-    assert config_hash(without) == config_hash(resolved) == "9ede4413990f"  # the hash of the committed rows
+    assert config_hash(without) == config_hash(resolved) == "dd89c6c2128d"  # the hash of its committed rows
     other = copy.deepcopy(resolved)
     other["hyperparams"]["group_by"] = "episode_step"
     assert config_hash(other) != config_hash(resolved)
@@ -377,3 +377,24 @@ def test_threads_per_run_default_to_the_cores_shared_among_the_jobs_or_as_given(
     assert SuiteRunner(suite, tmp_path, tmp_path, jobs=1, threads_per_run=1).threads == 1  # a second runner beside it
     refused = _benchmark("run", "smoke", "--threads", "0", cwd=tmp_path, check=False)
     assert refused.returncode == 2 and "--threads must be >= 1, got 0" in refused.stderr
+
+
+def test_a_changed_policy_default_leaves_the_configurations_that_set_it_current():
+    """log_std_init's default changed: rows of configs that set it themselves keep their hash, the others do not."""
+    from sb3_gr2po.benchmark.configs import SUPERSEDED_POLICY_DEFAULTS, policy_kwargs_keys
+
+    assert policy_kwargs_keys("dict(net_arch=[64, 64], log_std_init=-1.0)") == {"net_arch", "log_std_init"}
+    assert policy_kwargs_keys("{'log_std_init': -1.0}") == {"log_std_init"} and policy_kwargs_keys(None) == set()
+    assert SUPERSEDED_POLICY_DEFAULTS == {"log_std_init": 0.0}
+    sets_it, uses_it = (resolve_config("gr2po", config, "Hopper-v5") for config in ("log-std-1", "default"))
+    for resolved in (sets_it, uses_it):
+        assert resolved["policy_defaults"]["log_std_init"] is None  # the default as shipped
+    earlier = {key: {**value, "log_std_init": 0.0} if key == "policy_defaults" else value for key, value in sets_it.items()}
+    assert config_hash(earlier) == config_hash(sets_it)  # the default it never used does not matter
+    earlier = {key: {**value, "log_std_init": 0.0} if key == "policy_defaults" else value for key, value in uses_it.items()}
+    assert config_hash(earlier) != config_hash(uses_it)  # the default it ran with does
+    # and so with the committed rows: made before the change, with std 1 (default) and with log_std_init=-1
+    rows = read_rows(Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "candidates-1m.csv")
+    made = {(row["config"], row["config_hash"]) for row in rows if row["env"] == "Hopper-v5"}
+    assert ("log-std-1", config_hash(sets_it)) in made
+    assert ("default", config_hash(uses_it)) not in made and any(config == "default" for config, _ in made)

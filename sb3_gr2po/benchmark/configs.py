@@ -10,6 +10,7 @@ configuration as shipped, and the report leaves it out.
 
 from __future__ import annotations
 
+import ast
 import copy
 import hashlib
 import inspect
@@ -250,6 +251,28 @@ def _canonical(value: Any) -> Any:
 NEUTRAL_DEFAULTS: dict[str, Any] = {"group_by": "rollout_index", "return_lookahead": 0, "state_baseline": False}
 
 
+#: GR2PO policy defaults that changed after benchmark rows were made, with their earlier value. A
+#: configuration that sets the key in its ``policy_kwargs`` never used the default, so it is hashed
+#: with the earlier value and its rows stay current; one that does not set it is hashed with the new
+#: default (its runs changed, its rows are stale).
+SUPERSEDED_POLICY_DEFAULTS: dict[str, Any] = {"log_std_init": 0.0}
+
+
+def policy_kwargs_keys(policy_kwargs: str | None) -> set[str]:
+    """
+    :param policy_kwargs: the zoo's string form, ``"dict(net_arch=[64, 64], log_std_init=-1.0)"`` (or a ``{...}`` literal)
+    :return: the keyword names it sets
+    """
+    if not policy_kwargs:
+        return set()
+    tree = ast.parse(policy_kwargs, mode="eval").body
+    if isinstance(tree, ast.Call):
+        return {keyword.arg for keyword in tree.keywords if keyword.arg is not None}
+    if isinstance(tree, ast.Dict):
+        return {key.value for key in tree.keys if isinstance(key, ast.Constant) and isinstance(key.value, str)}
+    raise ValueError(f"policy_kwargs must be a dict(...) call or a dict literal, got {policy_kwargs!r}")
+
+
 def config_hash(resolved: dict[str, Any]) -> str:
     """
     :param resolved: the output of :func:`resolve_config`
@@ -260,5 +283,10 @@ def config_hash(resolved: dict[str, Any]) -> str:
         for key, value in resolved.get("hyperparams", {}).items()
         if not (key in NEUTRAL_DEFAULTS and value == NEUTRAL_DEFAULTS[key])
     }
-    text = json.dumps(_canonical({**resolved, "hyperparams": hyperparams}), sort_keys=True, separators=(",", ":"))
+    resolved = {**resolved, "hyperparams": hyperparams}
+    if resolved.get("algo") in ("gr2po", "grpo") and "policy_defaults" in resolved:
+        overridden = policy_kwargs_keys(hyperparams.get("policy_kwargs")) & set(SUPERSEDED_POLICY_DEFAULTS)
+        earlier = {key: SUPERSEDED_POLICY_DEFAULTS[key] for key in overridden}
+        resolved["policy_defaults"] = {**resolved["policy_defaults"], **earlier}
+    text = json.dumps(_canonical(resolved), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
