@@ -205,6 +205,8 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         for env in envs:
             value = shown(statistics.mean(evals(suite, algo, config, env, seeds)))
             assert value in section, (suite, algo, config, env, seeds, value)
+    cheetah_ppo = evals("mujoco-1m", "ppo", "same-sampler", "HalfCheetah-v5")
+    assert f"(its mean {shown(statistics.mean(cheetah_ppo))}, sample std {shown(statistics.stdev(cheetah_ppo))})" in section
     tuning = (1000, 1001, 1002)
     std_1, std_037, std_022 = (
         evals("candidates-1m", "gr2po", c, "Hopper-v5", tuning) for c in ("default", "log-std-1", "log-std-1.5")

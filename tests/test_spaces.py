@@ -197,6 +197,8 @@ def test_the_initial_std_is_a_share_of_each_action_range_unless_given(tmp_path):
     box = gym.spaces.Box(low=np.array([-1.0, -3.0, 0.0, -np.inf]), high=np.array([1.0, 3.0, 0.5, np.inf]), dtype=np.float32)
     np.testing.assert_allclose(np.exp(initial_log_std(box, None)), np.exp(-1.0) * np.array([1.0, 3.0, 0.25, 1.0]), rtol=1e-6)
     np.testing.assert_array_equal(initial_log_std(box, 0.5), np.full(4, 0.5, dtype=np.float32))
+    huge = gym.spaces.Box(low=-np.finfo(np.float32).max, high=np.finfo(np.float32).max, shape=(2,), dtype=np.float32)
+    np.testing.assert_allclose(initial_log_std(huge, None), -1.0)  # "unbounded" as float32 max: not std 1e38
     pendulum = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, **SMALL)  # torque in [-2, 2]
     assert pendulum.policy.log_std.detach().exp().item() == pytest.approx(2 * np.exp(-1.0), rel=1e-6)
     hopper_like = GR2PO("MlpPolicy", vec(ShapedBoxEnv), **SMALL)  # actions in [-1, 1]: exactly log_std_init=-1

@@ -340,16 +340,34 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
     # the script runs `python`: this interpreter's
     settings = {"SEED": "7", "N_EVALUATIONS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
     out = run([*tune, "2"], tmp_path, settings)
-    assert f"study {study_name} exists in {storage} and is not finished: continuing it up to 2 trials" in out.stderr
+    assert f"study {study_name} exists in {storage} and is not finished (1 trials done): continuing it up to 2" in out.stderr
+    assert "(sampler seed 8)" in out.stderr  # SEED + the trials done: TPE's start-up draws are not repeated
     trials = optuna.load_study(study_name=study_name, storage=storage).trials
     assert len(trials) == 2 and trials[0].params == first.params and trials[0].value == first.value
-    report, best = folder / "CartPole-v1-report.csv", folder / "CartPole-v1-best.yml"
+    report, best = folder / "CartPole-v1-1024-report.csv", folder / "CartPole-v1-1024-best.yml"
     with open(folder / f"{study_name}-trials.csv") as file:
         assert len(file.read().strip().splitlines()) == 1 + 2
     committed = {path: path.read_bytes() for path in (report, best)}
     # the study is over: the same command starts a new, suffixed study and leaves these files alone
     out = run([*tune, "1"], tmp_path, settings)
-    assert "results for CartPole-v1 exist already and are kept" in out.stderr
+    assert "results for CartPole-v1 at 1024 exist already and are kept" in out.stderr
     assert all(path.read_bytes() == content for path, content in committed.items())
     names = optuna.get_all_study_names(storage)
     assert len(names) == 2 and len(optuna.load_study(study_name=max(names), storage=storage).trials) == 1
+
+
+def test_a_stale_running_trial_does_not_count_against_max_total_trials(tmp_path):
+    """A trial whose worker died stays RUNNING; resumed with --max-total-trials 1, the study must still run one."""
+    from sb3_gr2po.common.optuna_storage import rdb_storage
+
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    storage = rdb_storage(url, heartbeat_interval=1, grace_period=1, max_retry=1)
+    study = optuna.create_study(study_name="resumed", storage=storage, direction="maximize")
+    dead = study.ask()  # a worker that was killed mid-trial: RUNNING, with an old heartbeat
+    storage.record_heartbeat(dead._trial_id)
+    time.sleep(2.5)
+    command = optimize_command(url, "resumed", 1024, 1)
+    command[command.index("--n-trials") : command.index("--n-trials") + 2] = ["--max-total-trials", "1"]
+    run([*command, "-f", "logs"], tmp_path, {"SB3_GR2PO_HEARTBEAT_INTERVAL": "1", "SB3_GR2PO_HEARTBEAT_GRACE": "1"})
+    states = [t.state.name for t in optuna.load_study(study_name="resumed", storage=url).trials]
+    assert states.count("FAIL") == 1 and states.count("COMPLETE") == 1, states

@@ -215,7 +215,12 @@ class GR2POExperimentManager(ExperimentManager):
 
         def create_study(*args: Any, **kwargs: Any) -> optuna.Study:
             kwargs["storage"] = storage  # the zoo passes its URL string
-            return optuna_storage.retry_creation(lambda: zoo_create_study(*args, **kwargs))
+            study = optuna_storage.retry_creation(lambda: zoo_create_study(*args, **kwargs))
+            # The zoo counts RUNNING trials against --max-total-trials *before* optimize() would fail
+            # the stale ones: a trial killed with its worker would count for ever, and a study resumed
+            # after it would stop one trial short. Fail (and re-enqueue) them now.
+            optuna.storages.fail_stale_trials(study)
+            return study
 
         with mock.patch.object(zoo_exp_manager.optuna, "create_study", create_study):
             super().hyperparameters_optimization()

@@ -8,16 +8,19 @@
 # benchmark's reported seeds 42-46), STORAGE (an Optuna URL; a postgresql:// one lets several
 # machines run the same command on one study), CONF (a --conf-file, e.g. one with envpool: true),
 # N_EVALUATIONS (the pruner's intermediate evaluations, default 4).
-# Committed results, per env: the zoo's report CSV (ENV-report.csv), the best trial converted to yml
-# (ENV-best.yml), and every trial with the pruner's intermediate values (export_trials.py:
+# Committed results, per env and budget: the zoo's report CSV (ENV-BUDGET-report.csv; studies before this
+# naming: ENV-report.csv), the best trial converted to yml
+# (ENV-BUDGET-best.yml), and every trial with the pruner's intermediate values (export_trials.py:
 # gr2po-ENV-BUDGET-trials.csv and the study's row in studies.csv). The study itself goes to
-# studies.db and the zoo's output to ENV.log, local files that git ignores.
+# studies.db and the zoo's output to ENV-BUDGET.log, local files that git ignores.
 # Resumes: TRIALS is the study's total (the zoo's --max-total-trials), so when the study exists in the
 # storage and its results have not been written yet (a session ended mid-study, or another machine runs
 # the same command on a shared STORAGE), the same command continues it (or joins it) up to TRIALS; a
 # trial killed mid-way is failed by the heartbeat and re-run with its parameters.
-# Never overwrites: when this env's results (report, best yml) exist already, a new study and its files
-# get a UTC timestamp suffix (gr2po-ENV-BUDGET-STAMP, ENV-STAMP-report.csv, ...).
+# Results are written only once the study has TRIALS complete or pruned trials (exit 3 otherwise).
+# Never overwrites: when this env's results at this budget (ENV-BUDGET-report.csv, ENV-BUDGET-best.yml)
+# exist already, or its trials are committed but the storage does not hold the study, a new study and
+# its files get a UTC timestamp suffix (gr2po-ENV-BUDGET-STAMP, ENV-BUDGET-STAMP-report.csv, ...).
 # A study in progress can be exported (and committed) at any time without ending it:
 #   python benchmarks/tuning/export_trials.py sqlite:///benchmarks/tuning/studies.db --study gr2po-ENV-BUDGET
 set -euo pipefail
@@ -35,7 +38,7 @@ if [ "$seed" -ge 42 ] && [ "$seed" -le 46 ]; then
 fi
 conf=()
 [ -n "${CONF:-}" ] && conf=(--conf-file "$CONF")
-study="gr2po-$env_id-$budget" name=$env_id
+study="gr2po-$env_id-$budget" name="$env_id-$budget"
 
 finished() {  # were the results of $name written already (the study is over)?
   [ -e "$here/$name-report.csv" ] || [ -e "$here/$name-best.yml" ]
@@ -43,16 +46,27 @@ finished() {  # were the results of $name written already (the study is over)?
 in_storage() {  # does the storage hold study $study?
   python -c 'import sys, optuna; sys.exit(sys.argv[2] not in optuna.get_all_study_names(sys.argv[1]))' "$storage" "$study"
 }
-if finished; then
+exported_elsewhere() {  # are trials of $study committed here although this storage does not hold it?
+  [ -e "$here/$study-trials.csv" ] && ! in_storage
+}
+counted() {  # trials of $study that count towards TRIALS: complete or pruned
+  python -c 'import sys, optuna
+s = optuna.load_study(study_name=sys.argv[2], storage=sys.argv[1])
+print(sum(t.state.name in ("COMPLETE", "PRUNED") for t in s.trials))' "$storage" "$study"
+}
+if finished || exported_elsewhere; then
   stamp=$(date -u +%Y%m%dT%H%M%SZ)
-  study="$study-$stamp" name="$env_id-$stamp"
+  study="$study-$stamp" name="$name-$stamp"
   if finished || in_storage; then
     echo "tune.sh: refusing to overwrite: results named $name or study $study exist already" >&2
     exit 1
   fi
-  echo "tune.sh: results for $env_id exist already and are kept; this run writes $name-* and study $study" >&2
+  echo "tune.sh: results for $env_id at $budget exist already and are kept; this run writes $name-* and study $study" >&2
 elif in_storage; then
-  echo "tune.sh: study $study exists in $storage and is not finished: continuing it up to $trials trials" >&2
+  done_trials=$(counted)
+  # TPE's start-up draws follow its seed: a continued study gets another one, or it would repeat them
+  seed=$(( seed + done_trials ))
+  echo "tune.sh: study $study exists in $storage and is not finished ($done_trials trials done): continuing it up to $trials trials (sampler seed $seed)" >&2
 fi
 
 work=$(mktemp -d)
@@ -62,6 +76,11 @@ python -m rl_zoo3.train --algo gr2po --env "$env_id" -n "$budget" -optimize \
   --n-evaluations "${N_EVALUATIONS:-4}" --eval-episodes 10 --seed "$seed" --no-optim-plots \
   --storage "$storage" --study-name "$study" -f "$work/logs" "${conf[@]}" \
   >> "$here/$name.log" 2>&1
+done_trials=$(counted)
+if [ "$done_trials" -lt "$trials" ]; then  # e.g. another machine's trial still running: its results come later
+  echo "tune.sh: study $study has $done_trials of $trials trials done; no results written (run the same command again to continue)" >&2
+  exit 3
+fi
 # every result is complete in $work before it is moved next to the committed ones
 cp "$work"/logs/gr2po/report_*.csv "$work/report.csv"
 python "$here/best_to_yml.py" "$storage" "$study" > "$work/best.yml"

@@ -286,6 +286,7 @@ def config_hash(resolved: dict[str, Any]) -> str:
     resolved = {**resolved, "hyperparams": hyperparams}
     if resolved.get("algo") in ("gr2po", "grpo") and "policy_defaults" in resolved:
         overridden = policy_kwargs_keys(hyperparams.get("policy_kwargs")) & set(SUPERSEDED_POLICY_DEFAULTS)
+        overridden &= set(resolved["policy_defaults"])  # a policy without that argument has no default to replace
         earlier = {key: SUPERSEDED_POLICY_DEFAULTS[key] for key in overridden}
         resolved["policy_defaults"] = {**resolved["policy_defaults"], **earlier}
     text = json.dumps(_canonical(resolved), sort_keys=True, separators=(",", ":"))

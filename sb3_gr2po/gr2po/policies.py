@@ -33,9 +33,11 @@ from torch import nn
 from sb3_gr2po.common.distributions import FastDiagGaussianDistribution
 
 #: ``log_std_init=None`` (the default): the Gaussian's initial std is ``exp(-1) ≈ 0.37`` of each action
-#: dimension's half-range (``(high - low) / 2``; of 1 where the range is unbounded). See
+#: dimension's half-range (``(high - low) / 2``; of 1 where the range is unbounded or wider than 1e4). See
 #: :func:`initial_log_std` for why.
 RELATIVE_LOG_STD_INIT = -1.0
+#: wider (finite) half-ranges are treated as unbounded: a Box of +-float32 max would otherwise start at std 1e38
+MAX_SCALED_HALF_RANGE = 1e4
 
 #: torch >= 2.4 has a fused Adam kernel for CPU tensors.
 FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split("+")[0].split(".")[:2]) >= (2, 4)
@@ -51,7 +53,7 @@ def initial_log_std(action_space: spaces.Box, log_std_init: float | None) -> np.
     not SB3's std 1: with std-1 actions clipped to ``[-1, 1]``, an untrained policy pays more in
     control cost than it earns by staying alive on Ant-v5 (2.07 against 0.99 a step), so the
     Monte-Carlo return teaches GR2PO to end its episodes; and on three tuning seeds at 1M transitions
-    the smaller noise learned HalfCheetah and Ant far better, Walker2d as well and Hopper somewhat worse
+    the smaller noise learned HalfCheetah and Ant far better, Walker2d about the same, Hopper somewhat worse
     (``docs/gr2po.md``, "Why GR2PO lags PPO"). Relative to the range, so that a task whose actions
     span ``[-2, 2]`` keeps as much exploration as one on ``[-1, 1]``.
 
@@ -63,7 +65,8 @@ def initial_log_std(action_space: spaces.Box, log_std_init: float | None) -> np.
     if log_std_init is not None:
         return np.full(dims, log_std_init, dtype=np.float32)
     half_range = (action_space.high.astype(np.float64) - action_space.low.astype(np.float64)).reshape(-1) / 2.0
-    scale = np.where(np.isfinite(half_range) & (half_range > 0), half_range, 1.0)
+    # unbounded (or float32-max "unbounded") dimensions, and degenerate ones, get exp(-1) itself
+    scale = np.where(np.isfinite(half_range) & (half_range > 0) & (half_range <= MAX_SCALED_HALF_RANGE), half_range, 1.0)
     return (RELATIVE_LOG_STD_INIT + np.log(scale)).astype(np.float32)
 
 
