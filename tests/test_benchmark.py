@@ -381,10 +381,13 @@ def test_threads_per_run_default_to_the_cores_shared_among_the_jobs_or_as_given(
 
 def test_a_changed_policy_default_leaves_the_configurations_that_set_it_current():
     """log_std_init's default changed: rows of configs that set it themselves keep their hash, the others do not."""
-    from sb3_gr2po.benchmark.configs import SUPERSEDED_POLICY_DEFAULTS, policy_kwargs_keys
+    from torch import nn
 
-    assert policy_kwargs_keys("dict(net_arch=[64, 64], log_std_init=-1.0)") == {"net_arch", "log_std_init"}
-    assert policy_kwargs_keys("{'log_std_init': -1.0}") == {"log_std_init"} and policy_kwargs_keys(None) == set()
+    from sb3_gr2po.benchmark.configs import SUPERSEDED_POLICY_DEFAULTS, parse_policy_kwargs
+
+    parsed = parse_policy_kwargs("dict(net_arch=[64, 64], activation_fn=nn.ReLU, log_std_init=-1.0)")
+    assert parsed == {"net_arch": [64, 64], "activation_fn": nn.ReLU, "log_std_init": -1.0}
+    assert parse_policy_kwargs(None) is None
     assert SUPERSEDED_POLICY_DEFAULTS == {"log_std_init": 0.0}
     sets_it, uses_it = (resolve_config("gr2po", config, "Hopper-v5") for config in ("log-std-1", "default"))
     for resolved in (sets_it, uses_it):

@@ -7,8 +7,9 @@ This steps each task's gymnasium env with exactly those actions and averages the
 the env reports in ``info`` (``reward_ctrl``, ``reward_survive``, ...), per step, over whole
 episodes, for each σ: whether the control cost of the initial noise outweighs the reward for staying
 alive, i.e. whether the Monte-Carlo return of an untrained policy says that a shorter episode is
-better. It also states the closed form of the control cost, ``w · d · E[clip(σZ, -1, 1)²]`` (``d``
-joints, ``w`` the env's ``ctrl_cost_weight``), which the measurement must match.
+better. It also states the closed form of the control cost, ``w · Σ_j b_j² E[clip(σZ / b_j, -1, 1)²]``
+over the joints' symmetric bounds ``[-b_j, b_j]`` (``w · d · E[clip(σZ, -1, 1)²]`` on ``[-1, 1]``; ``w`` the
+env's ``ctrl_cost_weight``), which the measurement must match.
 
     python -m sb3_gr2po.benchmark.action_cost --envs Hopper-v5,Walker2d-v5,HalfCheetah-v5,Ant-v5 \\
         --log-std 0,-0.5,-1 --steps 20000 --seed 1000 --out benchmarks/results/action_cost.json
@@ -47,6 +48,9 @@ def measure(env_id: str, std: float, steps: int, seed: int) -> dict[str, Any]:
     env = gym.make(env_id)
     space = env.action_space
     assert isinstance(space, gym.spaces.Box)
+    bounds = [float(b) for b in space.high.reshape(-1)]
+    if not np.array_equal(space.low, -space.high):
+        raise ValueError(f"{env_id}: the closed form assumes symmetric action bounds, got {space}")
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     sums: dict[str, float] = {}
@@ -76,7 +80,7 @@ def measure(env_id: str, std: float, steps: int, seed: int) -> dict[str, Any]:
         "mean_episode_length": float(np.mean(lengths)),
         "per_step": {key: value / total for key, value in sorted(sums.items())},
         "ctrl_cost_weight": weight,
-        "ctrl_cost_closed_form": weight * space.shape[0] * expected_clipped_square(std),
+        "ctrl_cost_closed_form": weight * sum(b * b * expected_clipped_square(std / b) for b in bounds),
     }
 
 

@@ -10,7 +10,6 @@ configuration as shipped, and the report leaves it out.
 
 from __future__ import annotations
 
-import ast
 import copy
 import hashlib
 import inspect
@@ -258,19 +257,16 @@ NEUTRAL_DEFAULTS: dict[str, Any] = {"group_by": "rollout_index", "return_lookahe
 SUPERSEDED_POLICY_DEFAULTS: dict[str, Any] = {"log_std_init": 0.0}
 
 
-def policy_kwargs_keys(policy_kwargs: str | None) -> set[str]:
+def parse_policy_kwargs(text: str | None) -> dict[str, Any] | None:
     """
-    :param policy_kwargs: the zoo's string form, ``"dict(net_arch=[64, 64], log_std_init=-1.0)"`` (or a ``{...}`` literal)
-    :return: the keyword names it sets
+    :param text: ``policy_kwargs`` in the zoo's string form, ``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``
+    :return: the keyword arguments (``None`` for ``None``)
     """
-    if not policy_kwargs:
-        return set()
-    tree = ast.parse(policy_kwargs, mode="eval").body
-    if isinstance(tree, ast.Call):
-        return {keyword.arg for keyword in tree.keywords if keyword.arg is not None}
-    if isinstance(tree, ast.Dict):
-        return {key.value for key in tree.keys if isinstance(key, ast.Constant) and isinstance(key.value, str)}
-    raise ValueError(f"policy_kwargs must be a dict(...) call or a dict literal, got {policy_kwargs!r}")
+    if text is None:
+        return None
+    from torch import nn  # noqa: F401  (names the zoo's strings use: nn.ReLU, ...)
+
+    return eval(text)  # the zoo's convention for policy_kwargs in YAML
 
 
 def config_hash(resolved: dict[str, Any]) -> str:
@@ -285,7 +281,7 @@ def config_hash(resolved: dict[str, Any]) -> str:
     }
     resolved = {**resolved, "hyperparams": hyperparams}
     if resolved.get("algo") in ("gr2po", "grpo") and "policy_defaults" in resolved:
-        overridden = policy_kwargs_keys(hyperparams.get("policy_kwargs")) & set(SUPERSEDED_POLICY_DEFAULTS)
+        overridden = set(parse_policy_kwargs(hyperparams.get("policy_kwargs")) or {}) & set(SUPERSEDED_POLICY_DEFAULTS)
         overridden &= set(resolved["policy_defaults"])  # a policy without that argument has no default to replace
         earlier = {key: SUPERSEDED_POLICY_DEFAULTS[key] for key in overridden}
         resolved["policy_defaults"] = {**resolved["policy_defaults"], **earlier}

@@ -342,7 +342,9 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             "| env | algo/config | config_hash | seeds | eval return | train return | commits |",
             "|---|---|---|---|---|---|---|",
         ]
-        for (env, algo, config, made_with), rows in sorted(results.stale_rows.items()):
+        order = [(env, *label) for env in suite.envs for label in ((a, c) for a, c, _ in suite.entries)]
+        in_suite_order = sorted(results.stale_rows.items(), key=lambda item: (order.index(item[0][:3]), item[0][3]))
+        for (env, algo, config, made_with), rows in in_suite_order:
             commits = ", ".join(sorted({f"`{row['git_sha']}`" for row in rows}))
             cells = [env, _label(algo, config), f"`{made_with}`", str(len(rows))]
             cells += [_mean_std([row["eval_return"] for row in rows]), _mean_std([row["train_return"] for row in rows])]

@@ -29,7 +29,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_gr2po.benchmark.configs import Run, Suite, algorithm_class, config_hash, resolve_config
+from sb3_gr2po.benchmark.configs import Run, Suite, algorithm_class, config_hash, parse_policy_kwargs, resolve_config
 from sb3_gr2po.benchmark.results import CURVE_FIELDS, write_atomic
 
 EVAL_ENVS = 5
@@ -54,18 +54,10 @@ def make_eval_env(env_id: str, seed: int, train_env: VecEnv) -> VecEnv:
     return env
 
 
-def _policy_kwargs(text: str | None) -> dict[str, Any] | None:
-    if text is None:
-        return None
-    from torch import nn  # noqa: F401  (names the zoo's strings use: nn.ReLU, ...)
-
-    return eval(text)  # the zoo's convention for policy_kwargs in YAML
-
-
 def build_model(resolved: dict[str, Any], env: VecEnv, seed: int) -> BaseAlgorithm:
     """A fresh model of the resolved configuration (schedules written as the zoo's ``lin_<value>``)."""
     hyperparams = dict(resolved["hyperparams"])
-    hyperparams["policy_kwargs"] = _policy_kwargs(hyperparams.get("policy_kwargs"))
+    hyperparams["policy_kwargs"] = parse_policy_kwargs(hyperparams.get("policy_kwargs"))
     schedules = {key: hyperparams[key] for key in SCHEDULES if isinstance(hyperparams.get(key), str)}
     if schedules:  # the zoo's own conversion of "lin_3e-4" strings (it refuses None, so strings only)
         from rl_zoo3.exp_manager import ExperimentManager

@@ -263,10 +263,10 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         else:
             moments = return_moments if signal is returns else None
             advantages, _ = group_zscore(signal, self.normalize_eps, self.group, moments)  # eqs. (4)-(5)
-        trained = self.trained_steps
-        clipped = 0.0 if self.advantage_clip is None else float(np.mean(np.abs(advantages[:trained]) > self.advantage_clip))
-        advantages, _ = truncate(advantages, self.advantage_clip)  # eq. (7)
-        self.advantage_clip_fraction = clipped  # of the trained rows
+        trained = self.trained_steps  # eq. (7), in place; the fraction logged is that of the rows trained now
+        _, self.advantage_clip_fraction = truncate(advantages[:trained], self.advantage_clip)
+        if trained < len(advantages):  # return_lookahead's carried rows, trained next update
+            truncate(advantages[trained:], self.advantage_clip)
         self.advantages[:] = advantages
         if self._flat is not None:  # built for the log-prob pass: refresh its advantages, keep its observations
             size = self.buffer_size * self.n_envs
