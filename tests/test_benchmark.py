@@ -75,6 +75,26 @@ def test_unknown_configuration_fails_when_the_suite_is_read(tmp_path):
         load_suites(path)
 
 
+def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp_path):
+    from sb3_gr2po.benchmark.results import curve_csv, read_curve, record_run, stale_curve_csv
+
+    def curve(value: float) -> list[dict[str, float]]:
+        return [{"timesteps": 10, "wall_s": 1.0, "train_return": value, "eval_return": value, "eval_std": 0.0}]
+
+    run_id = "Hopper-v5__gr2po__default__seed42__1000"
+    assert record_run(tmp_path, "s", run_id, _row(config_hash="old"), curve(1.0))
+    assert not record_run(tmp_path, "s", run_id, _row(config_hash="old"), curve(9.0))  # a duplicate changes nothing
+    assert read_curve(curve_csv(tmp_path, "s", run_id))[0]["eval_return"] == 1.0
+    other_seed = "Hopper-v5__gr2po__default__seed43__1000"
+    assert record_run(tmp_path, "s", other_seed, _row(seed=43, config_hash="old"), curve(3.0))
+    assert record_run(tmp_path, "s", run_id, _row(config_hash="new"), curve(2.0))  # the default changed
+    assert read_curve(curve_csv(tmp_path, "s", run_id))[0]["eval_return"] == 2.0
+    assert read_curve(stale_curve_csv(tmp_path, "s", run_id, "old"))[0]["eval_return"] == 1.0
+    assert read_curve(curve_csv(tmp_path, "s", other_seed))[0]["eval_return"] == 3.0  # another run's curve untouched
+    assert not stale_curve_csv(tmp_path, "s", other_seed, "old").exists()
+    assert [row["config_hash"] for row in read_rows(tmp_path / "s.csv")] == ["old", "old", "new"]
+
+
 def test_suite_order_is_seed_major():
     suite = load_suites()["mujoco-1m"]
     runs = suite.runs()

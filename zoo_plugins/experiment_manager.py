@@ -30,6 +30,7 @@ from unittest import mock
 
 import gymnasium as gym
 import optuna
+import torch as th
 from rl_zoo3 import exp_manager as zoo_exp_manager
 from rl_zoo3.exp_manager import ExperimentManager
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -146,8 +147,10 @@ class GR2POExperimentManager(ExperimentManager):
         reference = gym.spec(self.env_name.gym_id).make(**self.env_kwargs)
         gymnasium_space = reference.observation_space
         reference.close()
+        # EnvPool's worker threads follow torch's (the zoo's --num-threads), so `--num-threads 1` keeps a
+        # run on one core, as two runs sharing a machine need
         pool = EnvPoolVecEnv(self.env_name.gym_id, n_envs, seed=self.seed or 0, observation_dtype=gymnasium_space.dtype,
-                             **self.env_kwargs)  # fmt: skip
+                             num_threads=min(th.get_num_threads(), n_envs), **self.env_kwargs)  # fmt: skip
         if log_dir is not None:
             os.makedirs(log_dir, exist_ok=True)
         filename = None if log_dir is None else os.path.join(log_dir, "envpool")

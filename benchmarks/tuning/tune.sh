@@ -7,7 +7,8 @@
 # 1000 + a hash of the env id, so each study draws other start-up trials and no study uses the
 # benchmark's reported seeds 42-46), STORAGE (an Optuna URL; a postgresql:// one lets several
 # machines run the same command on one study), CONF (a --conf-file, e.g. one with envpool: true),
-# N_EVALUATIONS (the pruner's intermediate evaluations, default 4).
+# N_EVALUATIONS (the pruner's intermediate evaluations, default 4), THREADS (torch's and EnvPool's
+# threads, the zoo's --num-threads; e.g. 1 for each of two studies sharing a 2-core machine).
 # Committed results, per env and budget: the zoo's report CSV (ENV-BUDGET-report.csv; studies before this
 # naming: ENV-report.csv), the best trial converted to yml
 # (ENV-BUDGET-best.yml), and every trial with the pruner's intermediate values (export_trials.py:
@@ -38,6 +39,7 @@ if [ "$seed" -ge 42 ] && [ "$seed" -le 46 ]; then
 fi
 conf=()
 [ -n "${CONF:-}" ] && conf=(--conf-file "$CONF")
+[ -n "${THREADS:-}" ] && conf+=(--num-threads "$THREADS")
 study="gr2po-$env_id-$budget" name="$env_id-$budget"
 
 finished() {  # were the results of $name written already (the study is over)?

@@ -3,7 +3,9 @@ The benchmark's files: one CSV of finished runs per suite, one learning curve pe
 
 ``benchmarks/results/<suite>.csv`` gets one row per finished run, appended under an exclusive
 file lock and never twice for the same ``(env, algo, config, seed, timesteps, config_hash)``;
-``benchmarks/results/curves/<suite>/<run_id>.csv`` holds that run's curve.
+``benchmarks/results/curves/<suite>/<run_id>.csv`` holds that run's curve; when a run is made again
+with another configuration (a changed default), the earlier row's curve is kept beside it as
+``<run_id>@<config_hash>.csv``.
 """
 
 from __future__ import annotations
@@ -65,6 +67,11 @@ def curve_csv(results_dir: Path, suite: str, run_id: str) -> Path:
     return results_dir / "curves" / suite / f"{run_id}.csv"
 
 
+def stale_curve_csv(results_dir: Path, suite: str, run_id: str, config_hash: str) -> Path:
+    """Where the curve of a row made with an earlier configuration is kept once its run is made again."""
+    return results_dir / "curves" / suite / f"{run_id}@{config_hash}.csv"
+
+
 def _parse(row: dict[str, str]) -> dict[str, Any]:
     parsed: dict[str, Any] = dict(row)
     for name in _INTS:
@@ -111,22 +118,61 @@ def append_row(path: Path, row: dict[str, Any]) -> bool:
 
     :return: whether the row was written
     """
-    if set(row) != set(FIELDS):
-        raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
+    _check_columns(row)
     with _locked(path):
         if any(row_key(existing) == row_key(row) for existing in read_rows(path)):
             return False
-        new = not path.exists() or path.stat().st_size == 0
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=FIELDS, lineterminator="\n")
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
-        with open(path, "a", newline="") as file:
-            file.write(buffer.getvalue())
-            file.flush()
-            os.fsync(file.fileno())
+        _append(path, row)
         return True
+
+
+def record_run(results_dir: Path, suite: str, run_id: str, row: dict[str, Any], curve: list[dict[str, Any]] | None) -> bool:
+    """
+    Write a finished run's curve, then its row (the row is what marks the run finished), under the
+    suite CSV's lock, unless the row is there already. A curve already at the run's path that
+    belongs to an earlier row of the same run (another ``config_hash``) is first moved to
+    :func:`stale_curve_csv`, so re-running a run whose configuration changed loses no curve.
+
+    :param results_dir: the results folder
+    :param suite: the suite's name
+    :param run_id: the run's id (its curve's file name)
+    :param row: the run's CSV row
+    :param curve: its learning curve (``None``: a row without one, from an older worker)
+    :return: whether the row was written
+    """
+    _check_columns(row)
+    path = suite_csv(results_dir, suite)
+    with _locked(path):
+        rows = read_rows(path)
+        if any(row_key(existing) == row_key(row) for existing in rows):
+            return False
+        earlier = [existing for existing in rows if row_key(existing)[:5] == row_key(row)[:5]]
+        current = curve_csv(results_dir, suite, run_id)
+        if earlier and current.exists():  # the curve of the last row written for this run
+            os.replace(current, stale_curve_csv(results_dir, suite, run_id, earlier[-1]["config_hash"]))
+        if curve is not None:
+            write_curve(current, curve)
+        _append(path, row)
+        return True
+
+
+def _check_columns(row: dict[str, Any]) -> None:
+    if set(row) != set(FIELDS):
+        raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
+
+
+def _append(path: Path, row: dict[str, Any]) -> None:
+    """Append one row (the caller holds the lock and checked for duplicates)."""
+    new = not path.exists() or path.stat().st_size == 0
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=FIELDS, lineterminator="\n")
+    if new:
+        writer.writeheader()
+    writer.writerow(row)
+    with open(path, "a", newline="") as file:
+        file.write(buffer.getvalue())
+        file.flush()
+        os.fsync(file.fileno())
 
 
 def write_curve(path: Path, curve: list[dict[str, Any]]) -> None:

@@ -33,7 +33,7 @@ import optuna
 from optuna.trial import TrialState
 
 from sb3_gr2po.benchmark.configs import Run, Suite, config_hash, resolve_config
-from sb3_gr2po.benchmark.results import append_row, curve_csv, read_rows, row_key, suite_csv, write_curve
+from sb3_gr2po.benchmark.results import read_rows, record_run, row_key, suite_csv
 from sb3_gr2po.benchmark.training import remove_checkpoints
 from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
 
@@ -255,9 +255,8 @@ class SuiteRunner:
         return data["row"], data["curve"]
 
     def _record(self, run: Run, row: dict[str, Any], curve: list[dict[str, Any]]) -> None:
-        """Curve first, then the row (the row is what marks the run finished), then clean-up."""
-        write_curve(curve_csv(self.results_dir, self.suite.name, run.run_id), curve)
-        append_row(suite_csv(self.results_dir, self.suite.name), row)
+        """Curve and row (:func:`record_run`), then clean-up."""
+        record_run(self.results_dir, self.suite.name, run.run_id, row, curve)
         run_dir = self.run_dir(run)
         remove_checkpoints(run_dir)
         for name in ("state.json", "progress.json"):
@@ -277,10 +276,8 @@ class SuiteRunner:
             row, curve, run_id = trial.user_attrs.get("row"), trial.user_attrs.get("curve"), trial.user_attrs.get("run")
             if row is None or run_id is None:
                 continue
-            if append_row(suite_csv(self.results_dir, self.suite.name), row):
+            if record_run(self.results_dir, self.suite.name, run_id, row, curve):
                 written += 1
-                if curve is not None:  # the curve of the row just written (a stale run's curve is replaced)
-                    write_curve(curve_csv(self.results_dir, self.suite.name, run_id), curve)
         return written
 
     # -- display -----------------------------------------------------------------------------------

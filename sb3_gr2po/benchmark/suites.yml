@@ -138,6 +138,11 @@ configs:
     "clip_range=0.2": {like: [gr2po, default], hyperparams: {clip_range: 0.2, target_kl: 0.02}}
     "clip_range=0.3": {like: [gr2po, default], hyperparams: {clip_range: 0.3, target_kl: 0.02}}
     "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
+    constructor-defaults:
+      # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
+      # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
+      sampler: gymnasium
+      n_envs: 16
     paper-humanoid:
       # The paper's Humanoid actor (512-512-256-128, its Table II), EnvPool, a large group.
       like: [gr2po, default]
@@ -162,6 +167,11 @@ configs:
         n_steps: 128
         batch_size: 64
         policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+    sb3-defaults:
+      # PPO("MlpPolicy", make_vec_env(env_id, n_envs=16)): SB3's defaults (n_steps 2048, minibatch 64,
+      # 10 epochs), no normalisation; the side of issue 9's bar for the constructor's defaults.
+      sampler: gymnasium
+      n_envs: 16
     zoo:
       # RL Zoo's published PPO entry for the task (the -v4 entry for a -v5 task where the zoo has
       # no -v5 one), on the zoo's sampler: gymnasium envs in a DummyVecEnv.
@@ -199,6 +209,17 @@ suites:
       - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
     # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
     normalize: {low: [random, uniform], high: [ppo, same-sampler]}
+
+  defaults-1m:
+    description: >-
+      The constructors' defaults as a user first meets them (issue 9, item 3):
+      GR2PO("MlpPolicy", env_id).learn(1_000_000) against PPO("MlpPolicy", make_vec_env(env_id,
+      n_envs=16)).learn(1_000_000), both on 16 gymnasium envs without normalisation, 5 seeds.
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
+    budget: 1000000
+    runs:
+      - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
+      - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
