@@ -114,7 +114,7 @@ def test_the_learning_check_numbers_are_the_committed_ones():
     page = (root / "docs" / "gr2po.md").read_text()
 
     def shown(value: float) -> str:
-        return f"{value:,.0f}".replace("-", "−")
+        return f"{value:,.0f}".replace("-", "−")  # the page's minus sign.replace("-", "−")
 
     for estimator in ("return", "reward"):
         scores = list(record["eval_mean_return_per_seed"][estimator].values())
@@ -164,29 +164,32 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
             return list(csv.DictReader(file))
 
     def evals(suite: str, algo: str, config: str, env: str, seeds: tuple[int, ...] | None = None) -> list[float]:
-        """Eval returns of the rows; ``"<config>@earlier"``: only those made with an earlier configuration."""
+        """Eval returns of the rows; ``"<config>@earlier"`` / ``"@current"``: only those made with an earlier
+        configuration / with the one that ships."""
         config, _, made = config.partition("@")
-        shipped = config_hash(resolve_config(algo, config, env)) if made == "earlier" else None
+        shipped = config_hash(resolve_config(algo, config, env)) if made else None
         values = [
             float(r["eval_return"])
             for r in rows(suite)
             if (r["algo"], r["config"], r["env"]) == (algo, config, env)
             and (seeds is None or int(r["seed"]) in seeds)
-            and (shipped is None or r["config_hash"] != shipped)
+            and (shipped is None or (r["config_hash"] == shipped) == (made == "current"))
         ]
         assert values and (seeds is None or len(values) == len(seeds)), (suite, algo, config, env, seeds)
         return values
 
     def shown(value: float) -> str:
-        return f"{value:,.0f}"
+        return f"{value:,.0f}".replace("-", "−")  # the page's minus sign
 
     four = ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"]
     # (suite, algo, config, seeds or None for all of the rows) -> the envs whose mean eval return is cited
     cited = {
         ("mujoco-1m", "ppo", "same-sampler", None): four,
         # the std-1 default's rows (mujoco-1m is being re-run with the default as shipped)
-        ("mujoco-1m", "gr2po", "default@earlier", None): ["Ant-v5"],
+        ("mujoco-1m", "gr2po", "default@earlier", None): four,
         ("mujoco-1m", "grpo", "default@earlier", None): ["Ant-v5"],
+        ("mujoco-1m", "gr2po", "default@current", None): four,
+        ("mujoco-1m", "grpo", "default@current", None): four,
         ("diagnosis-1m", "gr2po", "default", None): ["Hopper-v5", "Walker2d-v5"],
         ("diagnosis-1m", "gr2po", "ppo-like-update", None): ["Hopper-v5", "Walker2d-v5"],
         ("diagnosis-1m", "gr2po", "T-128", None): ["Hopper-v5", "Walker2d-v5"],
@@ -219,6 +222,16 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         shown(statistics.stdev(evals("mujoco-1m", "gr2po", "default@earlier", env))) for env in ("Hopper-v5", "Walker2d-v5")
     )
     assert f"std of {hopper} (Hopper) and {walker} (Walker2d)" in section
+    for env in four:  # the shipped default on the reported seeds: mean ± sample std, and its ratio to PPO
+        current = evals("mujoco-1m", "gr2po", "default@current", env)
+        assert len(current) == 5 and f"{shown(statistics.mean(current))} ± {shown(statistics.stdev(current))}" in section
+    ratio = [statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)) /
+             statistics.mean(evals("mujoco-1m", "ppo", "same-sampler", env)) for env in four]  # fmt: skip
+    assert (
+        f"{100 * ratio[0]:.0f} % on Hopper, {100 * ratio[1]:.0f} % on Walker2d, {100 * ratio[2]:.0f} % on HalfCheetah"
+        in section
+    )
+    assert f"{ratio[3]:.2f}× on Ant" in section
     tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
     order = ("Hopper-v5", "Walker2d-v5", "Ant-v5", "HalfCheetah-v5")
     state = [f"{100 * tasks[env]['advantage_r2_state']:.0f} %" for env in order]
