@@ -232,6 +232,11 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         in section
     )
     assert f"{ratio[3]:.2f}× on Ant" in section
+    readme = " ".join(README.read_text().split("\n## Does it learn?\n", 1)[1].split("\n## ", 1)[0].split())
+    for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"):  # the README's summary of the same rows
+        ours = shown(statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)))
+        ppo = shown(statistics.mean(evals("mujoco-1m", "ppo", "same-sampler", env)))
+        assert f"{env} {ours} against {ppo}" in readme, env
     tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
     order = ("Hopper-v5", "Walker2d-v5", "Ant-v5", "HalfCheetah-v5")
     state = [f"{100 * tasks[env]['advantage_r2_state']:.0f} %" for env in order]
