@@ -8,8 +8,12 @@
 # that budget, and they have not been validated on longer runs or on held-out seeds.
 # Studies ran without VecNormalize.
 # NOT TUNED entries say what they were derived from.
-# None of the entries below is validated: each says so on the line above its name. A validated entry
-# will state its n_timesteps as the budget it was validated at and its mean +- std on >= 3 fresh seeds.
+# VALIDATED entries (Hopper, Walker2d, HalfCheetah, Ant v5) are not tuned: they are the benchmark's
+# gr2po/default configuration, measured by `python -m sb3_gr2po.benchmark run mujoco-1m` on the reported
+# seeds 42-46, which chose nothing (the default was chosen on seeds 1000-1002); their comment states the
+# mean +- sample std of those rows (deterministic evaluation, 10 episodes, frozen normalisation) and
+# n_timesteps is that budget. tests/test_hyperparams.py checks both against the committed rows.
+# Every other entry is NOT VALIDATED and says so on the line above its name.
 
 default:
   # not tuned: GR2PO's constructor defaults, smaller rollouts
@@ -127,61 +131,35 @@ Swimmer-v5:
   gamma: 0.9588271102639405
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, log_std_init=-0.649)"
 
-# tuned at 150k transitions, 14 trials (7 complete, 7 pruned); best trial 5: eval 629.8
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 1M transitions: eval 616 +- 41 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
+# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
 Hopper-v5:
-  n_envs: 8
-  n_timesteps: !!float 1.5e5
+  n_envs: 16
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  n_steps: 128
-  batch_size: 256
-  n_epochs: 10
-  learning_rate: 0.0018728574852125367
-  clip_range: 0.4
-  advantage_clip: 2.0
-  ent_coef: 2.1427023420364567e-07
-  target_kl: 0.1
-  gamma: 0.9952134173452422
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.385)"
+  envpool: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
 
-# tuned at 100k transitions, 10 trials (9 complete, 1 pruned); best trial 7: eval -0.1. GR2PO did
-# NOT learn to run at this budget (random policy: about -290; the best trial stands still): these
-# are the best of a weak study, not a recommendation.
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 1M transitions: eval 3131 +- 673 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
+# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
 HalfCheetah-v5:
-  n_envs: 64
-  n_timesteps: !!float 1e5
+  n_envs: 16
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  n_steps: 256
-  batch_size: 4096
-  n_epochs: 1
-  learning_rate: 0.0005452240308293152
-  clip_range: 0.2
-  advantage_clip: 5.0
-  ent_coef: 9.968931759977126e-05
-  target_kl: 0.1
-  gamma: 0.9998887862637554
-  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.817)"
+  envpool: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
 
-# tuned at 150k transitions, 10 trials (8 complete, 2 pruned); best trial 1: eval 321.3
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 1M transitions: eval 383 +- 36 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
+# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
 Walker2d-v5:
-  n_envs: 8
-  n_timesteps: !!float 1.5e5
+  n_envs: 16
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  n_steps: 512
-  batch_size: 1024
-  n_epochs: 10
-  learning_rate: 0.0028075134263740196
-  clip_range: 0.4
-  advantage_clip: 2.0
-  ent_coef: 4.5946332062881026e-08
-  target_kl: 0.1
-  gamma: 0.9998171590661542
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
+  envpool: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
 
 # tuned at 100k transitions, 8 trials (7 complete, 1 pruned); best trial 7: eval -37.4
 # NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
@@ -201,41 +179,21 @@ Pusher-v5:
   gamma: 0.9998943813187566
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.159)"
 
-# tuned at 100k transitions, 6 trials (6 complete); best trial 5: eval 997.7. Caution: Ant-v5's
-# healthy reward alone gives about 1000 for surviving 1000 steps, and this trial's tiny learning
-# rate with 1 epoch barely moves the initial policy: the study found "don't fall", not locomotion.
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 1M transitions: eval 1381 +- 152 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
+# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
 Ant-v5:
-  n_envs: 64
-  n_timesteps: !!float 1e5
+  n_envs: 16
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  n_steps: 512
-  batch_size: 32768
-  n_epochs: 1
-  learning_rate: 1.0837723410493378e-05
-  clip_range: 0.2
-  advantage_clip: 5.0
-  ent_coef: 8.523942334024772e-07
-  target_kl: null
-  gamma: 0.9906038898326197
-  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=0.460)"
+  envpool: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
 
-# NOT TUNED (too slow to tune meaningfully on 2 cores): Walker2d-v5's tuned values, the closest
-# tuned task (bipedal), with 16 envs, VecNormalize and the zoo's usual 10M budget. Nothing measured.
-# NOT VALIDATED: not tuned at all (above); nothing measured.
+# NOT TUNED, NOT VALIDATED (too slow to measure on 2 cores): the locomotion entries' configuration (the
+# constructor's defaults on 16 EnvPool envs with observation normalisation) at the zoo's usual 10M budget.
 Humanoid-v5:
   n_envs: 16
   n_timesteps: !!float 1e7
   policy: 'MlpPolicy'
-  normalize: true
-  n_steps: 512
-  batch_size: 2048
-  n_epochs: 10
-  learning_rate: 0.0028075134263740196
-  clip_range: 0.4
-  advantage_clip: 2.0
-  ent_coef: 4.5946332062881026e-08
-  target_kl: 0.1
-  gamma: 0.9998171590661542
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
+  envpool: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"

@@ -1,5 +1,7 @@
 """The shipped gr2po.yml: covers the listed envs, and every entry builds a valid GR2PO."""
 
+import re
+
 import pytest
 import yaml
 from stable_baselines3.common.env_util import make_vec_env
@@ -12,7 +14,7 @@ REQUIRED = [
     "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5", "Humanoid-v5", "Swimmer-v5", "InvertedPendulum-v5",
     "InvertedDoublePendulum-v5", "Reacher-v5", "Pusher-v5", "Pendulum-v1", "CartPole-v1", "default",
 ]  # fmt: skip
-ZOO_ONLY_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack"}
+ZOO_ONLY_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack", "envpool"}
 
 
 def entries():
@@ -34,3 +36,64 @@ def test_entry_builds_a_model(env_id):
     assert entry["policy"] == "MlpPolicy" and entry["n_envs"] >= 2
     model = GR2PO(entry["policy"], make_vec_env(env_id, n_envs=entry["n_envs"]), **kwargs)
     assert model.n_envs == entry["n_envs"]
+
+
+def comments() -> dict[str, list[str]]:
+    """The comment lines right above each top-level entry of gr2po.yml."""
+    found: dict[str, list[str]] = {}
+    block: list[str] = []
+    for line in default_config_path().read_text().splitlines():
+        if line.startswith("#"):
+            block.append(line.lstrip("# "))
+        elif re.match(r"^[\w.-]+:$", line):
+            found[line[:-1]] = block
+            block = []
+        elif not line.strip():
+            block = []
+    return found
+
+
+def test_every_entry_says_whether_it_is_validated():
+    for env_id, block in comments().items():
+        if env_id != "default":
+            text = " ".join(block)
+            assert text.startswith("validated at") or "NOT VALIDATED" in text, env_id
+
+
+def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
+    """A validated entry is the benchmark configuration it names, at its budget, with the rows' mean +- std."""
+    import csv
+    import statistics
+    from pathlib import Path
+
+    from sb3_gr2po.benchmark.configs import config_hash, load_suites, parse_policy_kwargs, resolve_config
+
+    root = Path(__file__).resolve().parents[1]
+    validated = {env: " ".join(block) for env, block in comments().items() if block and block[0].startswith("validated at")}
+    assert {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"} <= set(validated)
+    for env_id, text in validated.items():
+        claim = re.match(r"validated at 1M transitions: eval (\d+) \+- (\d+) \(mean \+- sample std over seeds 42-46\) "
+                         r"as the benchmark's (\w+)/([\w-]+) \((\S+):", text)  # fmt: skip
+        assert claim is not None, (env_id, text)
+        mean, std, algo, config, suite = claim.groups()
+        entry = entries()[env_id]
+        resolved = resolve_config(algo, config, env_id)
+        assert entry["n_timesteps"] == load_suites()[suite].budget
+        assert bool(entry.get("envpool")) == (resolved["sampler"] == "envpool") and entry["n_envs"] == resolved["n_envs"]
+        normalize = eval(entry["normalize"]) if isinstance(entry.get("normalize"), str) else entry.get("normalize")
+        assert normalize == resolved["normalize"], env_id
+        for key, value in entry.items():  # what the entry sets is what the benchmark ran
+            if key not in ZOO_ONLY_KEYS:
+                expected = resolved["hyperparams"][key]
+                if key == "policy_kwargs":
+                    value, expected = parse_policy_kwargs(value), parse_policy_kwargs(expected)
+                assert value == expected, (env_id, key)
+        for key, value in resolved["hyperparams"].items():  # and nothing the benchmark set is missing
+            assert key in entry or value == resolve_config(algo, "constructor-defaults", env_id)["hyperparams"][key], key
+        with open(root / "benchmarks" / "results" / f"{suite}.csv") as handle:
+            shipped = config_hash(resolved)
+            returns = [float(row["eval_return"]) for row in csv.DictReader(handle)
+                       if (row["env"], row["algo"], row["config"], row["config_hash"]) == (env_id, algo, config, shipped)
+                       and 42 <= int(row["seed"]) <= 46]  # fmt: skip
+        assert len(returns) == 5, env_id
+        assert (mean, std) == (f"{statistics.mean(returns):.0f}", f"{statistics.stdev(returns):.0f}"), env_id

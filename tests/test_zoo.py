@@ -260,8 +260,9 @@ def test_sigkill_then_resume_from_checkpoint(tmp_path):
 
 
 def test_resume_without_normalisation_saves_checkpoints_and_best_models(tmp_path):
-    """The issue's command: the shipped yml (no VecNormalize), -i a checkpoint, --save-freq and evaluations on."""
-    args = [*TRAIN, "--env", "Hopper-v5", "-f", "logs", "--seed", "0", "--hyperparams", "n_envs:4", "n_steps:64"]
+    """The issue's command: the shipped yml without VecNormalize, -i a checkpoint, --save-freq and evaluations on."""
+    args = [*TRAIN, "--env", "Hopper-v5", "-f", "logs", "--seed", "0", "--hyperparams", "n_envs:4", "n_steps:64",
+            "normalize:False"]  # fmt: skip
     run([*args, "-n", "1024", "--save-freq", "128", "--eval-freq", "-1"], tmp_path)
     first = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
     checkpoint = first / "rl_model_512_steps.zip"
