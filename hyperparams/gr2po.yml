@@ -10,7 +10,8 @@
 # NOT TUNED entries say what they were derived from.
 # VALIDATED entries (Hopper, Walker2d, HalfCheetah, Ant v5) are not tuned: they are the benchmark's
 # gr2po/default configuration, measured by `python -m sb3_gr2po.benchmark run mujoco-1m` on the reported
-# seeds 42-46, which chose nothing (the default was chosen on seeds 1000-1002); their comment states the
+# seeds 42-46 (the default's value was chosen on seeds 1000-1002), on EnvPool (without it the zoo falls back to
+# gymnasium's envs, not measured); their comment states the
 # mean +- sample std of those rows (deterministic evaluation, 10 episodes, frozen normalisation) and
 # n_timesteps is that budget. tests/test_hyperparams.py checks both against the committed rows.
 # Every other entry is NOT VALIDATED and says so on the line above its name.

@@ -81,18 +81,45 @@ def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp
     def curve(value: float) -> list[dict[str, float]]:
         return [{"timesteps": 10, "wall_s": 1.0, "train_return": value, "eval_return": value, "eval_std": 0.0}]
 
-    run_id = "Hopper-v5__gr2po__default__seed42__1000"
-    assert record_run(tmp_path, "s", run_id, _row(config_hash="old"), curve(1.0))
-    assert not record_run(tmp_path, "s", run_id, _row(config_hash="old"), curve(9.0))  # a duplicate changes nothing
-    assert read_curve(curve_csv(tmp_path, "s", run_id))[0]["eval_return"] == 1.0
-    other_seed = "Hopper-v5__gr2po__default__seed43__1000"
-    assert record_run(tmp_path, "s", other_seed, _row(seed=43, config_hash="old"), curve(3.0))
-    assert record_run(tmp_path, "s", run_id, _row(config_hash="new"), curve(2.0))  # the default changed
-    assert read_curve(curve_csv(tmp_path, "s", run_id))[0]["eval_return"] == 2.0
-    assert read_curve(stale_curve_csv(tmp_path, "s", run_id, "old"))[0]["eval_return"] == 1.0
-    assert read_curve(curve_csv(tmp_path, "s", other_seed))[0]["eval_return"] == 3.0  # another run's curve untouched
-    assert not stale_curve_csv(tmp_path, "s", other_seed, "old").exists()
-    assert [row["config_hash"] for row in read_rows(tmp_path / "s.csv")] == ["old", "old", "new"]
+    def at(path) -> float:
+        return read_curve(path)[0]["eval_return"]
+
+    run_id, other = "Hopper-v5__gr2po__default__seed42__1000", "Hopper-v5__gr2po__default__seed43__1000"
+    main, other_main = curve_csv(tmp_path, "s", run_id), curve_csv(tmp_path, "s", other)
+    assert record_run(tmp_path, "s", run_id, _row(config_hash="h1"), curve(1.0), current_hash="h1")
+    assert not record_run(tmp_path, "s", run_id, _row(config_hash="h1"), curve(9.0), current_hash="h1")  # a duplicate
+    assert at(main) == 1.0
+    assert record_run(tmp_path, "s", other, _row(seed=43, config_hash="h1"), curve(3.0), current_hash="h1")
+    # the default changed twice: each current row moves the curve of the run's last earlier row aside
+    assert record_run(tmp_path, "s", run_id, _row(config_hash="h2"), curve(2.0), current_hash="h2")
+    assert record_run(tmp_path, "s", run_id, _row(config_hash="h3"), curve(4.0), current_hash="h3")
+    assert (at(main), at(stale_curve_csv(tmp_path, "s", run_id, "h1")), at(stale_curve_csv(tmp_path, "s", run_id, "h2"))) == (
+        4.0,
+        1.0,
+        2.0,
+    )
+    assert at(other_main) == 3.0 and not stale_curve_csv(tmp_path, "s", other, "h1").exists()  # another run untouched
+    # a row of an earlier configuration arriving late (another machine's) does not take the current path
+    assert record_run(tmp_path, "s", other, _row(seed=43, config_hash="h0"), curve(5.0), current_hash="h3")
+    assert at(other_main) == 3.0 and at(stale_curve_csv(tmp_path, "s", other, "h0")) == 5.0
+    # a crash between the curve and the row leaves a curve without a row: it never replaces a kept one
+    from sb3_gr2po.benchmark import results
+
+    def disk_full(path, row):
+        raise OSError("No space left on device")
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(results, "_append", disk_full)
+        with pytest.raises(OSError):
+            record_run(tmp_path, "s", run_id, _row(config_hash="h4"), curve(7.0), current_hash="h4")
+    assert at(main) == 7.0  # the row-less curve
+    assert record_run(tmp_path, "s", run_id, _row(config_hash="h4"), curve(8.0), current_hash="h4")  # run again
+    assert at(main) == 8.0 and at(stale_curve_csv(tmp_path, "s", run_id, "h3")) == 4.0
+    assert at(stale_curve_csv(tmp_path, "s", run_id, "h2")) == 2.0
+    # a row without a curve (an older worker's) is written, and moves the earlier curve aside too
+    assert record_run(tmp_path, "s", other, _row(seed=43, config_hash="h4"), None, current_hash="h4")
+    assert not other_main.exists() and at(stale_curve_csv(tmp_path, "s", other, "h1")) == 3.0
+    assert [row["config_hash"] for row in read_rows(tmp_path / "s.csv")] == ["h1", "h1", "h2", "h3", "h0", "h4", "h4"]
 
 
 def test_suite_order_is_seed_major():

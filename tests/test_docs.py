@@ -114,7 +114,7 @@ def test_the_learning_check_numbers_are_the_committed_ones():
     page = (root / "docs" / "gr2po.md").read_text()
 
     def shown(value: float) -> str:
-        return f"{value:,.0f}".replace("-", "−")  # the page's minus sign.replace("-", "−")
+        return f"{value:,.0f}".replace("-", "−")
 
     for estimator in ("return", "reward"):
         scores = list(record["eval_mean_return_per_seed"][estimator].values())
@@ -232,6 +232,22 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         in section
     )
     assert f"{ratio[3]:.2f}× on Ant" in section
+    means = {  # the lists of "What ships", as phrases (a bare number could match elsewhere in the section)
+        which: [statistics.mean(evals("mujoco-1m", algo, config, env)) for env in four]
+        for which, (algo, config) in {
+            "earlier": ("gr2po", "default@earlier"),
+            "grpo": ("grpo", "default@current"),
+            "ppo": ("ppo", "same-sampler"),
+            "ours": ("gr2po", "default@current"),
+        }.items()
+    }
+    assert f"(the std-1 default on the same seeds: {', '.join(map(shown, means['earlier']))};" in section
+    assert f"Against PPO on the same sampler ({', '.join(map(shown, means['ppo']))})" in section
+    over_grpo = [ours / grpo for ours, grpo in zip(means["ours"], means["grpo"], strict=True)]
+    assert (
+        f"against GRPO ({', '.join(map(shown, means['grpo']))}) it is {over_grpo[0]:.1f}× on Hopper, "
+        f"{over_grpo[1]:.1f}× on Walker2d and {over_grpo[3]:.1f}× on Ant" in section
+    )
     readme = " ".join(README.read_text().split("\n## Does it learn?\n", 1)[1].split("\n## ", 1)[0].split())
     for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"):  # the README's summary of the same rows
         ours = shown(statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)))

@@ -189,6 +189,21 @@ def test_an_envpool_entry_trains_on_envpool_and_fills_the_monitor_files(tmp_path
     assert "Loading latest experiment, id=1" in out.stdout
 
 
+def test_the_shipped_validated_entry_trains_as_the_benchmark_measured_it(tmp_path):
+    """Hopper-v5's shipped entry, nothing overridden but the length: EnvPool, obs-only VecNormalize, 16 envs."""
+    pytest.importorskip("envpool")
+    out = run([*TRAIN, "--env", "Hopper-v5", "-n", "4096", "-f", "logs", "--eval-freq", "-1", "--seed", "5",
+               "--num-threads", "1"], tmp_path)  # fmt: skip
+    assert "uses gymnasium" not in out.stdout and "runs on gymnasium" not in out.stdout
+    run_dir = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
+    assert [path.name for path in run_dir.glob("*monitor.csv")] == ["envpool.monitor.csv"]
+    with open(run_dir / "Hopper-v5" / "vecnormalize.pkl", "rb") as f:
+        normalize = pickle.load(f)
+    assert (normalize.norm_obs, normalize.norm_reward, normalize.num_envs) == (True, False, 16)
+    model = GR2PO.load(run_dir / "Hopper-v5.zip")
+    assert (model.n_steps, model.batch_size, model.n_envs, model.num_timesteps) == (256, 1024, 16, 4096)
+
+
 def test_envpool_fallback_is_one_line(capsys):
     from zoo_plugins.experiment_manager import envpool_available
 

@@ -149,8 +149,9 @@ class GR2POExperimentManager(ExperimentManager):
         reference.close()
         # EnvPool's worker threads follow torch's (the zoo's --num-threads), so `--num-threads 1` keeps a
         # run on one core, as two runs sharing a machine need
+        kwargs = {"num_threads": min(th.get_num_threads(), n_envs), **self.env_kwargs}
         pool = EnvPoolVecEnv(self.env_name.gym_id, n_envs, seed=self.seed or 0, observation_dtype=gymnasium_space.dtype,
-                             num_threads=min(th.get_num_threads(), n_envs), **self.env_kwargs)  # fmt: skip
+                             **kwargs)  # fmt: skip
         if log_dir is not None:
             os.makedirs(log_dir, exist_ok=True)
         filename = None if log_dir is None else os.path.join(log_dir, "envpool")

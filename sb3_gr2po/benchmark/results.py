@@ -126,18 +126,29 @@ def append_row(path: Path, row: dict[str, Any]) -> bool:
         return True
 
 
-def record_run(results_dir: Path, suite: str, run_id: str, row: dict[str, Any], curve: list[dict[str, Any]] | None) -> bool:
+def record_run(
+    results_dir: Path,
+    suite: str,
+    run_id: str,
+    row: dict[str, Any],
+    curve: list[dict[str, Any]] | None,
+    current_hash: str,
+) -> bool:
     """
     Write a finished run's curve, then its row (the row is what marks the run finished), under the
-    suite CSV's lock, unless the row is there already. A curve already at the run's path that
-    belongs to an earlier row of the same run (another ``config_hash``) is first moved to
-    :func:`stale_curve_csv`, so re-running a run whose configuration changed loses no curve.
+    suite CSV's lock, unless the row is there already. The run's curve path holds the curve of its
+    row made with the configuration that ships (``current_hash``); a row made with another one keeps
+    its curve at :func:`stale_curve_csv`. So a current row first moves the curve at the path to the
+    place of the last earlier row whose curve is not kept there yet (none: the curve at the path has
+    no row, e.g. left by a crash, and is replaced), and an earlier row that arrives late (from another
+    machine) does not take the path from the current one.
 
     :param results_dir: the results folder
     :param suite: the suite's name
     :param run_id: the run's id (its curve's file name)
     :param row: the run's CSV row
     :param curve: its learning curve (``None``: a row without one, from an older worker)
+    :param current_hash: the ``config_hash`` of the run's configuration as it ships now
     :return: whether the row was written
     """
     _check_columns(row)
@@ -146,12 +157,23 @@ def record_run(results_dir: Path, suite: str, run_id: str, row: dict[str, Any], 
         rows = read_rows(path)
         if any(row_key(existing) == row_key(row) for existing in rows):
             return False
-        earlier = [existing for existing in rows if row_key(existing)[:5] == row_key(row)[:5]]
         current = curve_csv(results_dir, suite, run_id)
-        if earlier and current.exists():  # the curve of the last row written for this run
-            os.replace(current, stale_curve_csv(results_dir, suite, run_id, earlier[-1]["config_hash"]))
+        if row["config_hash"] != current_hash:
+            target = stale_curve_csv(results_dir, suite, run_id, row["config_hash"])
+        else:
+            target = current
+            # the curve at the path is that of the last earlier row whose curve is not kept aside yet
+            owners = [
+                old["config_hash"]
+                for old in rows
+                if row_key(old)[:5] == row_key(row)[:5]
+                and old["config_hash"] != current_hash
+                and not stale_curve_csv(results_dir, suite, run_id, old["config_hash"]).exists()
+            ]
+            if owners and current.exists():
+                os.replace(current, stale_curve_csv(results_dir, suite, run_id, owners[-1]))
         if curve is not None:
-            write_curve(current, curve)
+            write_curve(target, curve)
         _append(path, row)
         return True
 

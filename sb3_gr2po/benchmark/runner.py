@@ -256,7 +256,8 @@ class SuiteRunner:
 
     def _record(self, run: Run, row: dict[str, Any], curve: list[dict[str, Any]]) -> None:
         """Curve and row (:func:`record_run`), then clean-up."""
-        record_run(self.results_dir, self.suite.name, run.run_id, row, curve)
+        current = current_hashes(self.suite)[(run.env, run.algo, run.config)]
+        record_run(self.results_dir, self.suite.name, run.run_id, row, curve, current)
         run_dir = self.run_dir(run)
         remove_checkpoints(run_dir)
         for name in ("state.json", "progress.json"):
@@ -272,11 +273,13 @@ class SuiteRunner:
     def sync_rows(self, study: optuna.Study) -> int:
         """Copy finished rows (and curves) that other machines stored in the study into the local files."""
         written = 0
+        hashes = current_hashes(self.suite)
         for trial in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
             row, curve, run_id = trial.user_attrs.get("row"), trial.user_attrs.get("curve"), trial.user_attrs.get("run")
             if row is None or run_id is None:
                 continue
-            if record_run(self.results_dir, self.suite.name, run_id, row, curve):
+            current = hashes.get((row["env"], row["algo"], row["config"]), "")  # "" : a configuration no longer in the suite
+            if record_run(self.results_dir, self.suite.name, run_id, row, curve, current):
                 written += 1
         return written
 
