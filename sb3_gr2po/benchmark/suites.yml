@@ -138,6 +138,24 @@ configs:
     "clip_range=0.2": {like: [gr2po, default], hyperparams: {clip_range: 0.2, target_kl: 0.02}}
     "clip_range=0.3": {like: [gr2po, default], hyperparams: {clip_range: 0.3, target_kl: 0.02}}
     "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
+    # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
+    # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
+    hopper-1m-trial-32:
+      # gr2po-Hopper-v5-1000000, trial 32 (benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv): 2,345
+      # on the zoo's evaluation of the tuning seed
+      like: [gr2po, default]
+      n_envs: 4
+      hyperparams:
+        n_steps: 512
+        batch_size: 1024
+        n_epochs: 5
+        learning_rate: 7.638209911231906e-05
+        clip_range: 0.3
+        advantage_clip: 1.0
+        ent_coef: 9.193085955431386e-05
+        target_kl: 0.05
+        gamma: 0.9998882549305712
+        policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh, log_std_init=-0.9279070956821984)"
     constructor-defaults:
       # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
       # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
@@ -220,6 +238,15 @@ suites:
     runs:
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
+
+  validation-1m:
+    description: >-
+      Tuning results on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget they
+      were tuned at, before they may ship (issue 9, item 4).
+    envs: [Hopper-v5]
+    budget: 1000000
+    runs:
+      - {algo: gr2po, config: hopper-1m-trial-32, seeds: [2000, 2001, 2002]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
