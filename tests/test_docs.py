@@ -248,6 +248,9 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         f"against GRPO ({', '.join(map(shown, means['grpo']))}) it is {over_grpo[0]:.1f}× on Hopper, "
         f"{over_grpo[1]:.1f}× on Walker2d and {over_grpo[3]:.1f}× on Ant" in section
     )
+    validated = [evals("validation-1m", "gr2po", "hopper-1m-trial-32", "Hopper-v5", (seed,))[0] for seed in (2000, 2001, 2002)]
+    first, second, third = map(shown, validated)
+    assert f"it gives {first}, {second} and {third} (mean {shown(statistics.mean(validated))})" in section
     readme = " ".join(README.read_text().split("\n## Does it learn?\n", 1)[1].split("\n## ", 1)[0].split())
     for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"):  # the README's summary of the same rows
         ours = shown(statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)))
