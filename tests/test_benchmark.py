@@ -19,7 +19,7 @@ import yaml
 
 from sb3_gr2po.benchmark.configs import SUITES_FILE, config_hash, load_suites, resolve_config
 from sb3_gr2po.benchmark.report import aggregate_table
-from sb3_gr2po.benchmark.results import FIELDS, append_row, read_rows
+from sb3_gr2po.benchmark.results import FIELDS, read_rows, record_run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,7 +76,7 @@ def test_unknown_configuration_fails_when_the_suite_is_read(tmp_path):
 
 
 def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp_path):
-    from sb3_gr2po.benchmark.results import curve_csv, read_curve, record_run, stale_curve_csv
+    from sb3_gr2po.benchmark.results import curve_csv, read_curve, stale_curve_csv
 
     def curve(value: float) -> list[dict[str, float]]:
         return [{"timesteps": 10, "wall_s": 1.0, "train_return": value, "eval_return": value, "eval_std": 0.0}]
@@ -132,14 +132,14 @@ def test_suite_order_is_seed_major():
 
 
 def test_csv_schema_and_no_duplicate_rows(tmp_path):
-    path = tmp_path / "suite.csv"
-    assert append_row(path, _row())
-    assert not append_row(path, _row(eval_return=99.0))  # the same run (same key and hash) again
-    assert append_row(path, _row(config_hash="def"))  # the same run made with other defaults is a new row
+    path, run_id = tmp_path / "suite.csv", "Hopper-v5__gr2po__default__seed42__1000"
+    assert record_run(tmp_path, "suite", run_id, _row(), None, current_hash="abc")
+    assert not record_run(tmp_path, "suite", run_id, _row(eval_return=99.0), None, "abc")  # the same run (key and hash) again
+    assert record_run(tmp_path, "suite", run_id, _row(config_hash="def"), None, "abc")  # made with other defaults: a new row
     rows = read_rows(path)
     assert [row["config_hash"] for row in rows] == ["abc", "def"] and rows[0]["eval_return"] == 2.0
     with pytest.raises(ValueError, match="columns"):
-        append_row(path, {"env": "Hopper-v5"})
+        record_run(tmp_path, "suite", run_id, {"env": "Hopper-v5"}, None, "abc")
     (tmp_path / "other.csv").write_text("env,algo\nHopper-v5,gr2po\n")
     with pytest.raises(ValueError, match="not the benchmark schema"):
         read_rows(tmp_path / "other.csv")
@@ -356,7 +356,6 @@ def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
 def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.report import SuiteResults, time_to_reach_table
-    from sb3_gr2po.benchmark.results import curve_csv, suite_csv, write_curve
 
     runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}, {"algo": "ppo", "config": "same-sampler", "seeds": [1]}]
     suites = _suites_file(tmp_path, {"clock": {"envs": ["Hopper-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}})
@@ -371,11 +370,10 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     for (algo, config, seed), points in curves.items():
         row = _row(env="Hopper-v5", algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1])
         row["config_hash"] = config_hash(resolve_config(algo, config, "Hopper-v5", suites))
-        append_row(suite_csv(results, "clock"), row)
         run_id = Run("clock", "Hopper-v5", algo, config, seed, 1000).run_id
         curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0}
                  for i, (t, r) in enumerate(points)]  # fmt: skip
-        write_curve(curve_csv(results, "clock", run_id), curve)
+        record_run(results, "clock", run_id, row, curve, row["config_hash"])
     table = time_to_reach_table(SuiteResults(suite, results))
     assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
     assert table[2] == "| Hopper-v5 | 50.0 | 17.5 s (2/2) | not reached (0/1) |"  # median of 20 s and 15 s

@@ -79,7 +79,7 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
         entry = entries()[env_id]
         resolved = resolve_config(algo, config, env_id)
         # no wrapper or other zoo-only setting the benchmark did not have
-        assert set(entry) - set(resolved["hyperparams"]) <= {"n_envs", "n_timesteps", "policy", "normalize", "envpool"}
+        assert set(entry) - set(resolved["hyperparams"]) <= ZOO_ONLY_KEYS - {"env_wrapper", "vec_env_wrapper", "frame_stack"}
         assert entry["policy"] == resolved["policy"]
         assert entry["n_timesteps"] == load_suites()[suite].budget
         assert bool(entry.get("envpool")) == (resolved["sampler"] == "envpool") and entry["n_envs"] == resolved["n_envs"]

@@ -111,21 +111,6 @@ def _locked(path: Path) -> Iterator[None]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def append_row(path: Path, row: dict[str, Any]) -> bool:
-    """
-    Append ``row`` unless a row with the same key is already there (another worker finished the
-    same run, or a run re-reported after a crash between append and clean-up).
-
-    :return: whether the row was written
-    """
-    _check_columns(row)
-    with _locked(path):
-        if any(row_key(existing) == row_key(row) for existing in read_rows(path)):
-            return False
-        _append(path, row)
-        return True
-
-
 def record_run(
     results_dir: Path,
     suite: str,
@@ -151,7 +136,8 @@ def record_run(
     :param current_hash: the ``config_hash`` of the run's configuration as it ships now
     :return: whether the row was written
     """
-    _check_columns(row)
+    if set(row) != set(FIELDS):
+        raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
     path = suite_csv(results_dir, suite)
     with _locked(path):
         rows = read_rows(path)
@@ -176,11 +162,6 @@ def record_run(
             write_curve(target, curve)
         _append(path, row)
         return True
-
-
-def _check_columns(row: dict[str, Any]) -> None:
-    if set(row) != set(FIELDS):
-        raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
 
 
 def _append(path: Path, row: dict[str, Any]) -> None:

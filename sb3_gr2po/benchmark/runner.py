@@ -200,7 +200,7 @@ class SuiteRunner:
         row, curve = self._train_in_child(run)
         trial.set_user_attr("row", row)
         trial.set_user_attr("curve", curve)
-        self._record(run, row, curve)
+        self._record(run, row, curve, run_hash)
         return float(row["eval_return"])
 
     # -- one run -----------------------------------------------------------------------------------
@@ -254,10 +254,9 @@ class SuiteRunner:
         data = json.loads(result.read_text())
         return data["row"], data["curve"]
 
-    def _record(self, run: Run, row: dict[str, Any], curve: list[dict[str, Any]]) -> None:
-        """Curve and row (:func:`record_run`), then clean-up."""
-        current = current_hashes(self.suite)[(run.env, run.algo, run.config)]
-        record_run(self.results_dir, self.suite.name, run.run_id, row, curve, current)
+    def _record(self, run: Run, row: dict[str, Any], curve: list[dict[str, Any]], current_hash: str) -> None:
+        """Curve and row (:func:`record_run`; ``current_hash``: the run's, checked current when it started), then clean-up."""
+        record_run(self.results_dir, self.suite.name, run.run_id, row, curve, current_hash)
         run_dir = self.run_dir(run)
         remove_checkpoints(run_dir)
         for name in ("state.json", "progress.json"):
