@@ -75,6 +75,52 @@ def test_unknown_configuration_fails_when_the_suite_is_read(tmp_path):
         load_suites(path)
 
 
+def test_a_configuration_can_name_a_tuning_trial(tmp_path):
+    """``trial:`` reads the trial's committed yml_hyperparams; explicit hyperparameters still win; bad references fail."""
+    entry = {"n_envs": 4, "n_steps": 512, "batch_size": 1024, "gamma": 0.9998882549305712, "learning_rate": 7.6e-05}
+    entry["policy_kwargs"] = "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh, log_std_init=-0.9279070956821983)"
+    (tmp_path / "tuning").mkdir()
+    with (tmp_path / "tuning" / "study-trials.csv").open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=["number", "value", "yml_hyperparams", "state"])
+        writer.writeheader()
+        writer.writerow({"number": 7, "value": 1.0, "yml_hyperparams": "", "state": "PRUNED"})
+        writer.writerow({"number": 32, "value": 2.0, "yml_hyperparams": json.dumps(entry), "state": "COMPLETE"})
+    data = yaml.safe_load(SUITES_FILE.read_text())
+    reference = {"file": "tuning/study-trials.csv", "number": 32}
+    like = ["gr2po", "default"]
+    data["configs"]["gr2po"]["t32"] = {"like": like, "trial": reference}
+    data["configs"]["gr2po"]["t32-lr"] = {"like": like, "trial": reference, "hyperparams": {"learning_rate": 1e-3}}
+    data["configs"]["gr2po"]["t7"] = {"like": like, "trial": {"file": "tuning/study-trials.csv", "number": 7}}
+    data["configs"]["gr2po"]["t9"] = {"like": like, "trial": {"file": "tuning/study-trials.csv", "number": 9}}
+    data["configs"]["gr2po"]["t-nofile"] = {"like": like, "trial": {"file": "no.csv", "number": 1}}
+    path = tmp_path / "suites.yml"
+    path.write_text(yaml.safe_dump(data))
+    resolved = resolve_config("gr2po", "t32", "Hopper-v5", path)
+    default = resolve_config("gr2po", "default", "Hopper-v5", path)
+    assert resolved["n_envs"] == 4
+    assert (resolved["sampler"], resolved["normalize"]) == (default["sampler"], default["normalize"])
+    assert {k: resolved["hyperparams"][k] for k in entry if k != "n_envs"} == {k: v for k, v in entry.items() if k != "n_envs"}
+    # everything the trial does not set is the default's
+    untouched = set(default["hyperparams"]) - set(entry)
+    assert {k: resolved["hyperparams"][k] for k in untouched} == {k: default["hyperparams"][k] for k in untouched}
+    assert resolve_config("gr2po", "t32-lr", "Hopper-v5", path)["hyperparams"]["learning_rate"] == 1e-3
+    with pytest.raises(ValueError, match=r"trial 7 of .*study-trials\.csv has no yml_hyperparams"):
+        resolve_config("gr2po", "t7", "Hopper-v5", path)
+    with pytest.raises(ValueError, match=r"trial 9 is not in .*study-trials\.csv"):
+        resolve_config("gr2po", "t9", "Hopper-v5", path)
+    with pytest.raises(ValueError, match=r"trial file .*no\.csv does not exist"):
+        resolve_config("gr2po", "t-nofile", "Hopper-v5", path)
+
+
+def test_the_validation_configurations_are_their_trials():
+    """Every ``trial:`` configuration of the package's suites resolves from the committed trials CSVs."""
+    data = yaml.safe_load(SUITES_FILE.read_text())
+    named = [(algo, name) for algo, configs in data["configs"].items() for name, spec in configs.items() if "trial" in spec]
+    assert named, "no configuration names a tuning trial"
+    for algo, name in named:
+        assert resolve_config(algo, name, "Hopper-v5")["n_envs"] >= 1
+
+
 def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp_path):
     from sb3_gr2po.benchmark.results import curve_csv, read_curve, stale_curve_csv
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import os
 import pickle
 import signal
@@ -15,7 +17,9 @@ import yaml
 from postgres_server import postgres_bin_dir, postgres_server
 
 from sb3_gr2po import GR2PO
+from sb3_gr2po.benchmark.configs import parse_policy_kwargs
 from zoo_plugins.experiment_manager import default_config_path
+from zoo_plugins.hyperparams_opt import convert_gr2po_params
 
 TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "gr2po"]
 
@@ -361,8 +365,13 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
     trials = optuna.load_study(study_name=study_name, storage=storage).trials
     assert len(trials) == 2 and trials[0].params == first.params and trials[0].value == first.value
     report, best = folder / "CartPole-v1-1024-report.csv", folder / "CartPole-v1-1024-best.yml"
-    with open(folder / f"{study_name}-trials.csv") as file:
-        assert len(file.read().strip().splitlines()) == 1 + 2
+    with open(folder / f"{study_name}-trials.csv", newline="") as file:
+        exported = {int(row["number"]): row["yml_hyperparams"] for row in csv.DictReader(file)}
+    assert sorted(exported) == [0, 1]
+    for trial in trials:  # each trial as a gr2po.yml entry, which a benchmark configuration can name (trial:)
+        entry, expected = json.loads(exported[trial.number]), convert_gr2po_params(trial.params)
+        assert parse_policy_kwargs(entry.pop("policy_kwargs")) == expected.pop("policy_kwargs")
+        assert entry == expected
     committed = {path: path.read_bytes() for path in (report, best)}
     # the study is over: the same command starts a new, suffixed study and leaves these files alone
     out = run([*tune, "1"], tmp_path, settings)

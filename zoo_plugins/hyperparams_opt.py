@@ -92,3 +92,20 @@ def convert_gr2po_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
         "policy_kwargs": policy_kwargs,
         **params,
     }
+
+
+def yml_hyperparams(sampled_params: dict[str, Any]) -> dict[str, Any]:
+    """
+    Trial parameters -> a ``gr2po.yml`` entry as YAML holds it: :func:`convert_gr2po_params` with
+    ``policy_kwargs`` as the zoo's string (floats at full precision, so the entry is the trial).
+
+    :param sampled_params: a trial's ``params``
+    :return: plain, YAML- and JSON-able hyperparameters (``n_envs`` included)
+    """
+    hyperparams = convert_gr2po_params(sampled_params)
+    kwargs = hyperparams.pop("policy_kwargs")
+    hyperparams["policy_kwargs"] = (
+        f"dict(net_arch={kwargs['net_arch']}, activation_fn=nn.{kwargs['activation_fn'].__name__}, "
+        f"log_std_init={kwargs['log_std_init']!r})"
+    )
+    return hyperparams

@@ -4,7 +4,9 @@
 
 Per study, ``FOLDER/<study>-trials.csv``: one row a trial, with everything ``trials_dataframe``
 knows (number, value, state, start/end times, params, user and system attributes) plus the values
-the pruner saw (``intermediate_values_<step>``, one column an evaluation step). ``FOLDER/studies.csv``:
+the pruner saw (``intermediate_values_<step>``, one column an evaluation step) and, where today's
+converter reads the trial's parameters, ``yml_hyperparams``: the trial as a ``gr2po.yml`` entry (JSON,
+full precision), which a benchmark configuration can name (``trial:`` in ``suites.yml``). ``FOLDER/studies.csv``:
 one row a study (name, direction, number of trials, user attributes such as the zoo's command line,
 and the search space as Optuna's distribution JSON); rows of studies not exported this time are kept.
 """
@@ -18,6 +20,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import optuna
+
+from zoo_plugins.hyperparams_opt import yml_hyperparams
 
 TRIAL_ATTRS = (
     "number",
@@ -48,6 +52,14 @@ def study_row(study: optuna.Study) -> dict[str, str]:
     }
 
 
+def trial_yml(trial: optuna.trial.FrozenTrial) -> str:
+    """The trial as a ``gr2po.yml`` entry (JSON), or ``""`` if its parameters are not today's search space's."""
+    try:
+        return json.dumps(yml_hyperparams(trial.params), sort_keys=True)
+    except KeyError:  # an older search space (e.g. without the group size): nothing to convert
+        return ""
+
+
 def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None = None) -> list[Path]:
     """Write ``<study>-trials.csv`` for each study (all of the storage's by default) and update studies.csv."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -56,7 +68,11 @@ def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None
     for name in names:
         study = optuna.load_study(study_name=name, storage=storage)
         path = folder / f"{name}-trials.csv"
-        study.trials_dataframe(attrs=TRIAL_ATTRS).to_csv(path, index=False)
+        frame = study.trials_dataframe(attrs=TRIAL_ATTRS)
+        if len(frame):
+            entries = {trial.number: trial_yml(trial) for trial in study.get_trials(deepcopy=False)}
+            frame.insert(len(frame.columns) - 1, "yml_hyperparams", frame["number"].map(entries))
+        frame.to_csv(path, index=False)
         written.append(path)
         rows[name] = study_row(study)
     index = folder / "studies.csv"

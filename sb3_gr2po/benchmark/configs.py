@@ -11,6 +11,7 @@ configuration as shipped, and the report leaves it out.
 from __future__ import annotations
 
 import copy
+import csv
 import hashlib
 import inspect
 import json
@@ -133,6 +134,10 @@ def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE)) -> dict[s
     if config not in configs:
         raise ValueError(f"unknown config {config!r} for algo {algo!r}; known: {sorted(configs)}")
     spec = copy.deepcopy(configs[config])
+    if "trial" in spec:  # a tuning trial's hyperparameters, read from its committed CSV; explicit ones win
+        tuned = trial_hyperparams(spec.pop("trial"), path)
+        spec.setdefault("n_envs", tuned.pop("n_envs"))
+        spec["hyperparams"] = {**tuned, **spec.get("hyperparams", {})}
     if "like" in spec:  # inherit everything, then override the hyperparameters named here
         like_algo, like_config = spec.pop("like")
         base = _config_spec(like_algo, like_config, path)
@@ -140,6 +145,32 @@ def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE)) -> dict[s
         base.update(spec)
         spec = base
     return spec
+
+
+def trial_hyperparams(reference: Any, suites_file: str | Path = SUITES_FILE) -> dict[str, Any]:
+    """
+    The hyperparameters of one Optuna trial as a ``gr2po.yml`` entry holds them, from the study's committed
+    CSV (``benchmarks/tuning/export_trials.py`` writes its ``yml_hyperparams`` column), so that a
+    configuration validating a trial is the trial, not a copy of it typed by hand.
+
+    :param reference: ``{"file": CSV path, relative to the suites file's folder, "number": trial number}``
+    :param suites_file: the suites YAML file that names the trial
+    :return: the trial's hyperparameters, ``n_envs`` included
+    :raises ValueError: on a malformed reference, a missing file, an unknown trial, or a trial without
+        ``yml_hyperparams``
+    """
+    if not (isinstance(reference, dict) and set(reference) == {"file", "number"} and isinstance(reference["number"], int)):
+        raise ValueError(f"trial must be {{file: <trials CSV>, number: <int>}}, got {reference!r}")
+    path = Path(suites_file).parent / reference["file"]
+    if not path.is_file():
+        raise ValueError(f"trial file {path} does not exist (export the study with benchmarks/tuning/export_trials.py)")
+    with path.open(newline="") as file:
+        rows = [row for row in csv.DictReader(file) if row["number"] == str(reference["number"])]
+    if not rows:
+        raise ValueError(f"trial {reference['number']} is not in {path}")
+    if not rows[0].get("yml_hyperparams"):
+        raise ValueError(f"trial {reference['number']} of {path} has no yml_hyperparams (re-export the study)")
+    return dict(json.loads(rows[0]["yml_hyperparams"]))
 
 
 def algorithm_class(algo: str) -> type[BaseAlgorithm]:

@@ -140,9 +140,16 @@ configs:
     "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
     # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
     # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
+    # Trials of the 1M studies (benchmarks/tuning/gr2po-ENV-1000000-trials.csv), validated on fresh seeds by
+    # validation-1m; `trial:` reads the trial's hyperparameters from that committed CSV (its yml_hyperparams).
+    hopper-1m-trial-23: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 23}}
+    hopper-1m-trial-28: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 28}}
+    hopper-1m-trial-3: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 3}}
+    hopper-1m-trial-10: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 10}}
     hopper-1m-trial-32:
-      # gr2po-Hopper-v5-1000000, trial 32 (benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv): 2,345
-      # on the zoo's evaluation of the tuning seed
+      # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
+      # CSV before `trial:` existed (its log_std_init differs from the trial's in the 16th digit); its
+      # validation rows were made with these values.
       like: [gr2po, default]
       n_envs: 4
       hyperparams:
@@ -247,6 +254,10 @@ suites:
     budget: 1000000
     runs:
       - {algo: gr2po, config: hopper-1m-trial-32, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-23, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-28, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-3, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-10, seeds: [2000, 2001, 2002]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
