@@ -140,6 +140,24 @@ configs:
     "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
     # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
     # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
+    study-consensus:
+      # Not a trial: what the Hopper study's five best trials at 1M (32, 23, 28, 3, 10 of
+      # benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv) have in common, as one candidate default
+      # for all four tasks (issue 9, item 3), on tuning seeds: a group of N = 4, T = 512, 5 epochs of
+      # 2 minibatches, lr 1e-4, ratio clip 0.3, advantage clip 1, gamma 0.9995 (theirs: 0.9989-0.9999),
+      # target_kl 0.05, the paper's 256-256-128 tanh actor; the initial noise as shipped.
+      like: [gr2po, default]
+      n_envs: 4
+      hyperparams:
+        n_steps: 512
+        batch_size: 1024
+        n_epochs: 5
+        learning_rate: 0.0001
+        clip_range: 0.3
+        advantage_clip: 1.0
+        gamma: 0.9995
+        target_kl: 0.05
+        policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh)"
     # Trials of the 1M studies (benchmarks/tuning/gr2po-ENV-1000000-trials.csv), validated on fresh seeds by
     # validation-1m; `trial:` reads the trial's hyperparameters from that committed CSV (its yml_hyperparams).
     hopper-1m-trial-23: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 23}}
@@ -322,6 +340,7 @@ suites:
       - {algo: gr2po, config: state-baseline-gae-rollout-norm, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
+      - {algo: gr2po, config: study-consensus, seeds: [1000, 1001, 1002]}
 
   ablations:
     description: >-
