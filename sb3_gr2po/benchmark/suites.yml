@@ -160,10 +160,12 @@ configs:
         policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh)"
     # Trials of the 1M studies (benchmarks/tuning/gr2po-ENV-1000000-trials.csv), validated on fresh seeds by
     # validation-1m; `trial:` reads the trial's hyperparameters from that committed CSV (its yml_hyperparams).
+    # Hopper: the study's five best complete trials, 38 (2,361 on its tuning seed), 32 (2,345), 23 (1,019),
+    # 28 (948) and 3 (766).
     hopper-1m-trial-23: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 23}}
     hopper-1m-trial-28: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 28}}
     hopper-1m-trial-3: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 3}}
-    hopper-1m-trial-10: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 10}}
+    hopper-1m-trial-38: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 38}}
     hopper-1m-trial-32:
       # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
       # CSV before `trial:` existed (its log_std_init differs from the trial's in the 16th digit); its
@@ -275,7 +277,7 @@ suites:
       - {algo: gr2po, config: hopper-1m-trial-23, seeds: [2000, 2001, 2002]}
       - {algo: gr2po, config: hopper-1m-trial-28, seeds: [2000, 2001, 2002]}
       - {algo: gr2po, config: hopper-1m-trial-3, seeds: [2000, 2001, 2002]}
-      - {algo: gr2po, config: hopper-1m-trial-10, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-38, seeds: [2000, 2001, 2002]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
