@@ -140,6 +140,19 @@ configs:
     "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
     # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
     # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
+    # One change each from the shipped default, toward what the Hopper study's best trials share (below):
+    gamma-0.9995:
+      # a horizon beyond the rollout: with T = 256 the return is nearly the undiscounted rest of the rollout
+      like: [gr2po, default]
+      hyperparams: {gamma: 0.9995}
+    N-4:
+      # a group of 4 (the search space's smallest): 1,024 transitions an update, 4x the updates of N = 16
+      like: [gr2po, default]
+      n_envs: 4
+    advantage-clip-1:
+      # truncation of eq. (6) at 1 instead of 3: most advantages of a small group are then +-1
+      like: [gr2po, default]
+      hyperparams: {advantage_clip: 1.0}
     study-consensus:
       # Not a trial: what the Hopper study's five best trials at 1M (32, 23, 28, 3, 10 of
       # benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv) have in common, as one candidate default
@@ -325,6 +338,8 @@ suites:
       not the reported 42-46: the default, the return lookahead, less initial noise, both, and the
       fitted state baseline (alone, with GAE, with more optimizer steps, with less initial noise).
       The critic-free candidates for a new default (the initial noise) are confirmed on 1001-1002.
+      Then what the Hopper study at 1M points to: its best trials' shared settings (study-consensus),
+      and one change each from the shipped default toward them (gamma, group size, advantage clip).
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
@@ -343,6 +358,9 @@ suites:
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
       - {algo: gr2po, config: study-consensus, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: gamma-0.9995, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: N-4, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: advantage-clip-1, seeds: [1000, 1001, 1002]}
 
   ablations:
     description: >-
