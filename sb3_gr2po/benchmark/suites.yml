@@ -138,8 +138,6 @@ configs:
     "clip_range=0.2": {like: [gr2po, default], hyperparams: {clip_range: 0.2, target_kl: 0.02}}
     "clip_range=0.3": {like: [gr2po, default], hyperparams: {clip_range: 0.3, target_kl: 0.02}}
     "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
-    # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
-    # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
     # One change each from the shipped default, toward what the Hopper study's best trials share (below):
     gamma-0.9995:
       # a horizon beyond the rollout: with T = 256 the return is nearly the undiscounted rest of the rollout
@@ -171,6 +169,8 @@ configs:
         gamma: 0.9995
         target_kl: 0.05
         policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh)"
+    # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
+    # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
     # Trials of the 1M studies (benchmarks/tuning/gr2po-ENV-1000000-trials.csv), validated on fresh seeds by
     # validation-1m; `trial:` reads the trial's hyperparameters from that committed CSV (its yml_hyperparams).
     # Hopper: the study's five best complete trials, 38 (2,361 on its tuning seed), 32 (2,345), 23 (1,019),
