@@ -173,11 +173,13 @@ configs:
     # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
     # Trials of the 1M studies (benchmarks/tuning/gr2po-ENV-1000000-trials.csv), validated on fresh seeds by
     # validation-1m; `trial:` reads the trial's hyperparameters from that committed CSV (its yml_hyperparams).
-    # Hopper: the study's five best complete trials, 38 (2,361 on its tuning seed), 32 (2,345), 23 (1,019),
-    # 28 (948) and 3 (766).
+    # Hopper (40 trials counted: 15 complete, 25 pruned; 2 failed by the heartbeat and re-run): the study's
+    # five best complete trials, 38 (2,361 on its tuning seed), 32 (2,345), 41 (1,050), 23 (1,019) and 28
+    # (948); 3 (766), the sixth, was queued before 41 finished and is kept.
     hopper-1m-trial-23: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 23}}
     hopper-1m-trial-28: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 28}}
     hopper-1m-trial-3: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 3}}
+    hopper-1m-trial-41: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 41}}
     hopper-1m-trial-38: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 38}}
     hopper-1m-trial-32:
       # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
@@ -291,6 +293,7 @@ suites:
       - {algo: gr2po, config: hopper-1m-trial-28, seeds: [2000, 2001, 2002]}
       - {algo: gr2po, config: hopper-1m-trial-3, seeds: [2000, 2001, 2002]}
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-41, seeds: [2000, 2001, 2002]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
