@@ -492,3 +492,41 @@ def test_a_changed_policy_default_leaves_the_configurations_that_set_it_current(
     made = {(row["config"], row["config_hash"]) for row in rows if row["env"] == "Hopper-v5"}
     assert ("log-std-1", config_hash(sets_it)) in made
     assert ("default", config_hash(uses_it)) not in made and any(config == "default" for config, _ in made)
+
+
+def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
+    """``envs:`` in an entry (a trial tuned on one task): its runs, its table rows and its absence from the aggregate."""
+    from sb3_gr2po.benchmark.report import SuiteResults, suite_section
+    from sb3_gr2po.benchmark.runner import current_hashes, pending_runs
+
+    envs = ["Hopper-v5", "Walker2d-v5"]
+    runs = [
+        {"algo": "random", "config": "uniform", "seeds": [1]},
+        {"algo": "ppo", "config": "same-sampler", "seeds": [1]},
+        {"algo": "gr2po", "config": "N-4", "seeds": [1, 2], "envs": ["Walker2d-v5"]},
+    ]
+    normalize = {"low": ["random", "uniform"], "high": ["ppo", "same-sampler"]}
+    path = _suites_file(tmp_path, {"part": {"envs": envs, "budget": 1000, "runs": runs, "normalize": normalize}})
+    suite = load_suites(path)["part"]
+    assert suite.envs_of("gr2po", "N-4") == ("Walker2d-v5",) and suite.envs_of("ppo", "same-sampler") == tuple(envs)
+    cells = [(run.env, run.algo, run.seed) for run in suite.runs()]
+    assert cells == [
+        ("Hopper-v5", "random", 1), ("Walker2d-v5", "random", 1), ("Hopper-v5", "ppo", 1), ("Walker2d-v5", "ppo", 1),
+        ("Walker2d-v5", "gr2po", 1), ("Walker2d-v5", "gr2po", 2),
+    ]  # fmt: skip
+    assert ("Hopper-v5", "gr2po", "N-4") not in current_hashes(suite)
+    results = tmp_path / "results"
+    for run, value in zip(suite.runs(), [0.0, 0.0, 100.0, 200.0, 150.0, 250.0], strict=True):
+        row = _row(env=run.env, algo=run.algo, config=run.config, seed=run.seed, timesteps=1000, eval_return=value)
+        row["config_hash"] = config_hash(resolve_config(run.algo, run.config, run.env, path))
+        record_run(results, "part", run.run_id, row, None, row["config_hash"])
+    assert pending_runs(suite, results, suite.runs()) == []  # the Hopper cell the entry does not have is not pending
+    page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
+    assert "| Walker2d-v5 | gr2po/N-4 | 2/2 |" in page and "| Hopper-v5 | gr2po/N-4 |" not in page
+    assert "gr2po/N-4: runs on Walker2d-v5 only" in page  # left out of the normalised aggregate, and said so
+    out = _benchmark("--suites-file", str(path), "--results-dir", str(results), "list", "part", cwd=tmp_path)
+    assert "gr2po/N-4: seeds [1, 2]: 2 of 2 finished" in out.stdout
+    (tmp_path / "bad").mkdir()  # another file: suites files are read once per path
+    bad = _suites_file(tmp_path / "bad", {"bad": {"envs": envs, "budget": 1000, "runs": [{**runs[2], "envs": ["Ant-v5"]}]}})
+    with pytest.raises(ValueError, match=r"suite 'bad', gr2po/N-4: envs must be a non-empty subset of the suite's"):
+        load_suites(bad)

@@ -46,7 +46,7 @@ def _list(args: argparse.Namespace) -> int:
         print(f"  {len(suite.envs)} envs x {len(suite.entries)} (algo, config) entries, {suite.budget:,} transitions a run")
         for algo, config, seeds in suite.entries:
             todo = sum(1 for run in pending if (run.algo, run.config) == (algo, config))
-            total = len(seeds) * len(suite.envs)
+            total = len(seeds) * len(suite.envs_of(algo, config))
             print(f"    {algo}/{config}: seeds {list(seeds)}: {total - todo} of {total} finished")
     return 0
 

@@ -71,6 +71,12 @@ class Suite:
     #: a wall-clock suite: every run trains this many seconds (training time, evaluations excluded),
     #: ``budget`` is then only a cap on transitions; evaluations and checkpoints are spread in time
     wall_clock_s: float | None = None
+    #: entries that run on some of the suite's envs only (``envs:`` in the entry), e.g. a trial tuned on one task
+    entry_envs: tuple[tuple[tuple[str, str], tuple[str, ...]], ...] = ()
+
+    def envs_of(self, algo: str, config: str) -> tuple[str, ...]:
+        """The envs the entry ``(algo, config)`` runs on: its own ``envs:`` or, by default, the suite's."""
+        return dict(self.entry_envs).get((algo, config), self.envs)
 
     def runs(self, seeds: list[int] | None = None) -> list[Run]:
         """
@@ -86,7 +92,7 @@ class Suite:
                 continue
             for algo, config, entry_seeds in self.entries:
                 if seed in entry_seeds:
-                    runs.extend(Run(self.name, env, algo, config, seed, self.budget) for env in self.envs)
+                    runs.extend(Run(self.name, env, algo, config, seed, self.budget) for env in self.envs_of(algo, config))
         return runs
 
 
@@ -105,11 +111,19 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
     data = _suites_file(str(path))
     suites = {}
     for name, spec in data["suites"].items():
-        entries = []
+        entries, entry_envs = [], []
         for entry in spec["runs"]:
             algo, config, seeds = entry["algo"], entry["config"], tuple(int(seed) for seed in entry["seeds"])
             _config_spec(algo, config, str(path))  # fail on a typo when the suite is read, not mid-suite
             entries.append((algo, config, seeds))
+            if "envs" in entry:
+                unknown = sorted(set(entry["envs"]) - set(spec["envs"]))
+                if unknown or not entry["envs"]:
+                    raise ValueError(
+                        f"suite {name!r}, {algo}/{config}: envs must be a non-empty subset of the suite's "
+                        f"{list(spec['envs'])}, got {entry['envs']!r}"
+                    )
+                entry_envs.append(((algo, config), tuple(env for env in spec["envs"] if env in entry["envs"])))
         normalize = spec.get("normalize")
         suites[name] = Suite(
             name=name,
@@ -123,6 +137,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             normalize=None if normalize is None else {k: (v[0], v[1]) for k, v in normalize.items()},
             source=str(path),
             wall_clock_s=None if spec.get("wall_clock_s") is None else float(spec["wall_clock_s"]),
+            entry_envs=tuple(entry_envs),
         )
     return suites
 

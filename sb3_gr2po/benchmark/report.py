@@ -113,6 +113,9 @@ class SuiteResults:
         for algo, config in self.labels:
             if (algo, config) == low:
                 continue
+            if not set(tasks) <= set(self.suite.envs_of(algo, config)):
+                notes.append(f"{_label(algo, config)}: runs on {', '.join(self.suite.envs_of(algo, config))} only")
+                continue
             seed_sets = [{row["seed"] for row in self.rows.get((env, algo, config), [])} for env in tasks]
             seeds = sorted(set.intersection(*seed_sets)) if seed_sets else []
             if not seeds:
@@ -299,6 +302,8 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
     lines += [header, "|" + "---|" * (header.count("|") - 1)]
     for env in suite.envs:
         for algo, config in results.labels:
+            if env not in suite.envs_of(algo, config):
+                continue
             rows = results.rows.get((env, algo, config), [])
             expected = next(len(s) for a, c, s in suite.entries if (a, c) == (algo, config))
             if not rows:

@@ -66,7 +66,7 @@ def current_hashes(suite: Suite) -> dict[tuple[str, str, str], str]:
     return {
         (env, algo, config): config_hash(resolve_config(algo, config, env, suite.source))
         for algo, config, _ in suite.entries
-        for env in suite.envs
+        for env in suite.envs_of(algo, config)
     }
 
 

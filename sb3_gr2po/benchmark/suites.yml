@@ -4,9 +4,11 @@
 # gymnasium), the group size / number of envs, the observation/reward normalisation and the
 # constructor's keyword arguments. `hyperparams: {}` means the constructor's own defaults: the
 # runner resolves every default and hashes the result (`config_hash`), so a row made before a
-# default changed is recognisable as stale. `zoo: ppo` reads RL Zoo's published entry for the task.
+# default changed is recognisable as stale. `zoo: ppo` reads RL Zoo's published entry for the task;
+# `trial: {file, number}` a tuning trial's hyperparameters from its study's committed CSV.
 #
-# A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget.
+# A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget; an entry with
+# `envs: [...]` runs on those of the suite's envs only (a trial tuned on one task).
 # Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
 
 configs:
