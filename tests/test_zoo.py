@@ -396,3 +396,22 @@ def test_a_stale_running_trial_does_not_count_against_max_total_trials(tmp_path)
     run([*command, "-f", "logs"], tmp_path, {"SB3_GR2PO_HEARTBEAT_INTERVAL": "1", "SB3_GR2PO_HEARTBEAT_GRACE": "1"})
     states = [t.state.name for t in optuna.load_study(study_name="resumed", storage=url).trials]
     assert states.count("FAIL") == 1 and states.count("COMPLETE") == 1, states
+
+
+def test_zoo_check_trains_the_shipped_entry_with_the_zoo_and_evaluates_it_as_the_benchmark(tmp_path):
+    """benchmarks/zoo_check.py: the zoo's own command, the benchmark's evaluation, one row per (env, seed), resumable."""
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "zoo_check.py"
+    out_json = tmp_path / "check.json"
+    command = [sys.executable, str(script), "--envs", "CartPole-v1", "--seeds", "3000", "--timesteps", "1024",
+               "--out", str(out_json)]  # fmt: skip
+    first = run(command, tmp_path)
+    row = json.loads(out_json.read_text())["results"]["CartPole-v1"]["3000"]
+    assert row["timesteps"] == 1024 and 8 <= row["eval_return"] <= 500  # CartPole's returns: at least 8, at most 500
+    assert row["entry_comment"].startswith("tuned at 20k transitions, 16 trials") and "NOT VALIDATED" in row["entry_comment"]
+    assert f"eval {row['eval_return']:.1f}" in first.stdout
+    again = run(command, tmp_path)  # done: nothing is trained again, the row stays
+    assert again.stdout == "" and json.loads(out_json.read_text())["results"]["CartPole-v1"]["3000"] == row
+    refused = run([*command[:4], "--seeds", "43"], tmp_path, check=False)
+    assert refused.returncode == 2 and "--seeds must be fresh" in refused.stderr
