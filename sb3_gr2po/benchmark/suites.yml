@@ -290,6 +290,7 @@ suites:
     envs: [Hopper-v5]
     budget: 1000000
     runs:
+      - {algo: gr2po, config: default, seeds: [2000, 2001, 2002]}  # what a trial must beat to ship
       - {algo: gr2po, config: hopper-1m-trial-32, seeds: [2000, 2001, 2002]}
       - {algo: gr2po, config: hopper-1m-trial-23, seeds: [2000, 2001, 2002]}
       - {algo: gr2po, config: hopper-1m-trial-28, seeds: [2000, 2001, 2002]}
