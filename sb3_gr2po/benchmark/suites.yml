@@ -269,6 +269,8 @@ suites:
       - {algo: grpo, config: default, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
+      # the Hopper study's trial chosen on validation-1m's fresh seeds, reported here on the benchmark's
+      - {algo: gr2po, config: hopper-1m-trial-38, seeds: [42, 43, 44, 45, 46], envs: [Hopper-v5]}
     # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
     normalize: {low: [random, uniform], high: [ppo, same-sampler]}
 
@@ -344,8 +346,9 @@ suites:
       not the reported 42-46: the default, the return lookahead, less initial noise, both, and the
       fitted state baseline (alone, with GAE, with more optimizer steps, with less initial noise).
       The critic-free candidates for a new default (the initial noise) are confirmed on 1001-1002.
-      Then what the Hopper study at 1M points to: its best trials' shared settings (study-consensus),
-      and one change each from the shipped default toward them (gamma, group size, advantage clip).
+      Then what the Hopper study at 1M points to: its best trial on fresh seeds (38) on the other three
+      tasks, its best trials' shared settings (study-consensus), and one change each from the shipped
+      default toward them (gamma, group size, advantage clip).
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
@@ -363,6 +366,7 @@ suites:
       - {algo: gr2po, config: state-baseline-gae-rollout-norm, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
+      - {algo: gr2po, config: hopper-1m-trial-38, seeds: [1000, 1001, 1002], envs: [Walker2d-v5, HalfCheetah-v5, Ant-v5]}
       - {algo: gr2po, config: study-consensus, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: gamma-0.9995, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: N-4, seeds: [1000, 1001, 1002]}
