@@ -8,10 +8,11 @@
 # that budget, and they have not been validated on longer runs or on held-out seeds.
 # Studies ran without VecNormalize.
 # NOT TUNED entries say what they were derived from.
-# VALIDATED entries (Hopper, Walker2d, HalfCheetah, Ant v5) are not tuned: they are the benchmark's
-# gr2po/default configuration, measured by `python -m sb3_gr2po.benchmark run mujoco-1m` on the reported
-# seeds 42-46 (the default's value was chosen on seeds 1000-1002), on EnvPool (without it the zoo falls back to
-# gymnasium's envs, not measured); their comment states the
+# VALIDATED entries (Hopper, Walker2d, HalfCheetah, Ant v5) are a benchmark configuration measured by
+# `python -m sb3_gr2po.benchmark run mujoco-1m` on the reported seeds 42-46, on EnvPool (without it the zoo
+# falls back to gymnasium's envs, not measured): Hopper-v5's is the 1M study's trial chosen on fresh seeds
+# 2000-2002, the other three are the benchmark's gr2po/default (the default's value was chosen on seeds
+# 1000-1002; their studies at 1M are not run yet); their comment states the
 # mean +- sample std of those rows (deterministic evaluation, 10 episodes, frozen normalisation) and
 # n_timesteps is that budget. tests/test_hyperparams.py checks both against the committed rows.
 # Every other entry is NOT VALIDATED and says so on the line above its name.
@@ -132,15 +133,26 @@ Swimmer-v5:
   gamma: 0.9588271102639405
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, log_std_init=-0.649)"
 
-# validated at 1M transitions: eval 616 +- 41 (mean +- sample std over seeds 42-46) as the benchmark's
-# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
-# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
+# validated at 1M transitions: eval 1114 +- 333 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/hopper-1m-trial-38 (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md). TUNED: trial 38 of
+# the study gr2po-Hopper-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 40 trials, on EnvPool), chosen
+# among its five best on fresh seeds 2000-2002 (validation-1m: 1051, 2879, 2705; the default there 667).
 Hopper-v5:
-  n_envs: 16
+  n_envs: 4
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   envpool: true
   normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 1024
+  batch_size: 4096
+  n_epochs: 5
+  learning_rate: 0.0005004462888267876
+  clip_range: 0.3
+  advantage_clip: 1.0
+  ent_coef: 0.006504182594442559
+  target_kl: 0.1
+  gamma: 0.9998909892739297
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.701729960684933)"
 
 # validated at 1M transitions: eval 3131 +- 673 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on

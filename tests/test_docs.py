@@ -1,5 +1,6 @@
 """The README's quick start runs as written, also in the environment the README's own install makes."""
 
+import csv
 import re
 import subprocess
 import sys
@@ -147,39 +148,43 @@ def test_the_distributed_projection_is_computed():
     )
 
 
+def _rows(suite: str) -> list[dict[str, str]]:
+    with open(README.parent / "benchmarks" / "results" / f"{suite}.csv") as file:
+        return list(csv.DictReader(file))
+
+
+def _evals(suite: str, algo: str, config: str, env: str, seeds: tuple[int, ...] | None = None) -> list[float]:
+    """Eval returns of the rows; ``"<config>@earlier"`` / ``"@current"``: only those made with an earlier
+    configuration / with the one that ships."""
+    from sb3_gr2po.benchmark.configs import config_hash, resolve_config
+
+    config, _, made = config.partition("@")
+    shipped = config_hash(resolve_config(algo, config, env)) if made else None
+    values = [
+        float(r["eval_return"])
+        for r in _rows(suite)
+        if (r["algo"], r["config"], r["env"]) == (algo, config, env)
+        and (seeds is None or int(r["seed"]) in seeds)
+        and (shipped is None or (r["config_hash"] == shipped) == (made == "current"))
+    ]
+    assert values and (seeds is None or len(values) == len(seeds)), (suite, algo, config, env, seeds)
+    return values
+
+
+def _shown(value: float) -> str:
+    return f"{value:,.0f}".replace("-", "−")  # the page's minus sign
+
+
 def test_the_diagnosis_numbers_are_the_committed_rows():
     """Every number docs/gr2po.md's diagnosis cites is a mean (or std) of committed benchmark rows or JSON."""
-    import csv
     import json
     import statistics
-
-    from sb3_gr2po.benchmark.configs import config_hash, resolve_config
 
     root = README.parent
     page = (root / "docs" / "gr2po.md").read_text()
     section = " ".join(page[page.index("## Why GR2PO lags PPO") : page.index("## How to replicate")].split())
 
-    def rows(suite: str) -> list[dict[str, str]]:
-        with open(root / "benchmarks" / "results" / f"{suite}.csv") as file:
-            return list(csv.DictReader(file))
-
-    def evals(suite: str, algo: str, config: str, env: str, seeds: tuple[int, ...] | None = None) -> list[float]:
-        """Eval returns of the rows; ``"<config>@earlier"`` / ``"@current"``: only those made with an earlier
-        configuration / with the one that ships."""
-        config, _, made = config.partition("@")
-        shipped = config_hash(resolve_config(algo, config, env)) if made else None
-        values = [
-            float(r["eval_return"])
-            for r in rows(suite)
-            if (r["algo"], r["config"], r["env"]) == (algo, config, env)
-            and (seeds is None or int(r["seed"]) in seeds)
-            and (shipped is None or (r["config_hash"] == shipped) == (made == "current"))
-        ]
-        assert values and (seeds is None or len(values) == len(seeds)), (suite, algo, config, env, seeds)
-        return values
-
-    def shown(value: float) -> str:
-        return f"{value:,.0f}".replace("-", "−")  # the page's minus sign
+    evals, shown = _evals, _shown
 
     four = ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"]
     # (suite, algo, config, seeds or None for all of the rows) -> the envs whose mean eval return is cited
@@ -250,12 +255,15 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     )
     validated = [evals("validation-1m", "gr2po", "hopper-1m-trial-32", "Hopper-v5", (seed,))[0] for seed in (2000, 2001, 2002)]
     first, second, third = map(shown, validated)
-    assert f"it gives {first}, {second} and {third} (mean {shown(statistics.mean(validated))})" in section
+    assert f"trial 32's 2,345 on its tuning seed became {first}, {second} and {third}" in section
     readme = " ".join(README.read_text().split("\n## Does it learn?\n", 1)[1].split("\n## ", 1)[0].split())
     for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"):  # the README's summary of the same rows
         ours = shown(statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)))
         ppo = shown(statistics.mean(evals("mujoco-1m", "ppo", "same-sampler", env)))
         assert f"{env} {ours} against {ppo}" in readme, env
+    tuned = statistics.mean(evals("mujoco-1m", "gr2po", "hopper-1m-trial-38@current", "Hopper-v5"))
+    default = statistics.mean(evals("mujoco-1m", "gr2po", "default@current", "Hopper-v5"))
+    assert f"Hopper-v5 entry reaches {shown(tuned)} on the same 5 seeds: {tuned / default:.1f}× the default" in readme
     tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
     order = ("Hopper-v5", "Walker2d-v5", "Ant-v5", "HalfCheetah-v5")
     state = [f"{100 * tasks[env]['advantage_r2_state']:.0f} %" for env in order]
@@ -274,3 +282,45 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     assert f"healthy reward ({noise[0.0]['per_step']['reward_survive']:.2f} a step" in section
     assert f"0.5 · 8 · E[clip(σZ)²]: {noise[0.0]['ctrl_cost_closed_form']:.2f})" in section
     assert f"`log_std_init=-1`, control cost {-noise[-1.0]['per_step']['reward_ctrl']:.2f} a step" in section
+
+
+def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
+    """docs/gr2po.md's "Tuned at 1M transitions (Hopper)": the study's counts and shared settings, the validation means."""
+    import math
+    import statistics
+
+    page = (README.parent / "docs" / "gr2po.md").read_text()
+    text = " ".join(page[page.index("**Tuned at 1M transitions (Hopper).**") : page.index("## How to replicate")].split())
+    with open(README.parent / "benchmarks" / "tuning" / "gr2po-Hopper-v5-1000000-trials.csv") as file:
+        trials = list(csv.DictReader(file))
+    states = [trial["state"] for trial in trials]
+    counts = (len(trials), states.count("COMPLETE"), states.count("PRUNED"), states.count("FAIL"))
+    assert f"ran {counts[0]} trials, {counts[1]} complete, {counts[2]} pruned and {counts[3]} failed" in text
+    best = sorted((t for t in trials if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
+    assert f"five best complete trials ({', '.join(t['number'] for t in best)})" in text
+    shared = {key: {float(t[f"params_{key}"]) for t in best} for key in ("n_envs", "advantage_clip", "clip_range", "n_epochs")}
+    assert shared == {"n_envs": {4.0}, "advantage_clip": {1.0}, "clip_range": {0.3}, "n_epochs": {5.0}}
+    assert min(1 - float(t["params_one_minus_gamma"]) for t in best) >= 0.9995 and "γ ≥ 0.9995" in text
+    assert min(2 ** int(t["params_n_steps_pow"]) for t in best) == 512 and "T ≥ 512" in text
+    seeds = (2000, 2001, 2002)
+    means = [_shown(statistics.mean(_evals("validation-1m", "gr2po", f"hopper-1m-trial-{t['number']}", "Hopper-v5", seeds)))
+             for t in best]  # fmt: skip
+    numbers = [t["number"] for t in best]
+    cited = f"means of {means[0]} (trial {numbers[0]}), " + ", ".join(
+        f"{m} ({n})" for m, n in zip(means[1:-1], numbers[1:-1], strict=True)
+    )
+    assert cited + f" and {means[-1]} ({numbers[-1]})" in text
+    assert (
+        f"against the default's {_shown(statistics.mean(_evals('validation-1m', 'gr2po', 'default', 'Hopper-v5', seeds)))}"
+        in text
+    )
+    assert means[0] == max(means, key=lambda m: float(m.replace(",", ""))) and f"Trial {numbers[0]} (" in text
+    reported = _evals("mujoco-1m", "gr2po", "hopper-1m-trial-38@current", "Hopper-v5", (42, 43, 44, 45, 46))
+    mean, std = statistics.mean(reported), statistics.stdev(reported)
+    assert f"it gives {_shown(mean)} ± {_shown(std)} ({_shown(min(reported))} to {_shown(max(reported))})" in text
+    default = statistics.mean(_evals("mujoco-1m", "gr2po", "default@current", "Hopper-v5"))
+    ppo = statistics.mean(_evals("mujoco-1m", "ppo", "same-sampler", "Hopper-v5"))
+    assert f"{mean / default:.1f}× the default's {_shown(default)} but {100 * mean / ppo:.0f} % of" in text
+    assert f"on the same sampler ({_shown(ppo)})" in text
+    trial = next(t for t in trials if t["number"] == "38")
+    assert f"initial std {math.exp(float(trial['params_log_std_init'])):.2f}" in text

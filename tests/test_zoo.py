@@ -194,7 +194,7 @@ def test_an_envpool_entry_trains_on_envpool_and_fills_the_monitor_files(tmp_path
 
 
 def test_the_shipped_validated_entry_trains_as_the_benchmark_measured_it(tmp_path):
-    """Hopper-v5's shipped entry, nothing overridden but the length: EnvPool, obs-only VecNormalize, 16 envs."""
+    """Hopper-v5's shipped entry, nothing overridden but the length: EnvPool, obs-only VecNormalize, its envs and update."""
     pytest.importorskip("envpool")
     out = run([*TRAIN, "--env", "Hopper-v5", "-n", "4096", "-f", "logs", "--eval-freq", "-1", "--seed", "5",
                "--num-threads", "1"], tmp_path)  # fmt: skip
@@ -203,9 +203,12 @@ def test_the_shipped_validated_entry_trains_as_the_benchmark_measured_it(tmp_pat
     assert [path.name for path in run_dir.glob("*monitor.csv")] == ["envpool.monitor.csv"]
     with open(run_dir / "Hopper-v5" / "vecnormalize.pkl", "rb") as f:
         normalize = pickle.load(f)
-    assert (normalize.norm_obs, normalize.norm_reward, normalize.num_envs) == (True, False, 16)
+    assert (normalize.norm_obs, normalize.norm_reward) == (True, False)
+    entry = yaml.safe_load(default_config_path().read_text())["Hopper-v5"]
+    assert normalize.num_envs == entry["n_envs"]
     model = GR2PO.load(run_dir / "Hopper-v5.zip")
-    assert (model.n_steps, model.batch_size, model.n_envs, model.num_timesteps) == (256, 1024, 16, 4096)
+    assert (model.n_steps, model.batch_size, model.n_envs) == (entry["n_steps"], entry["batch_size"], entry["n_envs"])
+    assert model.gamma == entry["gamma"] and model.num_timesteps == max(4096, entry["n_steps"] * entry["n_envs"])
 
 
 def test_envpool_fallback_is_one_line(capsys):
