@@ -41,6 +41,20 @@ def entry_comment(env_id: str, path: Path = YML) -> str:
     return " ".join(comment)
 
 
+def used_seeds(studies: Path = ROOT / "benchmarks" / "tuning" / "studies.csv") -> set[int]:
+    """Seeds a result was selected or reported on: 42-46, 1000-2999, and each study's seed S to S + its trials
+    (tune.sh resumes a study with S + the trials done)."""
+    import csv
+    import re
+
+    used = set(range(42, 47)) | set(range(1000, 3000))
+    with studies.open(newline="") as file:
+        for row in csv.DictReader(file):
+            for seed in re.findall(r"--seed (\d+)", " ".join(row.values())):
+                used |= set(range(int(seed), int(seed) + int(row["n_trials"]) + 1))
+    return used
+
+
 def train_with_the_zoo(env_id: str, seed: int, folder: Path, timesteps: int | None = None) -> tuple[Path, float]:
     """
     :param timesteps: the zoo's ``-n`` (default: none, the entry's ``n_timesteps``; a smaller one for tests)
@@ -55,6 +69,14 @@ def train_with_the_zoo(env_id: str, seed: int, folder: Path, timesteps: int | No
     return folder / "gr2po" / f"{env_id}_1", time.monotonic() - start
 
 
+def entry_normalizes(env_id: str, path: Path = YML) -> bool:
+    """Whether the shipped entry trains under VecNormalize (the zoo's ``normalize`` key)."""
+    import yaml
+
+    normalize = yaml.safe_load(path.read_text())[env_id].get("normalize", False)
+    return bool(eval(normalize) if isinstance(normalize, str) else normalize)  # the zoo's own string convention
+
+
 def evaluate_run(run_dir: Path, env_id: str, seed: int, episodes: int = 10) -> tuple[float, float, int]:
     """The benchmark's evaluation of a zoo run's final model. :return: mean, std, the model's transitions"""
     from stable_baselines3.common.env_util import make_vec_env
@@ -66,7 +88,7 @@ def evaluate_run(run_dir: Path, env_id: str, seed: int, episodes: int = 10) -> t
 
     env = make_vec_env(env_id, n_envs=EVAL_ENVS, seed=seed + EVAL_SEED_OFFSET)
     statistics = run_dir / env_id / "vecnormalize.pkl"
-    if statistics.exists():
+    if entry_normalizes(env_id):  # the entry says; a missing statistics file is an error, not "no normalisation"
         env = VecNormalize.load(str(statistics), env)
         env.training, env.norm_reward = False, False
     model = GR2PO.load(run_dir / f"{env_id}.zip", device="cpu")
@@ -81,17 +103,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "zoo_check.json")
     parser.add_argument("--timesteps", type=int, help="the zoo's -n instead of the entry's n_timesteps (tests only)")
     args = parser.parse_args(argv)
-    if any(42 <= seed <= 46 or 1000 <= seed <= 2999 for seed in args.seeds):
-        parser.error("--seeds must be fresh: not the reported seeds 42-46 nor the tuning/validation seeds 1000-2999")
+    used = used_seeds()
+    if any(seed in used for seed in args.seeds):
+        parser.error(
+            "--seeds must be fresh: not the reported seeds 42-46, the benchmark's tuning and validation seeds "
+            "1000-2999, nor a study's seed (studies.csv, plus the trials of its resumes)"
+        )
     from sb3_gr2po.benchmark.results import write_atomic
     from sb3_gr2po.benchmark.training import git_sha, machine, versions
 
     data: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {"results": {}}
-    data.update(
-        protocol=__doc__.split("\n\n")[2].replace("\n", " ").strip(),
-        versions=versions(),
-        machine=machine(1),
-    )
+    data["protocol"] = __doc__.split("\n\n")[2].replace("\n", " ").strip()
     for env_id in args.envs.split(","):
         for seed in args.seeds:
             done = data["results"].setdefault(env_id, {})
@@ -101,7 +123,8 @@ def main(argv: list[str] | None = None) -> None:
                 run_dir, wall_s = train_with_the_zoo(env_id, seed, Path(tmp), args.timesteps)
                 mean, std, timesteps = evaluate_run(run_dir, env_id, seed)
             done[str(seed)] = {"eval_return": mean, "eval_std": std, "timesteps": timesteps, "wall_s": round(wall_s, 1),
-                               "git_sha": git_sha(), "entry_comment": entry_comment(env_id)}  # fmt: skip
+                               "git_sha": git_sha(), "versions": versions(), "machine": machine(1),
+                               "entry_comment": entry_comment(env_id)}  # fmt: skip
             write_atomic(args.out, (json.dumps(data, indent=2, sort_keys=True) + "\n").encode())
             print(f"{env_id} seed {seed}: eval {mean:.1f} +- {std:.1f} after {timesteps:,} transitions ({wall_s:.0f} s)")
 

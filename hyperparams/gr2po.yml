@@ -1,6 +1,7 @@
 # GR2PO hyperparameters for RL Baselines3 Zoo (python -m rl_zoo3.train --algo gr2po --env ENV).
 #
-# TUNED entries come from Optuna studies run with benchmarks/tuning/tune.sh (TPE sampler, median
+# Hopper-v5 is TUNED at 1M transitions and VALIDATED (its comment and the VALIDATED paragraph below say how).
+# The other TUNED entries come from early Optuna studies run with benchmarks/tuning/tune.sh (TPE sampler, median
 # pruner, sampler seed 0, the zoo's own evaluation: 4 evaluations x 10 episodes per trial) on the
 # project's 2-core CPU machine. All trials are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv;
 # each env's report CSV and best trial (converted by the zoo converter) are next to them. Budgets

@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -118,7 +119,20 @@ def test_the_validation_configurations_are_their_trials():
     named = [(algo, name) for algo, configs in data["configs"].items() for name, spec in configs.items() if "trial" in spec]
     assert named, "no configuration names a tuning trial"
     for algo, name in named:
-        assert resolve_config(algo, name, "Hopper-v5")["n_envs"] >= 1
+        reference = data["configs"][algo][name]["trial"]
+        assert name.endswith(f"-trial-{reference['number']}"), (name, reference)  # the name says which trial
+        with (SUITES_FILE.parent / reference["file"]).open(newline="") as file:
+            row = next(r for r in csv.DictReader(file) if r["number"] == str(reference["number"]))
+        entry = json.loads(row["yml_hyperparams"])
+        resolved = resolve_config(algo, name, "Hopper-v5")
+        assert resolved["n_envs"] == entry.pop("n_envs")
+        assert {key: resolved["hyperparams"][key] for key in entry} == entry, name
+    # a suites file read away from the repository's tuning CSVs still loads (trials are read when resolved)
+    copy_path = Path(tempfile.mkdtemp()) / "suites.yml"
+    copy_path.write_text(SUITES_FILE.read_text())
+    assert "smoke" in load_suites(copy_path)
+    with pytest.raises(ValueError, match=r"config gr2po/hopper-1m-trial-38: trial file .* does not exist"):
+        resolve_config("gr2po", "hopper-1m-trial-38", "Hopper-v5", copy_path)
 
 
 def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp_path):

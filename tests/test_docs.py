@@ -263,7 +263,7 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         assert f"{env} {ours} against {ppo}" in readme, env
     tuned = statistics.mean(evals("mujoco-1m", "gr2po", "hopper-1m-trial-38@current", "Hopper-v5"))
     default = statistics.mean(evals("mujoco-1m", "gr2po", "default@current", "Hopper-v5"))
-    assert f"Hopper-v5 entry reaches {shown(tuned)} on the same 5 seeds: {tuned / default:.1f}× the default" in readme
+    assert f"Hopper-v5 entry ships reaches {shown(tuned)} on the same 5 seeds: {tuned / default:.1f}× the default" in readme
     tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
     order = ("Hopper-v5", "Walker2d-v5", "Ant-v5", "HalfCheetah-v5")
     state = [f"{100 * tasks[env]['advantage_r2_state']:.0f} %" for env in order]

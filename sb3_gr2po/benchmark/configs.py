@@ -111,10 +111,13 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
     data = _suites_file(str(path))
     suites = {}
     for name, spec in data["suites"].items():
-        entries, entry_envs = [], []
+        entries: list[tuple[str, str, tuple[int, ...]]] = []
+        entry_envs: list[tuple[tuple[str, str], tuple[str, ...]]] = []
         for entry in spec["runs"]:
             algo, config, seeds = entry["algo"], entry["config"], tuple(int(seed) for seed in entry["seeds"])
-            _config_spec(algo, config, str(path))  # fail on a typo when the suite is read, not mid-suite
+            _config_spec(algo, config, str(path), read_trials=False)  # a typo fails when the suite is read
+            if any((algo, config) == (a, c) for a, c, _ in entries):
+                raise ValueError(f"suite {name!r} lists {algo}/{config} twice: give it one entry with all its seeds")
             entries.append((algo, config, seeds))
             if "envs" in entry:
                 unknown = sorted(set(entry["envs"]) - set(spec["envs"]))
@@ -142,15 +145,22 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
     return suites
 
 
-def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE)) -> dict[str, Any]:
+def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE), read_trials: bool = True) -> dict[str, Any]:
+    """
+    :param read_trials: read a ``trial:`` reference's CSV (``False`` only checks that the configuration
+        exists, so reading a suites file never needs the repository's tuning files)
+    """
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     configs = _suites_file(path)["configs"].get(algo, {})
     if config not in configs:
         raise ValueError(f"unknown config {config!r} for algo {algo!r}; known: {sorted(configs)}")
     spec = copy.deepcopy(configs[config])
-    if "trial" in spec:  # a tuning trial's hyperparameters, read from its committed CSV; explicit ones win
-        tuned = trial_hyperparams(spec.pop("trial"), path)
+    if "trial" in spec and read_trials:  # a tuning trial's hyperparameters, from its committed CSV; explicit ones win
+        try:
+            tuned = trial_hyperparams(spec.pop("trial"), path)
+        except ValueError as error:
+            raise ValueError(f"config {algo}/{config}: {error}") from None
         spec.setdefault("n_envs", tuned.pop("n_envs"))
         spec["hyperparams"] = {**tuned, **spec.get("hyperparams", {})}
     if "like" in spec:  # inherit everything, then override the hyperparameters named here
@@ -178,7 +188,10 @@ def trial_hyperparams(reference: Any, suites_file: str | Path = SUITES_FILE) -> 
         raise ValueError(f"trial must be {{file: <trials CSV>, number: <int>}}, got {reference!r}")
     path = Path(suites_file).parent / reference["file"]
     if not path.is_file():
-        raise ValueError(f"trial file {path} does not exist (export the study with benchmarks/tuning/export_trials.py)")
+        raise ValueError(
+            f"trial file {path} does not exist: trial configurations need the repository's benchmarks/tuning/ "
+            "files (a source checkout, not the installed package)"
+        )
     with path.open(newline="") as file:
         rows = [row for row in csv.DictReader(file) if row["number"] == str(reference["number"])]
     if not rows:

@@ -236,6 +236,9 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     for env in suite.envs:
         curves: dict[tuple[str, str], list[list[dict[str, float]]]] = {}
         for label in learners:
+            if env not in suite.envs_of(*label):  # an entry that does not run on this env
+                curves[label] = []
+                continue
             paths = [
                 curve_csv(results.results_dir, suite.name, _run_id(suite, row)) for row in results.rows.get((env, *label), [])
             ]
@@ -247,6 +250,9 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
         target = float(np.mean(starts) + 0.5 * (max(finals) - np.mean(starts)))
         cells = [env, _fmt(target)]
         for label in learners:
+            if env not in suite.envs_of(*label):
+                cells.append("—")
+                continue
             times = [next(p["wall_s"] for p in curve if p["eval_return"] >= target) for curve in curves[label]
                      if any(p["eval_return"] >= target for p in curve)]  # fmt: skip
             total = len(curves[label])

@@ -154,11 +154,12 @@ configs:
       like: [gr2po, default]
       hyperparams: {advantage_clip: 1.0}
     study-consensus:
-      # Not a trial: what the Hopper study's five best trials at 1M (32, 23, 28, 3, 10 of
-      # benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv) have in common, as one candidate default
-      # for all four tasks (issue 9, item 3), on tuning seeds: a group of N = 4, T = 512, 5 epochs of
-      # 2 minibatches, lr 1e-4, ratio clip 0.3, advantage clip 1, gamma 0.9995 (theirs: 0.9989-0.9999),
-      # target_kl 0.05, the paper's 256-256-128 tanh actor; the initial noise as shipped.
+      # Not a trial: one candidate default for all four tasks (issue 9, item 3), on tuning seeds, drawn
+      # from the Hopper study's five best trials when this was written (32, 23, 28, 3 and 10 of
+      # benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, before 38 and 41 finished). All five have
+      # N = 4, 5 epochs, advantage clip 1, a tanh actor and gamma 0.9989-0.9999 (here 0.9995); four of them
+      # ratio clip 0.3 and the paper's 256-256-128 actor; T, lr, minibatches and target_kl vary (here near
+      # trial 32's: T = 512, 2 minibatches, lr 1e-4, target_kl 0.05). The initial noise as shipped.
       like: [gr2po, default]
       n_envs: 4
       hyperparams:
