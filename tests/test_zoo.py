@@ -283,8 +283,9 @@ def test_sigkill_then_resume_from_checkpoint(tmp_path):
 
 def test_resume_without_normalisation_saves_checkpoints_and_best_models(tmp_path):
     """The issue's command: the shipped yml without VecNormalize, -i a checkpoint, --save-freq and evaluations on."""
+    # batch_size too: the shipped Hopper batch (4,096) exceeds this rollout of 4 x 64
     args = [*TRAIN, "--env", "Hopper-v5", "-f", "logs", "--seed", "0", "--hyperparams", "n_envs:4", "n_steps:64",
-            "normalize:False"]  # fmt: skip
+            "batch_size:256", "normalize:False"]  # fmt: skip
     run([*args, "-n", "1024", "--save-freq", "128", "--eval-freq", "-1"], tmp_path)
     first = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
     checkpoint = first / "rl_model_512_steps.zip"
