@@ -26,8 +26,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from zoo_plugins.experiment_manager import default_config_path
+
 ROOT = Path(__file__).resolve().parents[1]
-YML = ROOT / "hyperparams" / "gr2po.yml"
+YML = default_config_path()  # the gr2po.yml the zoo trains with
 
 
 def entry_comment(env_id: str, path: Path = YML) -> str:
@@ -73,8 +75,9 @@ def entry_normalizes(env_id: str, path: Path = YML) -> bool:
     """Whether the shipped entry trains under VecNormalize (the zoo's ``normalize`` key)."""
     import yaml
 
-    normalize = yaml.safe_load(path.read_text())[env_id].get("normalize", False)
-    return bool(eval(normalize) if isinstance(normalize, str) else normalize)  # the zoo's own string convention
+    from sb3_gr2po.benchmark.configs import zoo_normalize
+
+    return zoo_normalize(yaml.safe_load(path.read_text())[env_id].get("normalize", False)) is not None
 
 
 def evaluate_run(run_dir: Path, env_id: str, seed: int, episodes: int = 10) -> tuple[float, float, int]:

@@ -238,6 +238,18 @@ def _zoo_entry(algo: str, env_id: str) -> tuple[str, dict[str, Any]]:
     raise ValueError(f"RL Zoo publishes no {algo} hyperparameters for {env_id} (nor its -v4 version)")
 
 
+def zoo_normalize(value: Any) -> dict[str, Any] | None:
+    """
+    A zoo entry's ``normalize`` as VecNormalize keyword arguments: ``None`` for none, ``{}`` for ``True``,
+    the zoo's string convention (``"dict(norm_obs=True, norm_reward=False)"``) evaluated as the zoo does.
+    """
+    if isinstance(value, str):
+        value = eval(value)
+    if value is True:
+        return {}
+    return dict(value) if isinstance(value, dict) else None
+
+
 def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUITES_FILE) -> dict[str, Any]:
     """
     Every setting of a run (what :func:`config_hash` hashes): ``sampler``, ``n_envs``, ``normalize`` (VecNormalize
@@ -252,17 +264,13 @@ def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUI
     spec = _config_spec(algo, config, str(source))
     if "zoo" in spec:
         entry_name, entry = _zoo_entry(spec["zoo"], env_id)
-        normalize = entry.pop("normalize", False)
-        if isinstance(normalize, str):
-            normalize = eval(normalize)  # the zoo's own convention: "dict(norm_obs=True, norm_reward=False)"
-        if normalize is True:
-            normalize = {}
-        if isinstance(normalize, dict) and "gamma" in entry:
+        normalize = zoo_normalize(entry.pop("normalize", False))
+        if normalize is not None and "gamma" in entry:
             normalize = {**normalize, "gamma": entry["gamma"]}  # as the zoo: VecNormalize uses the agent's γ
         spec = {
             "sampler": "gymnasium",
             "n_envs": int(entry.pop("n_envs", 1)),
-            "normalize": normalize if isinstance(normalize, dict) else None,
+            "normalize": normalize,
             "policy": entry.pop("policy", "MlpPolicy"),
             "hyperparams": {k: v for k, v in entry.items() if k != "n_timesteps"},
             "zoo_entry": f"rl_zoo3/hyperparams/{spec['zoo']}.yml:{entry_name}",

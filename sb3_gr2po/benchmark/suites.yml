@@ -172,10 +172,9 @@ configs:
         gamma: 0.9995
         target_kl: 0.05
         policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh)"
-    # Validation of tuning results (issue 9): a study's best trial, as the zoo ran it (converted by
-    # zoo_plugins/hyperparams_opt.py), on fresh seeds (2000-2002), before it may become a yml entry.
-    # Trials of the 1M studies (benchmarks/tuning/gr2po-ENV-1000000-trials.csv), validated on fresh seeds by
-    # validation-1m; `trial:` reads the trial's hyperparameters from that committed CSV (its yml_hyperparams).
+    # Validation of tuning results (issue 9): trials of the 1M studies, run by validation-1m on fresh seeds
+    # (2000-2002) before one may become a yml entry; `trial:` reads a trial's hyperparameters, as the zoo
+    # ran them, from its study's committed CSV (benchmarks/tuning/gr2po-ENV-1000000-trials.csv).
     # Hopper (40 trials counted: 15 complete, 25 pruned; 2 failed by the heartbeat and re-run): the study's
     # five best complete trials, 38 (2,361 on its tuning seed), 32 (2,345), 41 (1,050), 23 (1,019) and 28
     # (948); 3 (766), the sixth, was queued before 41 finished and is kept.
