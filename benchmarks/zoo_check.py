@@ -26,21 +26,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from zoo_plugins.experiment_manager import default_config_path
+from zoo_plugins.experiment_manager import default_config_path, entry_comments
 
 ROOT = Path(__file__).resolve().parents[1]
 YML = default_config_path()  # the gr2po.yml the zoo trains with
-
-
-def entry_comment(env_id: str, path: Path = YML) -> str:
-    """The comment lines right above the entry ``env_id:`` of the yml, joined."""
-    lines = path.read_text().splitlines()
-    index = lines.index(f"{env_id}:")
-    comment: list[str] = []
-    while index > 0 and lines[index - 1].startswith("#"):
-        index -= 1
-        comment.insert(0, lines[index].lstrip("# ").rstrip())
-    return " ".join(comment)
 
 
 def used_seeds(studies: Path = ROOT / "benchmarks" / "tuning" / "studies.csv") -> set[int]:
@@ -127,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
                 mean, std, timesteps = evaluate_run(run_dir, env_id, seed)
             done[str(seed)] = {"eval_return": mean, "eval_std": std, "timesteps": timesteps, "wall_s": round(wall_s, 1),
                                "git_sha": git_sha(), "versions": versions(), "machine": machine(1),
-                               "entry_comment": entry_comment(env_id)}  # fmt: skip
+                               "entry_comment": entry_comments(YML)[env_id]}  # fmt: skip
             write_atomic(args.out, (json.dumps(data, indent=2, sort_keys=True) + "\n").encode())
             print(f"{env_id} seed {seed}: eval {mean:.1f} +- {std:.1f} after {timesteps:,} transitions ({wall_s:.0f} s)")
 

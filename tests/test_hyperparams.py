@@ -8,7 +8,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from torch import nn
 
 from sb3_gr2po import GR2PO
-from zoo_plugins.experiment_manager import default_config_path
+from zoo_plugins.experiment_manager import default_config_path, entry_comments
 
 REQUIRED = [
     "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5", "Humanoid-v5", "Swimmer-v5", "InvertedPendulum-v5",
@@ -38,25 +38,16 @@ def test_entry_builds_a_model(env_id):
     assert model.n_envs == entry["n_envs"]
 
 
-def comments() -> dict[str, list[str]]:
-    """The comment lines right above each top-level entry of gr2po.yml."""
-    found: dict[str, list[str]] = {}
-    block: list[str] = []
-    for line in default_config_path().read_text().splitlines():
-        if line.startswith("#"):
-            block.append(line.lstrip("# "))
-        elif re.match(r"^[\w.-]+:$", line):
-            found[line[:-1]] = block
-            block = []
-        elif not line.strip():
-            block = []
-    return found
+def test_entry_comments_are_the_lines_right_above_each_entry(tmp_path):
+    yml = tmp_path / "gr2po.yml"
+    yml.write_text("# file header\n\n# tuned at 1M\n#   NOT VALIDATED  \nHopper-v5:\n  n_envs: 4\n# about gamma, not Ant\n"
+                   "  gamma: 0.99\nAnt-v5:\n  n_envs: 8\n\n# orphan\n\nWalker2d-v5:\n")  # fmt: skip
+    assert entry_comments(yml) == {"Hopper-v5": "tuned at 1M NOT VALIDATED", "Ant-v5": "", "Walker2d-v5": ""}
 
 
 def test_every_entry_says_whether_it_is_validated():
-    for env_id, block in comments().items():
+    for env_id, text in entry_comments().items():
         if env_id != "default":
-            text = " ".join(block)
             assert text.startswith("validated at") or "NOT VALIDATED" in text, env_id
 
 
@@ -69,7 +60,7 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
     from sb3_gr2po.benchmark.configs import config_hash, load_suites, parse_policy_kwargs, resolve_config
 
     root = Path(__file__).resolve().parents[1]
-    validated = {env: " ".join(block) for env, block in comments().items() if block and block[0].startswith("validated at")}
+    validated = {env: text for env, text in entry_comments().items() if text.startswith("validated at")}
     assert {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"} <= set(validated)
     for env_id, text in validated.items():
         claim = re.match(r"validated at 1M transitions: eval (\d+) \+- (\d+) \(mean \+- sample std over seeds 42-46\) "

@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import importlib.resources
 import os
+import re
 import warnings
 from pathlib import Path
 from typing import Any
@@ -70,6 +71,25 @@ def default_config_path() -> Path:
     editable install, hence ``importlib.resources`` rather than a path next to this file).
     """
     return Path(str(importlib.resources.files("zoo_plugins.hyperparams") / "gr2po.yml"))
+
+
+def entry_comments(path: Path | None = None) -> dict[str, str]:
+    """
+    The comment right above each top-level entry of a zoo yml, its lines joined by spaces (what
+    ``hyperparams/gr2po.yml`` says about how an entry was tuned and validated).
+
+    :param path: the yml (default: :func:`default_config_path`)
+    """
+    found: dict[str, str] = {}
+    block: list[str] = []
+    for line in (path or default_config_path()).read_text().splitlines():
+        if line.startswith("#"):
+            block.append(line.lstrip("# ").rstrip())
+            continue
+        if re.match(r"^[\w.-]+:$", line):
+            found[line[:-1]] = " ".join(block)
+        block = []  # a comment belongs to the entry on the line right below it
+    return found
 
 
 def envpool_available(env_id: str) -> bool:
