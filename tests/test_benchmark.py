@@ -540,6 +540,9 @@ def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
     assert pending_runs(suite, results, suite.runs()) == []  # the Hopper cell the entry does not have is not pending
     page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
     assert "| Walker2d-v5 | gr2po/N-4 | 2/2 |" in page and "| Hopper-v5 | gr2po/N-4 |" not in page
+    # its normalised cell all the same, (mean(150, 250) - 0) / (200 - 0); and none for the low reference
+    assert "| Walker2d-v5 | gr2po/N-4 | 2/2 | 200 ± 70.7 | 1.0 ± 0.0 | 3.0 | 4.0 | 1.00 |" in page
+    assert "| Walker2d-v5 | random/uniform | 1/1 | 0.0 |  |  |  |  |" in page
     assert "gr2po/N-4: runs on Walker2d-v5 only" in page  # left out of the normalised aggregate, and said so
     out = _benchmark("--suites-file", str(path), "--results-dir", str(results), "list", "part", cwd=tmp_path)
     assert "gr2po/N-4: seeds [1, 2]: 2 of 2 finished" in out.stdout

@@ -85,20 +85,16 @@ class SuiteResults:
         rows = self.rows.get((env, algo, config))
         return None if not rows else float(np.mean([row["eval_return"] for row in rows]))
 
-    def normalised(self) -> tuple[dict[str, np.ndarray], list[str], str] | None:
+    def reference_tasks(self) -> tuple[list[str], list[str]]:
         """
-        Per (algo, config): a ``(seeds, tasks)`` matrix of normalised eval returns,
-        ``(x - low) / (high - low)`` with the suite's low/high reference means per task, over the
-        tasks where both references exist and the seeds present on every one of them.
-
-        :return: the score matrices, the tasks used, and a note on what was left out; ``None``
-            without references
+        The tasks on which eval returns can be normalised (both of the suite's reference
+        configurations have rows there, the high one above the low one), and a note on each task
+        left out; no tasks without references.
         """
         if self.suite.normalize is None:
-            return None
+            return [], []
         low, high = self.suite.normalize["low"], self.suite.normalize["high"]
-        notes = []
-        tasks = []
+        tasks, notes = [], []
         for env in self.suite.envs:
             lo, hi = self.mean_eval(env, *low), self.mean_eval(env, *high)
             if lo is None or hi is None:
@@ -107,8 +103,27 @@ class SuiteResults:
                 notes.append(f"{env}: {_label(*high)} ({_fmt(hi)}) is not above {_label(*low)} ({_fmt(lo)})")
                 continue
             tasks.append(env)
+        return tasks, notes
+
+    def normalise(self, env: str, value: float) -> float:
+        """``(value - low) / (high - low)`` with the means of the suite's reference configurations on ``env``."""
+        assert self.suite.normalize is not None
+        lo, hi = self.mean_eval(env, *self.suite.normalize["low"]), self.mean_eval(env, *self.suite.normalize["high"])
+        assert lo is not None and hi is not None and hi > lo, env
+        return (value - lo) / (hi - lo)
+
+    def normalised(self) -> tuple[dict[str, np.ndarray], list[str], str] | None:
+        """
+        Per (algo, config): a ``(seeds, tasks)`` matrix of normalised eval returns over the
+        :meth:`reference_tasks` and the seeds present on every one of them (the aggregate's input).
+
+        :return: the score matrices, the tasks used, and a note on what was left out; ``None``
+            without references
+        """
+        tasks, notes = self.reference_tasks()
         if not tasks:
             return None
+        low = self.suite.normalize["low"]  # type: ignore[index]
         scores: dict[str, np.ndarray] = {}
         for algo, config in self.labels:
             if (algo, config) == low:
@@ -124,9 +139,7 @@ class SuiteResults:
             matrix = np.empty((len(seeds), len(tasks)))
             for j, env in enumerate(tasks):
                 by_seed = {row["seed"]: row["eval_return"] for row in self.rows[(env, algo, config)]}
-                lo, hi = self.mean_eval(env, *low), self.mean_eval(env, *high)
-                assert lo is not None and hi is not None
-                matrix[:, j] = [(by_seed[seed] - lo) / (hi - lo) for seed in seeds]
+                matrix[:, j] = [self.normalise(env, by_seed[seed]) for seed in seeds]
             scores[_label(algo, config)] = matrix
         return scores, tasks, "; ".join(notes)
 
@@ -302,6 +315,7 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         "",
     ]
     normalised = results.normalised()
+    low = tuple(suite.normalize["low"]) if suite.normalize is not None else None
     header = "| env | algo/config | seeds | eval return | train return | wall-clock [s] | transitions/s |"
     if normalised is not None:
         header += " normalised |"
@@ -316,6 +330,7 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
                 lines.append(f"| {env} | {_label(algo, config)} | 0/{expected} | | | | |" + (" |" if normalised else ""))
                 continue
             learning = algo != "random"
+            mean_eval = float(np.mean([row["eval_return"] for row in rows]))
             cells = [
                 env,
                 _label(algo, config),
@@ -325,10 +340,9 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
                 _fmt(float(np.mean([row["wall_s"] for row in rows]))) if learning else "",
                 _fmt(float(np.mean([row["fps"] for row in rows]))) if learning else "",
             ]
-            if normalised is not None:
-                scores, tasks, _ = normalised
-                label = _label(algo, config)
-                cells.append(f"{np.mean(scores[label][:, tasks.index(env)]):.2f}" if label in scores and env in tasks else "")
+            if normalised is not None:  # the mean of all this task's rows (the aggregate takes the seeds every task has)
+                shown = env in normalised[1] and (algo, config) != low
+                cells.append(f"{results.normalise(env, mean_eval):.2f}" if shown else "")
             lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     if normalised is not None:
