@@ -38,7 +38,7 @@ def _suites_file(tmp_path: Path, suites: dict) -> Path:
     data = yaml.safe_load(SUITES_FILE.read_text())
     data["suites"] = suites
     path = tmp_path / "suites.yml"
-    path.write_text(yaml.safe_dump(data))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))  # in the order written, as a hand-written file
     return path
 
 
@@ -95,7 +95,7 @@ def test_a_configuration_can_name_a_tuning_trial(tmp_path):
     data["configs"]["gr2po"]["t9"] = {"like": like, "trial": {"file": "tuning/study-trials.csv", "number": 9}}
     data["configs"]["gr2po"]["t-nofile"] = {"like": like, "trial": {"file": "no.csv", "number": 1}}
     path = tmp_path / "suites.yml"
-    path.write_text(yaml.safe_dump(data))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))  # in the order written, as a hand-written file
     resolved = resolve_config("gr2po", "t32", "Hopper-v5", path)
     default = resolve_config("gr2po", "default", "Hopper-v5", path)
     assert resolved["n_envs"] == 4
@@ -550,3 +550,47 @@ def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
     bad = _suites_file(tmp_path / "bad", {"bad": {"envs": envs, "budget": 1000, "runs": [{**runs[2], "envs": ["Ant-v5"]}]}})
     with pytest.raises(ValueError, match=r"suite 'bad', gr2po/N-4: envs must be a non-empty subset of the suite's"):
         load_suites(bad)
+
+
+def test_a_suite_s_figures_group_its_entries(tmp_path):
+    """``figures:`` (one per ablation): a table of the group's final returns per task and its own curves PNG."""
+    from sb3_gr2po.benchmark.report import write_report
+
+    envs = ["Hopper-v5", "Walker2d-v5"]
+    runs = [
+        {"algo": "gr2po", "config": "default", "seeds": [1, 2]},
+        {"algo": "gr2po", "config": "N-64", "seeds": [1, 2]},
+        {"algo": "gr2po", "config": "N-4", "seeds": [1], "envs": ["Walker2d-v5"]},
+    ]
+    labels = {"gr2po/N-4": "N = 4", "gr2po/default": "N = 16", "gr2po/N-64": "N = 64"}
+    figures = {"group": {"title": "group size", "entries": labels}}
+    path = _suites_file(tmp_path, {"abl": {"envs": envs, "budget": 1000, "runs": runs, "figures": figures}})
+    suite = load_suites(path)["abl"]
+    assert [(f.name, [label for *_, label in f.entries]) for f in suite.figures] == [("group", ["N = 4", "N = 16", "N = 64"])]
+    results = tmp_path / "results"
+    values = {("default", "Hopper-v5"): [10.0, 30.0], ("default", "Walker2d-v5"): [5.0, 7.0], ("N-4", "Walker2d-v5"): [9.0],
+              ("N-64", "Hopper-v5"): [40.0, 60.0], ("N-64", "Walker2d-v5"): [1.0, 3.0]}  # fmt: skip
+    for run in suite.runs():
+        value = values[(run.config, run.env)][run.seed - 1]
+        row = _row(env=run.env, algo=run.algo, config=run.config, seed=run.seed, timesteps=1000, eval_return=value)
+        row["config_hash"] = config_hash(resolve_config(run.algo, run.config, run.env, path))
+        curve = [{"timesteps": 0, "wall_s": 0.0, "train_return": 0.0, "eval_return": 0.0, "eval_std": 0.0},
+                 {"timesteps": 1000, "wall_s": 3.0, "train_return": 1.0, "eval_return": value, "eval_std": 0.0}]  # fmt: skip
+        record_run(results, "abl", run.run_id, row, curve, row["config_hash"])
+    out = tmp_path / "docs" / "benchmark.md"
+    write_report([suite], results, out)
+    page = out.read_text()
+    assert "### abl: group size" in page
+    assert "| N = 4 (`gr2po/N-4`) | — | **9.0 (1)** |" in page  # the best mean per task in bold
+    assert "| N = 16 (`gr2po/default`) | 20.0 ± 14.1 (2) | 6.0 ± 1.4 (2) |" in page
+    assert "| N = 64 (`gr2po/N-64`) | **50.0 ± 14.1 (2)** | 2.0 ± 1.4 (2) |" in page
+    assert (out.parent / "img" / "benchmark-abl-group.png").stat().st_size > 0
+    assert not (out.parent / "img" / "benchmark-abl.png").exists()  # the groups' figures instead of one of everything
+    bad_figures = [({"title": "t", "entries": {"gr2po/N-8": "x"}}, r"figure 'bad': entries must be some of the suite's runs"),
+                   ({"entries": {"gr2po/N-4": "x"}}, r"figure 'bad': give a title and entries")]  # fmt: skip
+    for number, (bad, match) in enumerate(bad_figures):
+        (tmp_path / str(number)).mkdir()  # a file of its own: suites files are read once per path
+        spec = {"envs": envs, "budget": 1000, "runs": runs, "figures": {"bad": bad}}
+        other = _suites_file(tmp_path / str(number), {"abl": spec})
+        with pytest.raises(ValueError, match=match):
+            load_suites(other)

@@ -55,6 +55,15 @@ class Run:
 
 
 @dataclass(frozen=True)
+class Figure:
+    """A figure of some of a suite's entries (an ablation: one value changed each), with their legend labels."""
+
+    name: str
+    title: str
+    entries: tuple[tuple[str, str, str], ...]  # (algo, config, label)
+
+
+@dataclass(frozen=True)
 class Suite:
     """A named grid of runs with its evaluation protocol."""
 
@@ -73,6 +82,8 @@ class Suite:
     wall_clock_s: float | None = None
     #: entries that run on some of the suite's envs only (``envs:`` in the entry), e.g. a trial tuned on one task
     entry_envs: tuple[tuple[tuple[str, str], tuple[str, ...]], ...] = ()
+    #: figures of groups of entries (``figures:``), drawn instead of one figure of all entries
+    figures: tuple[Figure, ...] = ()
 
     def envs_of(self, algo: str, config: str) -> tuple[str, ...]:
         """The envs the entry ``(algo, config)`` runs on: its own ``envs:`` or, by default, the suite's."""
@@ -128,6 +139,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
                     )
                 entry_envs.append(((algo, config), tuple(env for env in spec["envs"] if env in entry["envs"])))
         normalize = spec.get("normalize")
+        figures = tuple(_figure(name, key, figure, entries) for key, figure in (spec.get("figures") or {}).items())
         suites[name] = Suite(
             name=name,
             description=spec.get("description", ""),
@@ -141,8 +153,21 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             source=str(path),
             wall_clock_s=None if spec.get("wall_clock_s") is None else float(spec["wall_clock_s"]),
             entry_envs=tuple(entry_envs),
+            figures=figures,
         )
     return suites
+
+
+def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]) -> Figure:
+    """A suite's ``figures:`` item: ``{title: ..., entries: {algo/config: legend label, ...}}``."""
+    where = f"suite {suite!r}, figure {name!r}"
+    if not isinstance(spec, dict) or set(spec) != {"title", "entries"} or not isinstance(spec["entries"], dict):
+        raise ValueError(f"{where}: give a title and entries, a mapping of algo/config to its legend label")
+    listed = {f"{algo}/{config}": (algo, config) for algo, config, _ in entries}
+    unknown = sorted(set(spec["entries"]) - set(listed))
+    if unknown or not spec["entries"]:
+        raise ValueError(f"{where}: entries must be some of the suite's runs {sorted(listed)}, got unknown {unknown}")
+    return Figure(name, str(spec["title"]), tuple((*listed[key], str(label)) for key, label in spec["entries"].items()))
 
 
 def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE), read_trials: bool = True) -> dict[str, Any]:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_gr2po.benchmark.configs import Suite
+from sb3_gr2po.benchmark.configs import Figure, Suite
 from sb3_gr2po.benchmark.results import curve_csv, read_curve, read_rows, suite_csv, write_atomic
 from sb3_gr2po.benchmark.training import EVAL_ENVS
 
@@ -187,20 +187,28 @@ def _band(curves: list[list[dict[str, float]]], x_key: str, grid: np.ndarray) ->
     return mean, half
 
 
-def plot_curves(results: SuiteResults, path: Path) -> bool:
-    """Eval return against transitions (top) and against training wall-clock (bottom), one column per task."""
+def plot_curves(results: SuiteResults, path: Path, figure: Figure | None = None) -> bool:
+    """
+    Eval return against transitions (top) and against training wall-clock (bottom), one column per task.
+
+    :param figure: only its entries, with its legend labels and title (default: every entry of the suite)
+    :return: whether anything was drawn (no curves, no file)
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     suite = results.suite
-    learners = [(algo, config) for algo, config in results.labels if algo != "random"]
+    if figure is None:
+        learners = [(algo, config, _label(algo, config)) for algo, config in results.labels if algo != "random"]
+    else:
+        learners = [entry for entry in figure.entries if (entry[0], entry[1]) in results.labels]
     if not learners:
         return False
     fig, axes = plt.subplots(2, len(suite.envs), figsize=(4.2 * len(suite.envs), 6.4), squeeze=False)
     for column, env in enumerate(suite.envs):
-        for algo, config in learners:
+        for algo, config, label in learners:
             rows = results.rows.get((env, algo, config), [])
             curves = []
             for row in rows:
@@ -215,7 +223,7 @@ def plot_curves(results: SuiteResults, path: Path) -> bool:
                 grid = np.linspace(start, end, CURVE_POINTS)
                 mean, half = _band(curves, x_key, grid)
                 axis = axes[row_axis, column]
-                (line,) = axis.plot(grid, mean, label=f"{_label(algo, config)} ({len(curves)})")
+                (line,) = axis.plot(grid, mean, label=f"{label} ({len(curves)})")
                 axis.fill_between(grid, mean - half, mean + half, alpha=0.2, color=line.get_color())
         axes[0, column].set_title(env)
         axes[0, column].set_xlabel("transitions")
@@ -223,8 +231,9 @@ def plot_curves(results: SuiteResults, path: Path) -> bool:
         for row_axis in range(2):
             axes[row_axis, column].set_ylabel("deterministic eval return")
             axes[row_axis, column].grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8, title="algo/config (seeds)", title_fontsize=8)
-    fig.suptitle(f"{suite.name}: mean over seeds, 95 % t-interval band", fontsize=10)
+    axes[0, 0].legend(fontsize=8, title="algo/config (seeds)" if figure is None else "(seeds)", title_fontsize=8)
+    title = suite.name if figure is None else f"{suite.name}, {figure.title}"
+    fig.suptitle(f"{title}: mean over seeds, 95 % t-interval band", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     # No time stamp or version in the PNG: the same CSVs give the same bytes.
@@ -388,6 +397,38 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
     return lines
 
 
+def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
+    """
+    One section per figure of the suite (``figures:``, e.g. one per ablation): the final eval return of
+    its entries per task, mean ± sample std (seeds), the best mean per task in bold, and their curves.
+    """
+    suite = results.suite
+    lines: list[str] = []
+    for figure in suite.figures:
+        path = out_dir / "img" / f"benchmark-{suite.name}-{figure.name}.png"
+        lines += [f"### {suite.name}: {figure.title}", ""]
+        lines += ["| " + " | ".join(["value (algo/config)", *suite.envs]) + " |", "|" + "---|" * (len(suite.envs) + 1)]
+        best = {}
+        for env in suite.envs:
+            means = [results.mean_eval(env, algo, config) for algo, config, _ in figure.entries]
+            best[env] = max((mean for mean in means if mean is not None), default=None)
+        for algo, config, label in figure.entries:
+            cells = [f"{label} (`{_label(algo, config)}`)"]
+            for env in suite.envs:
+                rows = results.rows.get((env, algo, config), []) if env in suite.envs_of(algo, config) else []
+                if not rows:
+                    cells.append("—")
+                    continue
+                returns = [row["eval_return"] for row in rows]
+                cell = f"{_mean_std(returns)} ({len(rows)})"
+                cells.append(f"**{cell}**" if len(figure.entries) > 1 and np.mean(returns) == best[env] else cell)
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+        if plot_curves(results, path, figure):
+            lines += [f"![{suite.name}: {figure.title}]({path.relative_to(out_dir).as_posix()})", ""]
+    return lines
+
+
 def _provenance(all_rows: list[dict[str, Any]]) -> list[str]:
     lines = ["Made with:", ""]
     for field, title in (("versions", "versions"), ("machine", "machine"), ("git_sha", "commits")):
@@ -427,8 +468,9 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
         results = SuiteResults(suite, results_dir)
         all_rows += [row for rows in results.rows.values() for row in rows]
         figure = out_dir / "img" / f"benchmark-{suite.name}.png"
-        drawn = plot_curves(results, figure)
+        drawn = not suite.figures and plot_curves(results, figure)  # a suite with figures: theirs instead
         lines += suite_section(results, figure if drawn else None, out_dir)
+        lines += figure_sections(results, out_dir)
     if all_rows:
         lines += _provenance(all_rows)
     write_atomic(out, ("\n".join(lines).rstrip() + "\n").encode())

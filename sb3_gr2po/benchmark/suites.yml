@@ -9,6 +9,8 @@
 #
 # A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget; an entry with
 # `envs: [...]` runs on those of the suite's envs only (a trial tuned on one task).
+# `figures: {name: {title, entries: {algo/config: label}}}` draws groups of entries (one per ablation),
+# each with a table of their final returns, instead of one figure of all entries.
 # Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
 
 configs:
@@ -130,8 +132,8 @@ configs:
     "n_envs=32": {like: [gr2po, default], n_envs: 32, hyperparams: {batch_size: 2048}}
     "n_envs=128": {like: [gr2po, default], n_envs: 128, hyperparams: {batch_size: 8192}}
     "n_envs=512": {like: [gr2po, default], n_envs: 512, hyperparams: {batch_size: 32768}}
-    # Return estimation: the paper's three signals, the GAE variant in both readings.
-    "estimator=return": {like: [gr2po, default]}
+    # Return estimation: the paper's three signals (its return estimator is gr2po/default), the GAE
+    # variant in both readings.
     "estimator=reward": {like: [gr2po, default], hyperparams: {advantage_estimator: reward}}
     "estimator=gae_group": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group}}
     "estimator=gae_group_index": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group_index}}
@@ -380,11 +382,11 @@ suites:
     envs: [Hopper-v5, Walker2d-v5]
     budget: 3000000
     runs:
+      - {algo: gr2po, config: default, seeds: [42, 43, 44]}  # N = 16, the return estimator, clip 0.2: every figure's reference
       - {algo: gr2po, config: "n_envs=8", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=32", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=128", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "estimator=return", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=reward", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group_index", seeds: [42, 43, 44]}
@@ -392,6 +394,19 @@ suites:
       - {algo: gr2po, config: "clip_range=0.2", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "clip_range=0.3", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "clip_range=none", seeds: [42, 43, 44]}
+    figures:  # one per ablation, each with the default for reference
+      group-size:
+        title: "group size N (T = 256, 10 epochs of 4 minibatches of 64 N: 40 optimizer steps an update)"
+        entries: {"gr2po/n_envs=8": N = 8, "gr2po/default": N = 16 (default), "gr2po/n_envs=32": N = 32,
+                  "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512}
+      return-estimation:
+        title: "return estimation"
+        entries: {"gr2po/default": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
+                  "gr2po/estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/estimator=reward": "reward: GRPO"}
+      ratio-clipping:
+        title: "ratio clipping (KL early stop at 0.02 for all but the default)"
+        entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/clip_range=0.3": "ε = 0.3",
+                  "gr2po/clip_range=none": no clipping, "gr2po/default": "ε = 0.2, no KL stop (default)"}
 
   paper-gpu:
     description: >-
