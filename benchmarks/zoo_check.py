@@ -101,6 +101,10 @@ def main(argv: list[str] | None = None) -> None:
             "--seeds must be fresh: not the reported seeds 42-46, the benchmark's tuning and validation seeds "
             "1000-2999, nor a study's seed (studies.csv, plus the trials of its resumes)"
         )
+    comments = entry_comments(YML)
+    unknown = [env_id for env_id in args.envs.split(",") if env_id not in comments or env_id == "default"]
+    if unknown:
+        parser.error(f"--envs must be entries of {YML}, got {unknown}")
     from sb3_gr2po.benchmark.results import write_atomic
     from sb3_gr2po.benchmark.training import git_sha, machine, versions
 
@@ -116,7 +120,7 @@ def main(argv: list[str] | None = None) -> None:
                 mean, std, timesteps = evaluate_run(run_dir, env_id, seed)
             done[str(seed)] = {"eval_return": mean, "eval_std": std, "timesteps": timesteps, "wall_s": round(wall_s, 1),
                                "git_sha": git_sha(), "versions": versions(), "machine": machine(1),
-                               "entry_comment": entry_comments(YML)[env_id]}  # fmt: skip
+                               "entry_comment": comments[env_id]}  # fmt: skip
             write_atomic(args.out, (json.dumps(data, indent=2, sort_keys=True) + "\n").encode())
             print(f"{env_id} seed {seed}: eval {mean:.1f} +- {std:.1f} after {timesteps:,} transitions ({wall_s:.0f} s)")
 

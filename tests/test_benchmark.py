@@ -533,15 +533,15 @@ def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
     ]  # fmt: skip
     assert ("Hopper-v5", "gr2po", "N-4") not in current_hashes(suite)
     results = tmp_path / "results"
-    for run, value in zip(suite.runs(), [0.0, 0.0, 100.0, 200.0, 150.0, 250.0], strict=True):
+    for run, value in zip(suite.runs(), [0.0, 0.0, 100.0, 200.0, 150.0, 350.0], strict=True):
         row = _row(env=run.env, algo=run.algo, config=run.config, seed=run.seed, timesteps=1000, eval_return=value)
         row["config_hash"] = config_hash(resolve_config(run.algo, run.config, run.env, path))
         record_run(results, "part", run.run_id, row, None, row["config_hash"])
     assert pending_runs(suite, results, suite.runs()) == []  # the Hopper cell the entry does not have is not pending
     page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
     assert "| Walker2d-v5 | gr2po/N-4 | 2/2 |" in page and "| Hopper-v5 | gr2po/N-4 |" not in page
-    # its normalised cell all the same, (mean(150, 250) - 0) / (200 - 0); and none for the low reference
-    assert "| Walker2d-v5 | gr2po/N-4 | 2/2 | 200 ± 70.7 | 1.0 ± 0.0 | 3.0 | 4.0 | 1.00 |" in page
+    # its normalised cell all the same, (mean(150, 350) - 0) / (200 - 0); and none for the low reference
+    assert "| Walker2d-v5 | gr2po/N-4 | 2/2 | 250 ± 141 | 1.0 ± 0.0 | 3.0 | 4.0 | 1.25 |" in page
     assert "| Walker2d-v5 | random/uniform | 1/1 | 0.0 |  |  |  |  |" in page
     assert "gr2po/N-4: runs on Walker2d-v5 only" in page  # left out of the normalised aggregate, and said so
     out = _benchmark("--suites-file", str(path), "--results-dir", str(results), "list", "part", cwd=tmp_path)
@@ -552,8 +552,40 @@ def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
         load_suites(bad)
 
 
-def test_a_suite_s_figures_group_its_entries(tmp_path):
+def test_a_task_s_normalised_cell_takes_all_its_rows(tmp_path):
+    """The table's cell: all of the task's seeds; the aggregate: the seeds finished on every task."""
+    from sb3_gr2po.benchmark.report import SuiteResults, suite_section
+
+    envs = ["Hopper-v5", "Walker2d-v5"]
+    runs = [{"algo": "random", "config": "uniform", "seeds": [1]}, {"algo": "ppo", "config": "same-sampler", "seeds": [1]},
+            {"algo": "gr2po", "config": "default", "seeds": [1, 2]}]  # fmt: skip
+    normalize = {"low": ["random", "uniform"], "high": ["ppo", "same-sampler"]}
+    path = _suites_file(tmp_path, {"part": {"envs": envs, "budget": 1000, "runs": runs, "normalize": normalize}})
+    suite = load_suites(path)["part"]
+    values = {("random", "Hopper-v5", 1): 10.0, ("random", "Walker2d-v5", 1): 0.0, ("ppo", "Hopper-v5", 1): 110.0,
+              ("ppo", "Walker2d-v5", 1): 200.0, ("gr2po", "Hopper-v5", 1): 60.0,  # seed 2 not finished on Hopper
+              ("gr2po", "Walker2d-v5", 1): 100.0, ("gr2po", "Walker2d-v5", 2): 300.0}  # fmt: skip
+    results = tmp_path / "results"
+    for run in suite.runs():
+        if (run.algo, run.env, run.seed) in values:
+            row = _row(
+                env=run.env, algo=run.algo, config=run.config, seed=run.seed, eval_return=values[(run.algo, run.env, run.seed)]
+            )
+            row.update(timesteps=1000, config_hash=config_hash(resolve_config(run.algo, run.config, run.env, path)))
+            record_run(results, "part", run.run_id, row, None, row["config_hash"])
+    suite_results = SuiteResults(suite, results)
+    assert suite_results.references == {"Hopper-v5": (10.0, 110.0), "Walker2d-v5": (0.0, 200.0)}
+    page = "\n".join(suite_section(suite_results, None, tmp_path))
+    assert "| Hopper-v5 | gr2po/default | 1/2 | 60.0 | 1.0 | 3.0 | 4.0 | 0.50 |" in page  # (60 - 10) / 100
+    assert "| Walker2d-v5 | gr2po/default | 2/2 | 200 ± 141 | 1.0 ± 0.0 | 3.0 | 4.0 | 1.00 |" in page  # both seeds, not 0.50
+    scores, tasks, _ = suite_results.normalised()
+    assert tasks == envs and scores["gr2po/default"].tolist() == [[0.5, 0.5]]  # seed 1, the one on every task
+
+
+def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     """``figures:`` (one per ablation): a table of the group's final returns per task and its own curves PNG."""
+    import matplotlib.pyplot as plt
+
     from sb3_gr2po.benchmark.report import write_report
 
     envs = ["Hopper-v5", "Walker2d-v5"]
@@ -563,7 +595,8 @@ def test_a_suite_s_figures_group_its_entries(tmp_path):
         {"algo": "gr2po", "config": "N-4", "seeds": [1], "envs": ["Walker2d-v5"]},
     ]
     labels = {"gr2po/N-4": "N = 4", "gr2po/default": "N = 16", "gr2po/N-64": "N = 64"}
-    figures = {"group": {"title": "group size", "entries": labels}}
+    figures_ok = {"title": "group size", "entries": labels}
+    figures = {"group": figures_ok}
     path = _suites_file(tmp_path, {"abl": {"envs": envs, "budget": 1000, "runs": runs, "figures": figures}})
     suite = load_suites(path)["abl"]
     assert [(f.name, [label for *_, label in f.entries]) for f in suite.figures] == [("group", ["N = 4", "N = 16", "N = 64"])]
@@ -578,19 +611,50 @@ def test_a_suite_s_figures_group_its_entries(tmp_path):
                  {"timesteps": 1000, "wall_s": 3.0, "train_return": 1.0, "eval_return": value, "eval_std": 0.0}]  # fmt: skip
         record_run(results, "abl", run.run_id, row, curve, row["config_hash"])
     out = tmp_path / "docs" / "benchmark.md"
+    figures_drawn = []
+    close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig: (figures_drawn.append(fig), close(fig)))
+    (out.parent / "img" / "benchmark-gone").mkdir(parents=True)
+    (out.parent / "img" / "benchmark-gone" / "old.png").write_bytes(b"x")  # a figure no longer on the page
+    (out.parent / "img" / "benchmark-abl.png").write_bytes(b"x")  # the suite's own, before it had figures
+    (out.parent / "img" / "scaling.png").write_bytes(b"x")  # not the report's
     write_report([suite], results, out)
     page = out.read_text()
+    assert sorted(p.relative_to(out.parent).as_posix() for p in out.parent.rglob("*.png")) == [
+        "img/benchmark-abl/group.png", "img/scaling.png"]  # fmt: skip
+    # one legend for the figure, and an entry keeps its colour in every column (N = 4 has no Hopper curve)
+    (fig,) = figures_drawn
+    assert [text.get_text() for text in fig.legends[0].get_texts()] == ["N = 4 (1)", "N = 16 (2)", "N = 64 (2)"]
+    colours = {}
+    for axis in fig.axes:
+        for line in axis.get_lines():
+            colours.setdefault(line.get_label(), set()).add(line.get_color())
+    assert all(len(found) == 1 for found in colours.values()) and len(set.union(*colours.values())) == 3
+    assert "![abl: group size](img/benchmark-abl/group.png)" in page
+    first = (page, (out.parent / "img" / "benchmark-abl" / "group.png").read_bytes())
+    write_report([suite], results, out)
+    assert (out.read_text(), (out.parent / "img" / "benchmark-abl" / "group.png").read_bytes()) == first
     assert "### abl: group size" in page
     assert "| N = 4 (`gr2po/N-4`) | — | **9.0 (1)** |" in page  # the best mean per task in bold
     assert "| N = 16 (`gr2po/default`) | 20.0 ± 14.1 (2) | 6.0 ± 1.4 (2) |" in page
     assert "| N = 64 (`gr2po/N-64`) | **50.0 ± 14.1 (2)** | 2.0 ± 1.4 (2) |" in page
-    assert (out.parent / "img" / "benchmark-abl-group.png").stat().st_size > 0
-    assert not (out.parent / "img" / "benchmark-abl.png").exists()  # the groups' figures instead of one of everything
-    bad_figures = [({"title": "t", "entries": {"gr2po/N-8": "x"}}, r"figure 'bad': entries must be some of the suite's runs"),
-                   ({"entries": {"gr2po/N-4": "x"}}, r"figure 'bad': give a title and entries")]  # fmt: skip
-    for number, (bad, match) in enumerate(bad_figures):
+    bad_figures = [
+        ({"title": "t", "entries": {"gr2po/N-8": "x"}}, r"figure 'bad': entries must be some of the suite's runs"),
+        ({"entries": {"gr2po/N-4": "x"}}, r"figure 'bad': give exactly the keys title and entries, got \['entries'\]"),
+        ({"title": "t", "entires": {}}, r"give exactly the keys title and entries, got \['entires', 'title'\]"),
+        ({"title": None, "entries": {"gr2po/N-4": "x"}}, r"figure 'bad': title must be a non-empty string, got None"),
+        ({"title": "t", "entries": {}}, r"figure 'bad': entries must be a non-empty mapping"),
+        ({"title": "t", "entries": {"gr2po/N-4": "a | b"}}, r"the label of gr2po/N-4 must be a non-empty string without '\|'"),
+    ]
+    for number, (bad, match) in enumerate([*bad_figures, ("a list", r"suite 'abl': figures must be a mapping")]):
         (tmp_path / str(number)).mkdir()  # a file of its own: suites files are read once per path
-        spec = {"envs": envs, "budget": 1000, "runs": runs, "figures": {"bad": bad}}
-        other = _suites_file(tmp_path / str(number), {"abl": spec})
+        figures = {"bad": bad} if isinstance(bad, dict) else [bad]
+        other = _suites_file(tmp_path / str(number), {"abl": {"envs": envs, "budget": 1000, "runs": runs, "figures": figures}})
         with pytest.raises(ValueError, match=match):
             load_suites(other)
+    (tmp_path / "named").mkdir()
+    named = _suites_file(
+        tmp_path / "named", {"abl": {"envs": envs, "budget": 1000, "runs": runs, "figures": {"a/b": figures_ok}}}
+    )
+    with pytest.raises(ValueError, match=r"figure 'a/b': a figure's name is part of its file name"):
+        load_suites(named)

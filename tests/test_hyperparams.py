@@ -46,6 +46,7 @@ def test_entry_comments_are_the_lines_right_above_each_entry(tmp_path):
 
 
 def test_every_entry_says_whether_it_is_validated():
+    assert set(entry_comments()) == set(entries())  # the parser sees every entry the zoo reads
     for env_id, text in entry_comments().items():
         if env_id != "default":
             assert text.startswith("validated at") or "NOT VALIDATED" in text, env_id

@@ -419,3 +419,5 @@ def test_zoo_check_trains_the_shipped_entry_with_the_zoo_and_evaluates_it_as_the
     assert again.stdout == "" and json.loads(out_json.read_text())["results"]["CartPole-v1"]["3000"] == row
     refused = run([*command[:4], "--seeds", "43"], tmp_path, check=False)
     assert refused.returncode == 2 and "--seeds must be fresh" in refused.stderr
+    unknown = run([sys.executable, str(script), "--envs", "CartPole-v1,Humanoid-v4", "--seeds", "3000"], tmp_path, check=False)
+    assert unknown.returncode == 2 and "--envs must be entries of" in unknown.stderr and "['Humanoid-v4']" in unknown.stderr

@@ -15,6 +15,7 @@ import csv
 import hashlib
 import inspect
 import json
+import re
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -58,7 +59,7 @@ class Run:
 class Figure:
     """A figure of some of a suite's entries (an ablation: one value changed each), with their legend labels."""
 
-    name: str
+    name: str  # part of its file name (report.figure_path)
     title: str
     entries: tuple[tuple[str, str, str], ...]  # (algo, config, label)
 
@@ -139,6 +140,8 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
                     )
                 entry_envs.append(((algo, config), tuple(env for env in spec["envs"] if env in entry["envs"])))
         normalize = spec.get("normalize")
+        if not isinstance(spec.get("figures") or {}, dict):
+            raise ValueError(f"suite {name!r}: figures must be a mapping of a figure's name to its title and entries")
         figures = tuple(_figure(name, key, figure, entries) for key, figure in (spec.get("figures") or {}).items())
         suites[name] = Suite(
             name=name,
@@ -159,15 +162,25 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
 
 
 def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]) -> Figure:
-    """A suite's ``figures:`` item: ``{title: ..., entries: {algo/config: legend label, ...}}``."""
+    """A suite's ``figures:`` item: ``name: {title: ..., entries: {algo/config: legend label, ...}}``."""
     where = f"suite {suite!r}, figure {name!r}"
-    if not isinstance(spec, dict) or set(spec) != {"title", "entries"} or not isinstance(spec["entries"], dict):
-        raise ValueError(f"{where}: give a title and entries, a mapping of algo/config to its legend label")
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", str(name)):
+        raise ValueError(f"{where}: a figure's name is part of its file name: letters, digits, '_', '.', '-'")
+    if not isinstance(spec, dict) or set(spec) != {"title", "entries"}:
+        got = sorted(spec) if isinstance(spec, dict) else type(spec).__name__
+        raise ValueError(f"{where}: give exactly the keys title and entries, got {got}")
+    if not isinstance(spec["title"], str) or not spec["title"].strip():
+        raise ValueError(f"{where}: title must be a non-empty string, got {spec['title']!r}")
+    if not isinstance(spec["entries"], dict) or not spec["entries"]:
+        raise ValueError(f"{where}: entries must be a non-empty mapping of algo/config to its legend label")
     listed = {f"{algo}/{config}": (algo, config) for algo, config, _ in entries}
     unknown = sorted(set(spec["entries"]) - set(listed))
-    if unknown or not spec["entries"]:
+    if unknown:
         raise ValueError(f"{where}: entries must be some of the suite's runs {sorted(listed)}, got unknown {unknown}")
-    return Figure(name, str(spec["title"]), tuple((*listed[key], str(label)) for key, label in spec["entries"].items()))
+    for key, label in spec["entries"].items():
+        if not isinstance(label, str) or not label.strip() or "|" in label:
+            raise ValueError(f"{where}: the label of {key} must be a non-empty string without '|', got {label!r}")
+    return Figure(name, spec["title"], tuple((*listed[key], label) for key, label in spec["entries"].items()))
 
 
 def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE), read_trials: bool = True) -> dict[str, Any]:

@@ -14,8 +14,11 @@ bootstrap confidence intervals from ``rliable``; learning curves as the mean ove
 from __future__ import annotations
 
 import math
+import re
+import textwrap
 import warnings
 from collections import defaultdict
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -85,31 +88,38 @@ class SuiteResults:
         rows = self.rows.get((env, algo, config))
         return None if not rows else float(np.mean([row["eval_return"] for row in rows]))
 
-    def reference_tasks(self) -> tuple[list[str], list[str]]:
+    @cached_property
+    def _reference_scale(self) -> tuple[dict[str, tuple[float, float]], tuple[str, ...]]:
+        references, notes = {}, []
+        if self.suite.normalize is not None:
+            low, high = self.suite.normalize["low"], self.suite.normalize["high"]
+            for env in self.suite.envs:
+                lo, hi = self.mean_eval(env, *low), self.mean_eval(env, *high)
+                if lo is None or hi is None:
+                    continue
+                if hi <= lo:  # the scale would flip or divide by zero: the task is left out, and said so
+                    notes.append(f"{env}: {_label(*high)} ({_fmt(hi)}) is not above {_label(*low)} ({_fmt(lo)})")
+                    continue
+                references[env] = (lo, hi)
+        return references, tuple(notes)
+
+    @property
+    def references(self) -> dict[str, tuple[float, float]]:
         """
-        The tasks on which eval returns can be normalised (both of the suite's reference
-        configurations have rows there, the high one above the low one), and a note on each task
-        left out; no tasks without references.
+        Per task on which eval returns can be normalised, the means of the suite's low and high reference
+        configurations there (both have rows, the high one above the low one; the tasks left out are in
+        :attr:`reference_notes`); empty without references.
         """
-        if self.suite.normalize is None:
-            return [], []
-        low, high = self.suite.normalize["low"], self.suite.normalize["high"]
-        tasks, notes = [], []
-        for env in self.suite.envs:
-            lo, hi = self.mean_eval(env, *low), self.mean_eval(env, *high)
-            if lo is None or hi is None:
-                continue
-            if hi <= lo:  # the scale would flip or divide by zero: the task is left out, and said so
-                notes.append(f"{env}: {_label(*high)} ({_fmt(hi)}) is not above {_label(*low)} ({_fmt(lo)})")
-                continue
-            tasks.append(env)
-        return tasks, notes
+        return self._reference_scale[0]
+
+    @property
+    def reference_notes(self) -> tuple[str, ...]:
+        """Why a task with rows of both references is left out of the normalisation."""
+        return self._reference_scale[1]
 
     def normalise(self, env: str, value: float) -> float:
-        """``(value - low) / (high - low)`` with the means of the suite's reference configurations on ``env``."""
-        assert self.suite.normalize is not None
-        lo, hi = self.mean_eval(env, *self.suite.normalize["low"]), self.mean_eval(env, *self.suite.normalize["high"])
-        assert lo is not None and hi is not None and hi > lo, env
+        """``(value - low) / (high - low)`` with the :attr:`references` of ``env``."""
+        lo, hi = self.references[env]
         return (value - lo) / (hi - lo)
 
     def normalised(self) -> tuple[dict[str, np.ndarray], list[str], str] | None:
@@ -120,13 +130,12 @@ class SuiteResults:
         :return: the score matrices, the tasks used, and a note on what was left out; ``None``
             without references
         """
-        tasks, notes = self.reference_tasks()
-        if not tasks:
+        tasks, notes = list(self.references), list(self.reference_notes)
+        if not tasks or self.suite.normalize is None:
             return None
-        low = self.suite.normalize["low"]  # type: ignore[index]
         scores: dict[str, np.ndarray] = {}
         for algo, config in self.labels:
-            if (algo, config) == low:
+            if (algo, config) == self.suite.normalize["low"]:
                 continue
             if not set(tasks) <= set(self.suite.envs_of(algo, config)):
                 notes.append(f"{_label(algo, config)}: runs on {', '.join(self.suite.envs_of(algo, config))} only")
@@ -187,12 +196,26 @@ def _band(curves: list[list[dict[str, float]]], x_key: str, grid: np.ndarray) ->
     return mean, half
 
 
+def figure_path(out_dir: Path, suite: Suite, figure: Figure | None = None) -> Path:
+    """
+    Where a suite's figure goes: ``img/benchmark-<suite>.png``, or a ``figures:`` item's
+    ``img/benchmark-<suite>/<name>.png`` (a folder of its own: no suite's name can clash with it).
+    """
+    name = f"benchmark-{suite.name}.png" if figure is None else f"benchmark-{suite.name}/{figure.name}.png"
+    return out_dir / "img" / name
+
+
+def _image(path: Path, out_dir: Path, alt: str) -> list[str]:
+    return [f"![{alt}]({path.relative_to(out_dir).as_posix()})", ""]
+
+
 def plot_curves(results: SuiteResults, path: Path, figure: Figure | None = None) -> bool:
     """
-    Eval return against transitions (top) and against training wall-clock (bottom), one column per task.
+    Eval return against transitions (top) and against training wall-clock (bottom), one column per task;
+    each entry keeps its colour and line style in every column, one legend for all.
 
     :param figure: only its entries, with its legend labels and title (default: every entry of the suite)
-    :return: whether anything was drawn (no curves, no file)
+    :return: whether anything was drawn; without a single curve no file is written
     """
     import matplotlib
 
@@ -204,37 +227,45 @@ def plot_curves(results: SuiteResults, path: Path, figure: Figure | None = None)
         learners = [(algo, config, _label(algo, config)) for algo, config in results.labels if algo != "random"]
     else:
         learners = [entry for entry in figure.entries if (entry[0], entry[1]) in results.labels]
-    if not learners:
-        return False
-    fig, axes = plt.subplots(2, len(suite.envs), figsize=(4.2 * len(suite.envs), 6.4), squeeze=False)
-    for column, env in enumerate(suite.envs):
-        for algo, config, label in learners:
+    curves = {}  # (env, algo, config) -> the curves of its rows
+    for env in suite.envs:
+        for algo, config, _ in learners:
             rows = results.rows.get((env, algo, config), [])
-            curves = []
-            for row in rows:
-                path_curve = curve_csv(results.results_dir, suite.name, _run_id(suite, row))
-                if path_curve.exists():
-                    curves.append(read_curve(path_curve))
-            if not curves:
-                continue
-            for row_axis, x_key in enumerate(("timesteps", "wall_s")):
+            paths = [curve_csv(results.results_dir, suite.name, _run_id(suite, row)) for row in rows]
+            if found := [read_curve(path) for path in paths if path.exists()]:
+                curves[(env, algo, config)] = found
+    if not curves:
+        return False
+    fig, axes = plt.subplots(2, len(suite.envs), figsize=(4.2 * len(suite.envs), 6.4), squeeze=False, layout="constrained")
+    handles, legend = [], []
+    for number, (algo, config, label) in enumerate(learners):
+        style = {"color": f"C{number % 10}", "linestyle": ("-", "--", ":", "-.")[number // 10 % 4]}
+        counts = [len(curves[(env, algo, config)]) for env in suite.envs if (env, algo, config) in curves]
+        if not counts:
+            continue
+        for column, env in enumerate(suite.envs):
+            found = curves.get((env, algo, config), [])
+            for row_axis, x_key in enumerate(("timesteps", "wall_s") if found else ()):
                 # only where every seed has points: no extrapolation before the first or after the last
-                start, end = max(curve[0][x_key] for curve in curves), min(curve[-1][x_key] for curve in curves)
+                start, end = max(curve[0][x_key] for curve in found), min(curve[-1][x_key] for curve in found)
                 grid = np.linspace(start, end, CURVE_POINTS)
-                mean, half = _band(curves, x_key, grid)
-                axis = axes[row_axis, column]
-                (line,) = axis.plot(grid, mean, label=f"{label} ({len(curves)})")
-                axis.fill_between(grid, mean - half, mean + half, alpha=0.2, color=line.get_color())
+                mean, half = _band(found, x_key, grid)
+                (line,) = axes[row_axis, column].plot(grid, mean, label=label, **style)
+                axes[row_axis, column].fill_between(grid, mean - half, mean + half, alpha=0.2, color=style["color"])
+        handles.append(line)
+        legend.append(f"{label} ({counts[0] if min(counts) == max(counts) else f'{min(counts)}–{max(counts)}'})")
+    for column, env in enumerate(suite.envs):
         axes[0, column].set_title(env)
         axes[0, column].set_xlabel("transitions")
         axes[1, column].set_xlabel("training wall-clock [s]")
         for row_axis in range(2):
             axes[row_axis, column].set_ylabel("deterministic eval return")
             axes[row_axis, column].grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8, title="algo/config (seeds)" if figure is None else "(seeds)", title_fontsize=8)
+    columns = max(1, min(len(legend), int(1.2 * len(suite.envs))))
+    fig.legend(handles, legend, loc="outside lower center", ncols=columns, fontsize=8, title="(seeds)", title_fontsize=8)
     title = suite.name if figure is None else f"{suite.name}, {figure.title}"
-    fig.suptitle(f"{title}: mean over seeds, 95 % t-interval band", fontsize=10)
-    fig.tight_layout()
+    width = int(4.2 * len(suite.envs) * 12)  # characters of a 10 pt title across the figure
+    fig.suptitle(textwrap.fill(f"{title}: mean over seeds, 95 % t-interval band", width), fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     # No time stamp or version in the PNG: the same CSVs give the same bytes.
     tmp = path.with_name(f".{path.name}.tmp.png")
@@ -324,7 +355,7 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         "",
     ]
     normalised = results.normalised()
-    low = tuple(suite.normalize["low"]) if suite.normalize is not None else None
+    low, high = (suite.normalize["low"], suite.normalize["high"]) if suite.normalize is not None else (None, None)
     header = "| env | algo/config | seeds | eval return | train return | wall-clock [s] | transitions/s |"
     if normalised is not None:
         header += " normalised |"
@@ -339,7 +370,6 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
                 lines.append(f"| {env} | {_label(algo, config)} | 0/{expected} | | | | |" + (" |" if normalised else ""))
                 continue
             learning = algo != "random"
-            mean_eval = float(np.mean([row["eval_return"] for row in rows]))
             cells = [
                 env,
                 _label(algo, config),
@@ -350,17 +380,19 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
                 _fmt(float(np.mean([row["fps"] for row in rows]))) if learning else "",
             ]
             if normalised is not None:  # the mean of all this task's rows (the aggregate takes the seeds every task has)
-                shown = env in normalised[1] and (algo, config) != low
-                cells.append(f"{results.normalise(env, mean_eval):.2f}" if shown else "")
+                mean = results.mean_eval(env, algo, config)
+                shown = mean is not None and env in results.references and (algo, config) != low
+                cells.append(f"{results.normalise(env, mean):.2f}" if mean is not None and shown else "")
             lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     if normalised is not None:
         scores, tasks, note = normalised
-        low, high = suite.normalize["low"], suite.normalize["high"]  # type: ignore[index]
+        assert low is not None and high is not None
         lines += [
             f"**Across tasks** ({', '.join(tasks)}): normalised eval return, 0 = {_label(*low)} and "
             f"1 = {_label(*high)} (their per-task means), {BOOTSTRAP_REPS} stratified-bootstrap resamples "
-            "(`rliable`). With fewer than 5 runs per task the intervals are rough.",
+            "(`rliable`), over the seeds finished on every task (the table's *normalised* column takes all of a "
+            "task's rows). With fewer than 5 runs per task the intervals are rough.",
             "",
             *aggregate_table(scores),
             "",
@@ -393,39 +425,42 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             "",
         ]
     if figure is not None:
-        lines += [f"![{suite.name} learning curves]({figure.relative_to(out_dir).as_posix()})", ""]
+        lines += _image(figure, out_dir, f"{suite.name} learning curves")
     return lines
 
 
 def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
     """
     One section per figure of the suite (``figures:``, e.g. one per ablation): the final eval return of
-    its entries per task, mean ± sample std (seeds), the best mean per task in bold, and their curves.
+    its entries per task, mean ± sample std (seeds), the best mean of a task with two or more entries in
+    bold, and their curves.
     """
     suite = results.suite
     lines: list[str] = []
     for figure in suite.figures:
-        path = out_dir / "img" / f"benchmark-{suite.name}-{figure.name}.png"
         lines += [f"### {suite.name}: {figure.title}", ""]
         lines += ["| " + " | ".join(["value (algo/config)", *suite.envs]) + " |", "|" + "---|" * (len(suite.envs) + 1)]
-        best = {}
+        cells_of = [(env, algo, config) for env in suite.envs for algo, config, _ in figure.entries]
+        means = {key: results.mean_eval(*key) for key in cells_of}
+        best = {}  # per task, the best mean as printed, where two or more entries have rows
         for env in suite.envs:
-            means = [results.mean_eval(env, algo, config) for algo, config, _ in figure.entries]
-            best[env] = max((mean for mean in means if mean is not None), default=None)
+            shown = [mean for (task, *_), mean in means.items() if task == env and mean is not None]
+            best[env] = _fmt(max(shown)) if len(shown) > 1 else None
         for algo, config, label in figure.entries:
             cells = [f"{label} (`{_label(algo, config)}`)"]
             for env in suite.envs:
-                rows = results.rows.get((env, algo, config), []) if env in suite.envs_of(algo, config) else []
-                if not rows:
+                rows = results.rows.get((env, algo, config), [])
+                mean = means[(env, algo, config)]
+                if mean is None:
                     cells.append("—")
                     continue
-                returns = [row["eval_return"] for row in rows]
-                cell = f"{_mean_std(returns)} ({len(rows)})"
-                cells.append(f"**{cell}**" if len(figure.entries) > 1 and np.mean(returns) == best[env] else cell)
+                cell = f"{_mean_std([row['eval_return'] for row in rows])} ({len(rows)})"
+                cells.append(f"**{cell}**" if _fmt(mean) == best[env] else cell)
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
+        path = figure_path(out_dir, suite, figure)
         if plot_curves(results, path, figure):
-            lines += [f"![{suite.name}: {figure.title}]({path.relative_to(out_dir).as_posix()})", ""]
+            lines += _image(path, out_dir, f"{suite.name}: {figure.title}")
     return lines
 
 
@@ -441,7 +476,7 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
     """
     :param suites: the suites to report, in page order
     :param results_dir: where their CSVs and curves are
-    :param out: the Markdown page; figures go to ``<out folder>/img/benchmark-<suite>.png``
+    :param out: the Markdown page; figures go to ``<out folder>/img/`` (:func:`figure_path`)
     :return: ``out``
     """
     out_dir = out.parent
@@ -467,11 +502,24 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
     for suite in suites:
         results = SuiteResults(suite, results_dir)
         all_rows += [row for rows in results.rows.values() for row in rows]
-        figure = out_dir / "img" / f"benchmark-{suite.name}.png"
+        figure = figure_path(out_dir, suite)
         drawn = not suite.figures and plot_curves(results, figure)  # a suite with figures: theirs instead
         lines += suite_section(results, figure if drawn else None, out_dir)
         lines += figure_sections(results, out_dir)
     if all_rows:
         lines += _provenance(all_rows)
-    write_atomic(out, ("\n".join(lines).rstrip() + "\n").encode())
+    page = "\n".join(lines).rstrip() + "\n"
+    write_atomic(out, page.encode())
+    _remove_unlinked_figures(out_dir, page)
     return out
+
+
+def _remove_unlinked_figures(out_dir: Path, page: str) -> None:
+    """The report's figures the page no longer links (a suite whose rows all went stale, or that got ``figures:``)."""
+    linked = {out_dir / link for link in re.findall(r"!\[[^]]*\]\((img/benchmark-[^)]+\.png)\)", page)}
+    for path in [*out_dir.glob("img/benchmark-*.png"), *out_dir.glob("img/benchmark-*/*.png")]:
+        if path not in linked:
+            path.unlink()
+    for folder in out_dir.glob("img/benchmark-*/"):
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()

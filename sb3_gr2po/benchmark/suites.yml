@@ -396,7 +396,7 @@ suites:
       - {algo: gr2po, config: "clip_range=none", seeds: [42, 43, 44]}
     figures:  # one per ablation, each with the default for reference
       group-size:
-        title: "group size N (T = 256, 10 epochs of 4 minibatches of 64 N: 40 optimizer steps an update)"
+        title: "group size N (T = 256, 4 minibatches of 64 N, 10 epochs)"
         entries: {"gr2po/n_envs=8": N = 8, "gr2po/default": N = 16 (default), "gr2po/n_envs=32": N = 32,
                   "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512}
       return-estimation:
@@ -404,9 +404,9 @@ suites:
         entries: {"gr2po/default": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
                   "gr2po/estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/estimator=reward": "reward: GRPO"}
       ratio-clipping:
-        title: "ratio clipping (KL early stop at 0.02 for all but the default)"
+        title: "ratio clipping (target_kl = 0.02 for all but the default)"
         entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/clip_range=0.3": "ε = 0.3",
-                  "gr2po/clip_range=none": no clipping, "gr2po/default": "ε = 0.2, no KL stop (default)"}
+                  "gr2po/clip_range=none": no clipping, "gr2po/default": "ε = 0.2, no target_kl (default)"}
 
   paper-gpu:
     description: >-
