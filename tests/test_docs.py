@@ -324,3 +324,14 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     assert f"on the same sampler ({_shown(ppo)})" in text
     trial = next(t for t in trials if t["number"] == "38")
     assert f"initial std {math.exp(float(trial['params_log_std_init'])):.2f}" in text
+    # and on the other tasks, on tuning seeds, against the shipped default (log-std-1 is the default's value)
+    tuning = (1000, 1001, 1002)
+    transfer, shipped = [], []
+    for env in ("Walker2d-v5", "HalfCheetah-v5", "Ant-v5"):
+        transfer.append(statistics.mean(_evals("candidates-1m", "gr2po", "hopper-1m-trial-38@current", env, tuning)))
+        shipped.append(statistics.mean(_evals("candidates-1m", "gr2po", "log-std-1@current", env, tuning)))
+    assert f"Walker2d {_shown(transfer[0])}, HalfCheetah {_shown(transfer[1])} and Ant {_shown(transfer[2])}" in text
+    assert f"against the shipped default's {', '.join(_shown(v) for v in shipped[:2])} and {_shown(shipped[2])}" in text
+    below = [f"{100 * (1 - t / d):.0f} %" for t, d in zip(transfer[1:], shipped[1:], strict=True)]
+    assert f"{below[0]} and {below[1]} below the default on HalfCheetah and Ant" in text
+    assert abs(transfer[0] / shipped[0] - 1) < 0.15 and "level on Walker2d" in text
