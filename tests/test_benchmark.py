@@ -630,6 +630,7 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
         for line in axis.get_lines():
             colours.setdefault(line.get_label(), set()).add(line.get_color())
     assert all(len(found) == 1 for found in colours.values()) and len(set.union(*colours.values())) == 3
+    assert not any(axis.collections for axis in fig.axes)  # no t-interval band from 1 or 2 seeds (12.7 stds wide at 2)
     assert "![abl: group size](img/benchmark-abl/group.png)" in page
     first = (page, (out.parent / "img" / "benchmark-abl" / "group.png").read_bytes())
     write_report([suite], results, out)

@@ -8,7 +8,7 @@ the PNGs byte for byte (fixed bootstrap seed, sorted inputs, PNGs without time s
 Statistics, as the field does them: per task, mean ± sample standard deviation over seeds; across
 tasks, the interquartile mean (IQM) and the mean of normalised scores, with 95 % stratified-
 bootstrap confidence intervals from ``rliable``; learning curves as the mean over seeds with a
-95 % t-interval band.
+95 % t-interval band (from 3 seeds on).
 """
 
 from __future__ import annotations
@@ -184,14 +184,18 @@ def aggregate_table(scores: dict[str, np.ndarray]) -> list[str]:
     return lines
 
 
-def _band(curves: list[list[dict[str, float]]], x_key: str, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mean over seeds and the half-width of the 95 % t-interval of the mean, on ``grid``."""
+BAND_MIN_SEEDS = 3  # with 2 seeds the t-interval is 12.7 sample stds wide: it would fill the axes and say little
+
+
+def _band(curves: list[list[dict[str, float]]], x_key: str, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Mean over seeds and the half-width of the 95 % t-interval of the mean, on ``grid`` (``None`` under
+    :data:`BAND_MIN_SEEDS` seeds)."""
     from scipy import stats
 
     values = np.array([np.interp(grid, [p[x_key] for p in curve], [p["eval_return"] for p in curve]) for curve in curves])
     mean = values.mean(axis=0)
-    if len(curves) < 2:
-        return mean, np.zeros_like(mean)
+    if len(curves) < BAND_MIN_SEEDS:
+        return mean, None
     half = stats.t.ppf(0.975, len(curves) - 1) * values.std(axis=0, ddof=1) / math.sqrt(len(curves))
     return mean, half
 
@@ -251,7 +255,8 @@ def plot_curves(results: SuiteResults, path: Path, figure: Figure | None = None)
                 grid = np.linspace(start, end, CURVE_POINTS)
                 mean, half = _band(found, x_key, grid)
                 (line,) = axes[row_axis, column].plot(grid, mean, label=label, **style)
-                axes[row_axis, column].fill_between(grid, mean - half, mean + half, alpha=0.2, color=style["color"])
+                if half is not None:
+                    axes[row_axis, column].fill_between(grid, mean - half, mean + half, alpha=0.2, color=style["color"])
         handles.append(line)
         legend.append(f"{label} ({counts[0] if min(counts) == max(counts) else f'{min(counts)}–{max(counts)}'})")
     for column, env in enumerate(suite.envs):
@@ -265,7 +270,8 @@ def plot_curves(results: SuiteResults, path: Path, figure: Figure | None = None)
     fig.legend(handles, legend, loc="outside lower center", ncols=columns, fontsize=8, title="(seeds)", title_fontsize=8)
     title = suite.name if figure is None else f"{suite.name}, {figure.title}"
     width = int(4.2 * len(suite.envs) * 12)  # characters of a 10 pt title across the figure
-    fig.suptitle(textwrap.fill(f"{title}: mean over seeds, 95 % t-interval band", width), fontsize=10)
+    band = f"95 % t-interval band (with {BAND_MIN_SEEDS} seeds or more)"
+    fig.suptitle(textwrap.fill(f"{title}: mean over seeds, {band}", width), fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     # No time stamp or version in the PNG: the same CSVs give the same bytes.
     tmp = path.with_name(f".{path.name}.tmp.png")
