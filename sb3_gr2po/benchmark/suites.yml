@@ -159,8 +159,8 @@ configs:
       # Not a trial: one candidate default for all four tasks (issue 9, item 3), on tuning seeds, drawn
       # from the Hopper study's five best trials when this was written (32, 23, 28, 3 and 10 of
       # benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, before 38 and 41 finished). All five have
-      # N = 4, 5 epochs, advantage clip 1, a tanh actor and gamma 0.9989-0.9999 (here 0.9995); four of them
-      # ratio clip 0.3 and the paper's 256-256-128 actor; T, lr, minibatches and target_kl vary (here near
+      # N = 4, 5 epochs, advantage clip 1, a tanh actor and gamma 0.9989-0.9999 (here 0.9995) and the paper's
+      # 256-256-128 actor; four of them ratio clip 0.3; T, lr, minibatches and target_kl vary (here near
       # trial 32's: T = 512, 2 minibatches, lr 1e-4, target_kl 0.05). The initial noise as shipped.
       like: [gr2po, default]
       n_envs: 4
@@ -271,7 +271,7 @@ suites:
       - {algo: grpo, config: default, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
-      # the Hopper study's trial chosen on validation-1m's fresh seeds, reported here on the benchmark's
+      # the Hopper study's trial chosen on validation-1m's fresh seeds, reported here on the benchmark's 42-46
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [42, 43, 44, 45, 46], envs: [Hopper-v5]}
     # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
     normalize: {low: [random, uniform], high: [ppo, same-sampler]}
@@ -313,8 +313,9 @@ suites:
   paper-walker2d:
     description: >-
       The paper at its own budget: Walker2d-v5, 80M transitions, the 256-256-128 actor, EnvPool,
-      against its Table I (GR2PO eval 5024 +- 738, training 4399 +- 1038; 5 seeds). About 2-3 hours
-      a run here with two runs at a time; checkpoints every 1M transitions, so it resumes across days.
+      against its Table I (GR2PO eval 5024 +- 738, training 4399 +- 1038; 5 seeds). Several hours a run
+      here with two runs at a time (80M at the default's 5,700 Walker2d transitions/s in mujoco-1m is 3.9 h;
+      the larger actor is slower); checkpoints every 1M transitions, so it resumes across days.
     envs: [Walker2d-v5]
     budget: 80000000
     evaluations: 40
@@ -378,7 +379,7 @@ suites:
     description: >-
       The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
       Hopper and Walker2d, 3 seeds. The budget is provisional (3M): the issue asks for the budget where
-      the default configuration has learned, which the learning issue's new defaults will set.
+      the default configuration has learned, to be set once the learning issue's default has learned at a budget.
     envs: [Hopper-v5, Walker2d-v5]
     budget: 3000000
     runs:
@@ -411,8 +412,8 @@ suites:
   paper-gpu:
     description: >-
       The paper's GPU-scale runs, for a machine with a GPU and many cores (not run here): Ant and
-      Walker2d at 80M transitions with the 256-256-128 actor. About 2-3 hours a run on this 2-core
-      machine's CPU; `--jobs` as many as the machine's cores allow.
+      Walker2d at 80M transitions with the 256-256-128 actor. At the default's transitions/s in mujoco-1m,
+      4-7 hours a run on one core of this machine; `--jobs` as many as the machine's cores allow.
     envs: [Ant-v5, Walker2d-v5]
     budget: 80000000
     evaluations: 40
