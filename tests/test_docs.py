@@ -261,6 +261,24 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         ours = shown(statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)))
         ppo = shown(statistics.mean(evals("mujoco-1m", "ppo", "same-sampler", env)))
         assert f"{env} {ours} against {ppo}" in readme, env
+    zoo = {env: statistics.mean(evals("mujoco-1m", "ppo", "zoo", env, (42, 43, 44))) for env in four}
+    readme_order = [shown(zoo[env]) for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")]
+    assert f"(one env, seeds 42–44) reaches {', '.join(readme_order[:3])} and {readme_order[3]}." in readme
+    # the goals against PPO's best configuration per task, zoo or same sampler
+    same = dict(zip(four, means["ppo"], strict=True))
+    ours = dict(zip(four, means["ours"], strict=True))
+    best = {env: max(zoo[env], same[env]) for env in four}
+    assert best["Ant-v5"] == same["Ant-v5"] < ours["Ant-v5"]
+    assert f"PPO's best there is the same sampler's {shown(best['Ant-v5'])}; RL Zoo's published settings," in section
+    assert f"seeds 42–44, reach {shown(zoo['Ant-v5'])})" in section
+    cheetah = best["HalfCheetah-v5"]
+    assert best["HalfCheetah-v5"] == zoo["HalfCheetah-v5"] and best["Hopper-v5"] == same["Hopper-v5"]
+    assert best["Walker2d-v5"] == zoo["Walker2d-v5"]
+    assert f"the zoo's PPO reaches {shown(cheetah)} (GR2PO's {shown(ours['HalfCheetah-v5'])} is " \
+        f"{100 * ours['HalfCheetah-v5'] / cheetah:.0f} % of it)" in section  # fmt: skip
+    hopper, walker = (100 * ours[env] / best[env] for env in ("Hopper-v5", "Walker2d-v5"))
+    assert f"is {shown(best['Hopper-v5'])} (same sampler: GR2PO {hopper:.0f} %)" in section
+    assert f"and {shown(best['Walker2d-v5'])} (zoo: GR2PO {walker:.0f} %)" in section
     tuned = statistics.mean(evals("mujoco-1m", "gr2po", "hopper-1m-trial-38@current", "Hopper-v5"))
     default = statistics.mean(evals("mujoco-1m", "gr2po", "default@current", "Hopper-v5"))
     assert f"Hopper-v5 entry ships reaches {shown(tuned)} on the same 5 seeds: {tuned / default:.1f}× the default" in readme
