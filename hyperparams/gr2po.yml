@@ -13,7 +13,7 @@
 # `python -m sb3_gr2po.benchmark run mujoco-1m` on the reported seeds 42-46, on EnvPool (without it the zoo
 # falls back to gymnasium's envs, not measured): Hopper-v5's is the 1M study's trial chosen on fresh seeds
 # 2000-2002, the other three are the benchmark's gr2po/default (the default's value was chosen on seeds
-# 1000-1002; the Walker2d-v5 study at 1M is running, HalfCheetah's and Ant's are not run yet); their comment states the
+# 1000-1002; the Walker2d-v5 study at 1M found no trial above 413 and is not validated yet; HalfCheetah's is running); their comment states the
 # mean +- sample std of those rows (deterministic evaluation, 10 episodes, frozen normalisation) and
 # n_timesteps is that budget. tests/test_hyperparams.py checks both against the committed rows.
 # Every other entry is NOT VALIDATED and says so on the line above its name.

@@ -353,3 +353,12 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     below = [f"{100 * (1 - t / d):.0f} %" for t, d in zip(transfer[1:], shipped[1:], strict=True)]
     assert f"{below[0]} and {below[1]} below the default on HalfCheetah and Ant" in text
     assert abs(transfer[0] / shipped[0] - 1) < 0.15 and "level on Walker2d" in text
+    with open(README.parent / "benchmarks" / "tuning" / "gr2po-Walker2d-v5-1000000-trials.csv") as file:
+        walker = list(csv.DictReader(file))
+    states = [trial["state"] for trial in walker]
+    assert f"40 trials: {states.count('COMPLETE')} complete, {states.count('PRUNED')} pruned," in text and len(walker) == 40
+    best = sorted((t for t in walker if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
+    five = [float(t["value"]) for t in best]
+    assert f"its best trial scored {five[0]:.0f} on its tuning seed, its five best {five[-1]:.0f} to {five[0]:.0f}" in text
+    assert {float(t["params_n_envs"]) for t in best} == {8.0} and "all with N = 8," in text
+    assert sum(float(t["params_advantage_clip"]) == 1.0 for t in best) == 4 and "four with an advantage clip of 1" in text
