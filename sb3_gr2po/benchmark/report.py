@@ -125,7 +125,7 @@ class SuiteResults:
     def normalised(self) -> tuple[dict[str, np.ndarray], list[str], str] | None:
         """
         Per (algo, config): a ``(seeds, tasks)`` matrix of normalised eval returns over the
-        :meth:`reference_tasks` and the seeds present on every one of them (the aggregate's input).
+        :attr:`references`' tasks and the seeds present on every one of them (the aggregate's input).
 
         :return: the score matrices, the tasks used, and a note on what was left out; ``None``
             without references
@@ -184,7 +184,7 @@ def aggregate_table(scores: dict[str, np.ndarray]) -> list[str]:
     return lines
 
 
-BAND_MIN_SEEDS = 3  # with 2 seeds the t-interval is 12.7 sample stds wide: it would fill the axes and say little
+BAND_MIN_SEEDS = 3  # with 2 seeds the t-interval is +-12.7 standard errors: it would fill the axes and say little
 
 
 def _band(curves: list[list[dict[str, float]]], x_key: str, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -387,8 +387,8 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             ]
             if normalised is not None:  # the mean of all this task's rows (the aggregate takes the seeds every task has)
                 mean = results.mean_eval(env, algo, config)
-                shown = mean is not None and env in results.references and (algo, config) != low
-                cells.append(f"{results.normalise(env, mean):.2f}" if mean is not None and shown else "")
+                shown = env in results.references and (algo, config) != low
+                cells.append(f"{results.normalise(env, mean):.2f}" if shown and mean is not None else "")
             lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     if normalised is not None:
