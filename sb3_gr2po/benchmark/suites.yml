@@ -185,6 +185,13 @@ configs:
     hopper-1m-trial-3: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 3}}
     hopper-1m-trial-41: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 41}}
     hopper-1m-trial-38: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 38}}
+    # Walker2d (40 trials: 23 complete, 17 pruned): the study's five best complete trials, 37 (413 on its
+    # tuning seed), 5 (407), 23 (393), 22 (388) and 26 (353).
+    walker2d-1m-trial-37: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 37}}
+    walker2d-1m-trial-5: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 5}}
+    walker2d-1m-trial-23: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 23}}
+    walker2d-1m-trial-22: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 22}}
+    walker2d-1m-trial-26: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 26}}
     hopper-1m-trial-32:
       # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
       # CSV before `trial:` existed (its log_std_init differs from the trial's in the 16th digit); its
@@ -291,16 +298,21 @@ suites:
     description: >-
       Tuning results on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget they
       were tuned at, before they may ship (issue 9, item 4).
-    envs: [Hopper-v5]
+    envs: [Hopper-v5, Walker2d-v5]
     budget: 1000000
     runs:
       - {algo: gr2po, config: default, seeds: [2000, 2001, 2002]}  # what a trial must beat to ship
-      - {algo: gr2po, config: hopper-1m-trial-32, seeds: [2000, 2001, 2002]}
-      - {algo: gr2po, config: hopper-1m-trial-23, seeds: [2000, 2001, 2002]}
-      - {algo: gr2po, config: hopper-1m-trial-28, seeds: [2000, 2001, 2002]}
-      - {algo: gr2po, config: hopper-1m-trial-3, seeds: [2000, 2001, 2002]}
-      - {algo: gr2po, config: hopper-1m-trial-38, seeds: [2000, 2001, 2002]}
-      - {algo: gr2po, config: hopper-1m-trial-41, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: hopper-1m-trial-32, seeds: [2000, 2001, 2002], envs: [Hopper-v5]}
+      - {algo: gr2po, config: hopper-1m-trial-23, seeds: [2000, 2001, 2002], envs: [Hopper-v5]}
+      - {algo: gr2po, config: hopper-1m-trial-28, seeds: [2000, 2001, 2002], envs: [Hopper-v5]}
+      - {algo: gr2po, config: hopper-1m-trial-3, seeds: [2000, 2001, 2002], envs: [Hopper-v5]}
+      - {algo: gr2po, config: hopper-1m-trial-38, seeds: [2000, 2001, 2002], envs: [Hopper-v5]}
+      - {algo: gr2po, config: hopper-1m-trial-41, seeds: [2000, 2001, 2002], envs: [Hopper-v5]}
+      - {algo: gr2po, config: walker2d-1m-trial-37, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
+      - {algo: gr2po, config: walker2d-1m-trial-5, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
+      - {algo: gr2po, config: walker2d-1m-trial-23, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
+      - {algo: gr2po, config: walker2d-1m-trial-22, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
+      - {algo: gr2po, config: walker2d-1m-trial-26, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
