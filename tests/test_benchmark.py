@@ -323,6 +323,31 @@ def test_killed_runner_resumes_from_the_last_checkpoint(tmp_path):
     assert len(read_rows(results / "resume.csv")) == 1
 
 
+def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypatch):
+    """A long run checkpoints more often than it evaluates: a kill must lose one checkpoint interval, not one evaluation's."""
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 32768, "evaluations": 2, "checkpoints": 8, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"long": spec}))["long"]
+    checkpointed: list[tuple[int, int]] = []  # (transitions, curve points held)
+    original = RunTrainer.checkpoint
+
+    def spy(self, timesteps, wall_s):
+        original(self, timesteps, wall_s)
+        checkpointed.append((timesteps, len(json.loads(self.state_path.read_text())["curve"])))
+
+    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
+    trainer = RunTrainer(suite, Run("long", "Pendulum-v1", "gr2po", "default", 3, 32768), tmp_path / "run")
+    trainer.train()
+    # 16 envs: each callback step is 16 transitions, and 4,096 (budget / 8) is a multiple of 16
+    assert [timesteps for timesteps, _ in checkpointed] == [4096 * k for k in range(1, 9)]
+    assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # budget / 2
+    # each checkpoint holds the curve up to its own point (the evaluation at 16,384 before its checkpoint)
+    assert [points for _, points in checkpointed] == [1, 1, 1, 2, 2, 2, 2, 3]
+
+
 def test_two_workers_share_one_queue(tmp_path):
     """Two 'machines' (own results and work folders) on one sqlite storage: each run trained once."""
     suites = _suites_file(

@@ -79,11 +79,17 @@ class _UniformPolicy:
         return np.stack([self.action_space.sample() for _ in range(self.num_envs)]), None
 
 
+def _next_multiple(clock: float, every: float) -> float:
+    """The first multiple of ``every`` after ``clock``: when a periodic task is next due."""
+    return (clock // every + 1) * every
+
+
 class BenchmarkCallback(BaseCallback):
     """
-    Every ``eval_every`` transitions: evaluate, append a learning-curve row, checkpoint (every
-    ``checkpoint_every``); every few seconds: write the progress file the runner's display reads.
-    Training wall time excludes evaluation and checkpointing.
+    Every ``eval_every`` transitions: evaluate and append a learning-curve row; every
+    ``checkpoint_every``: checkpoint (each on its own schedule, in seconds for a wall-clock suite);
+    every few seconds: write the progress file the runner's display reads. Training wall time
+    excludes evaluation and checkpointing.
     """
 
     def __init__(self, trainer: RunTrainer):
@@ -93,14 +99,9 @@ class BenchmarkCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         trainer = self.trainer
-        if trainer.wall_clock_s is not None:  # a wall-clock suite: the schedule and the end are in seconds
-            wall_s = trainer.wall_s()
-            if wall_s >= trainer.next_eval_s:
-                trainer.evaluate_point(self.num_timesteps)
-            if wall_s >= trainer.wall_clock_s:
-                return False
-        elif self.num_timesteps >= trainer.next_eval:
-            trainer.evaluate_point(self.num_timesteps)
+        trainer.periodic_work(self.num_timesteps)
+        if trainer.wall_clock_s is not None and trainer.wall_s() >= trainer.wall_clock_s:
+            return False  # a wall-clock suite ends in seconds
         now = time.monotonic()
         if now - self._last_progress > 2.0:
             self._last_progress = now
@@ -122,15 +123,15 @@ class RunTrainer:
         self.suite, self.run, self.run_dir, self.threads = suite, run, run_dir, threads
         self.resolved = resolve_config(run.algo, run.config, run.env, suite.source)
         self.config_hash = config_hash(self.resolved)
-        self.eval_every = max(1, run.budget // suite.evaluations)
-        self.checkpoint_every = max(1, run.budget // suite.checkpoints)
-        self.next_eval = self.eval_every
-        self.next_checkpoint = self.checkpoint_every
         self.wall_clock_s = suite.wall_clock_s
-        if self.wall_clock_s is not None:
-            self.eval_every_s = self.wall_clock_s / suite.evaluations
-            self.checkpoint_every_s = self.wall_clock_s / suite.checkpoints
-            self.next_eval_s, self.next_checkpoint_s = self.eval_every_s, self.checkpoint_every_s
+        # The evaluation and checkpoint schedules count transitions, or training seconds in a wall-clock suite.
+        if self.wall_clock_s is None:
+            self.eval_every: float = max(1, run.budget // suite.evaluations)
+            self.checkpoint_every: float = max(1, run.budget // suite.checkpoints)
+        else:
+            self.eval_every = self.wall_clock_s / suite.evaluations
+            self.checkpoint_every = self.wall_clock_s / suite.checkpoints
+        self.next_eval, self.next_checkpoint = self.eval_every, self.checkpoint_every
         self.curve: list[dict[str, Any]] = []
         self.wall_before = 0.0  # training seconds of earlier, interrupted attempts
         self.excluded = 0.0  # seconds spent evaluating/checkpointing in this attempt
@@ -195,17 +196,15 @@ class RunTrainer:
                 )
             self.curve = state["curve"]
             self.wall_before = float(state["wall_s"])
-            self.next_eval = (model.num_timesteps // self.eval_every + 1) * self.eval_every
-            self.next_checkpoint = (model.num_timesteps // self.checkpoint_every + 1) * self.checkpoint_every
-            if self.wall_clock_s is not None:
-                self.next_eval_s = (self.wall_before // self.eval_every_s + 1) * self.eval_every_s
-                self.next_checkpoint_s = (self.wall_before // self.checkpoint_every_s + 1) * self.checkpoint_every_s
+            resumed_at = model.num_timesteps if self.wall_clock_s is None else self.wall_before
+            self.next_eval = _next_multiple(resumed_at, self.eval_every)
+            self.next_checkpoint = _next_multiple(resumed_at, self.checkpoint_every)
             print(f"resuming {run.run_id} from its checkpoint at {model.num_timesteps} transitions", flush=True)
         self.model = model
         self.eval_env = make_eval_env(run.env, run.seed, model.get_env())  # type: ignore[arg-type]
         self.started, self.excluded = time.monotonic(), 0.0
         if state is None:  # the untrained policy: the curves start at 0
-            self.evaluate_point(0)
+            self.periodic_work(0, evaluate=True)
 
         remaining = run.budget - model.num_timesteps
         if self.wall_clock_s is not None and self.wall_before >= self.wall_clock_s:
@@ -243,21 +242,30 @@ class RunTrainer:
         assert set(row) == set(CURVE_FIELDS)
         self.curve.append(row)
 
-    def evaluate_point(self, timesteps: int) -> None:
-        """The callback's periodic work: a curve point, and a checkpoint when one is due."""
+    def _clock(self, timesteps: int) -> float:
+        """Where the run is on its schedules' clock: transitions, or training seconds (wall-clock suite)."""
+        return timesteps if self.wall_clock_s is None else self.wall_s()
+
+    def periodic_work(self, timesteps: int, evaluate: bool = False) -> None:
+        """
+        The callback's periodic work: a curve point when an evaluation is due (or ``evaluate``), then a
+        checkpoint when one is due, so that a checkpoint holds the curve up to its own point. The two
+        schedules are independent: a suite may checkpoint more often than it evaluates (a long run,
+        whose kill should lose little) or less.
+        """
+        clock = self._clock(timesteps)
+        evaluate = evaluate or clock >= self.next_eval
+        checkpoint = clock >= self.next_checkpoint
+        if not (evaluate or checkpoint):
+            return
         start = time.monotonic()
         wall_s = self.wall_s()
-        self._append_curve(timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
-        if self.wall_clock_s is not None:
-            self.next_eval_s = (wall_s // self.eval_every_s + 1) * self.eval_every_s
-            if wall_s >= self.next_checkpoint_s:
-                self.checkpoint(timesteps, wall_s)
-                self.next_checkpoint_s = (wall_s // self.checkpoint_every_s + 1) * self.checkpoint_every_s
-        else:
-            self.next_eval = (timesteps // self.eval_every + 1) * self.eval_every
-            if timesteps >= self.next_checkpoint:
-                self.checkpoint(timesteps, wall_s)
-                self.next_checkpoint = (timesteps // self.checkpoint_every + 1) * self.checkpoint_every
+        if evaluate:
+            self._append_curve(timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
+            self.next_eval = _next_multiple(clock, self.eval_every)
+        if checkpoint:
+            self.checkpoint(timesteps, wall_s)
+            self.next_checkpoint = _next_multiple(clock, self.checkpoint_every)
         self.excluded += time.monotonic() - start
 
     def checkpoint(self, timesteps: int, wall_s: float) -> None:
