@@ -577,6 +577,38 @@ def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
         load_suites(bad)
 
 
+def test_a_suite_can_give_each_env_its_own_budget(tmp_path):
+    """``budget: {env: transitions}``: each env's runs train for its own; a row of another budget is left out."""
+    from sb3_gr2po.benchmark.report import SuiteResults, suite_section
+    from sb3_gr2po.benchmark.runner import pending_runs
+
+    envs, runs = ["Pendulum-v1", "Hopper-v5"], [{"algo": "gr2po", "config": "default", "seeds": [1]}]
+    path = _suites_file(tmp_path, {"sized": {"envs": envs, "budget": {"Hopper-v5": 3000, "Pendulum-v1": 2000}, "runs": runs}})
+    suite = load_suites(path)["sized"]
+    assert [(run.env, run.budget) for run in suite.runs()] == [("Pendulum-v1", 2000), ("Hopper-v5", 3000)]
+    assert suite.budget == 3000 and suite.budget_label == "Pendulum-v1 2,000, Hopper-v5 3,000"
+    results = tmp_path / "results"
+    for env, timesteps in [("Pendulum-v1", 2000), ("Hopper-v5", 2000)]:  # Hopper's row at Pendulum's budget: not its own
+        current = config_hash(resolve_config("gr2po", "default", env, path))
+        row = _row(env=env, seed=1, timesteps=timesteps, config_hash=current)
+        record_run(results, "sized", f"{env}__{timesteps}", row, None, row["config_hash"])
+    assert [run.env for run in pending_runs(suite, results, suite.runs())] == ["Hopper-v5"]
+    page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
+    assert "Budget: Pendulum-v1 2,000, Hopper-v5 3,000 transitions a run" in page
+    assert "1 left out because the suite no longer has their env/configuration/budget" in page
+    out = _benchmark("--suites-file", str(path), "--results-dir", str(results), "list", "sized", cwd=tmp_path)
+    assert "Pendulum-v1 2,000, Hopper-v5 3,000 transitions a run" in out.stdout
+    bad_budgets = [
+        ({"Hopper-v5": 3000}, r"a budget per env must give each of the suite's envs \['Pendulum-v1', 'Hopper-v5'\] one"),
+        ({"Hopper-v5": 3000, "Pendulum-v1": 0}, r"budget \(Pendulum-v1\) must be a whole number of transitions >= 1, got 0"),
+        (1.5, r"budget \(Pendulum-v1\) must be a whole number of transitions >= 1, got 1.5"),
+    ]
+    for n, (budget, match) in enumerate(bad_budgets):
+        (tmp_path / str(n)).mkdir()  # another file: suites files are read once per path
+        with pytest.raises(ValueError, match=rf"suite 'bad': {match}"):
+            load_suites(_suites_file(tmp_path / str(n), {"bad": {"envs": envs, "budget": budget, "runs": runs}}))
+
+
 def test_a_task_s_normalised_cell_takes_all_its_rows(tmp_path):
     """The table's cell: all of the task's seeds; the aggregate: the seeds finished on every task."""
     from sb3_gr2po.benchmark.report import SuiteResults, suite_section

@@ -43,7 +43,8 @@ def _list(args: argparse.Namespace) -> int:
         runs = suite.runs()
         pending = pending_runs(suite, Path(args.results_dir), runs)
         print(f"{name}: {suite.description}")
-        print(f"  {len(suite.envs)} envs x {len(suite.entries)} (algo, config) entries, {suite.budget:,} transitions a run")
+        grid = f"{len(suite.envs)} envs x {len(suite.entries)} (algo, config) entries"
+        print(f"  {grid}, {suite.budget_label} transitions a run")
         for algo, config, seeds in suite.entries:
             todo = sum(1 for run in pending if (run.algo, run.config) == (algo, config))
             total = len(seeds) * len(suite.envs_of(algo, config))

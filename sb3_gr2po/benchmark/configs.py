@@ -85,6 +85,19 @@ class Suite:
     entry_envs: tuple[tuple[tuple[str, str], tuple[str, ...]], ...] = ()
     #: figures of groups of entries (``figures:``), drawn instead of one figure of all entries
     figures: tuple[Figure, ...] = ()
+    #: a budget per env (``budget: {env: transitions}``, tasks of different sizes); ``budget`` is then the largest
+    env_budgets: tuple[tuple[str, int], ...] = ()
+
+    def budget_of(self, env: str) -> int:
+        """The transitions a run on ``env`` trains for (its own budget, or the suite's)."""
+        return dict(self.env_budgets).get(env, self.budget)
+
+    @property
+    def budget_label(self) -> str:
+        """The budget as the report and ``list`` print it: ``1,000,000``, or ``Env-a 50,000, Env-b 200,000``."""
+        if self.env_budgets:
+            return ", ".join(f"{env} {budget:,}" for env, budget in self.env_budgets)
+        return f"{self.budget:,}"
 
     def envs_of(self, algo: str, config: str) -> tuple[str, ...]:
         """The envs the entry ``(algo, config)`` runs on: its own ``envs:`` or, by default, the suite's."""
@@ -104,7 +117,8 @@ class Suite:
                 continue
             for algo, config, entry_seeds in self.entries:
                 if seed in entry_seeds:
-                    runs.extend(Run(self.name, env, algo, config, seed, self.budget) for env in self.envs_of(algo, config))
+                    envs = self.envs_of(algo, config)
+                    runs.extend(Run(self.name, env, algo, config, seed, self.budget_of(env)) for env in envs)
         return runs
 
 
@@ -143,11 +157,12 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
         if not isinstance(spec.get("figures") or {}, dict):
             raise ValueError(f"suite {name!r}: figures must be a mapping of a figure's name to its title and entries")
         figures = tuple(_figure(name, key, figure, entries) for key, figure in (spec.get("figures") or {}).items())
+        env_budgets = _env_budgets(name, spec["budget"], spec["envs"])
         suites[name] = Suite(
             name=name,
             description=spec.get("description", ""),
             envs=tuple(spec["envs"]),
-            budget=int(spec["budget"]),
+            budget=max(budget for _, budget in env_budgets),
             entries=tuple(entries),
             evaluations=int(spec.get("evaluations", 20)),
             checkpoints=int(spec.get("checkpoints", 10)),
@@ -157,8 +172,25 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             wall_clock_s=None if spec.get("wall_clock_s") is None else float(spec["wall_clock_s"]),
             entry_envs=tuple(entry_envs),
             figures=figures,
+            env_budgets=env_budgets if isinstance(spec["budget"], dict) else (),
         )
     return suites
+
+
+def _env_budgets(suite: str, spec: Any, envs: list[str]) -> tuple[tuple[str, int], ...]:
+    """A suite's ``budget:``, one positive number of transitions or a mapping of each of its envs to one."""
+    if isinstance(spec, dict):
+        if set(spec) != set(envs):
+            raise ValueError(
+                f"suite {suite!r}: a budget per env must give each of the suite's envs {list(envs)} one, got {sorted(spec)}"
+            )
+        budgets = [(env, spec[env]) for env in envs]
+    else:
+        budgets = [(env, spec) for env in envs]
+    for env, budget in budgets:
+        if isinstance(budget, bool) or not isinstance(budget, int | float) or budget < 1 or budget != int(budget):
+            raise ValueError(f"suite {suite!r}: budget ({env}) must be a whole number of transitions >= 1, got {budget!r}")
+    return tuple((env, int(budget)) for env, budget in budgets)
 
 
 def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]) -> Figure:

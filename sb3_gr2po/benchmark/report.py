@@ -68,7 +68,7 @@ class SuiteResults:
         self.foreign = 0  # rows of a budget, env or configuration the suite no longer has
         for row in read_rows(suite_csv(results_dir, suite.name)):
             key = (row["env"], row["algo"], row["config"])
-            if key not in hashes or row["timesteps"] != suite.budget:
+            if key not in hashes or row["timesteps"] != suite.budget_of(row["env"]):
                 self.foreign += 1
             elif row["config_hash"] != hashes[key]:
                 self.stale += 1
@@ -335,6 +335,8 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             f"Budget: {suite.wall_clock_s:,.0f} s of training a run (evaluations excluded; at most {suite.budget:,} "
             f"transitions); {seed_range}; evaluation every {suite.wall_clock_s / suite.evaluations:,.0f} s"
         )
+    elif suite.env_budgets:
+        budget = f"Budget: {suite.budget_label} transitions a run; {seed_range}; {suite.evaluations} evaluations a run"
     else:
         budget = (
             f"Budget: {suite.budget:,} transitions a run; {seed_range}; "

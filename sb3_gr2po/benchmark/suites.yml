@@ -7,8 +7,9 @@
 # default changed is recognisable as stale. `zoo: ppo` reads RL Zoo's published entry for the task;
 # `trial: {file, number}` a tuning trial's hyperparameters from its study's committed CSV.
 #
-# A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget; an entry with
-# `envs: [...]` runs on those of the suite's envs only (a trial tuned on one task).
+# A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget (`budget:` transitions a
+# run, or `{env: transitions}` for tasks of different sizes); an entry with `envs: [...]` runs on those of
+# the suite's envs only (a trial tuned on one task).
 # `figures: {name: {title, entries: {algo/config: label}}}` draws groups of entries (one per ablation),
 # each with a table of their final returns, instead of one figure of all entries.
 # Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
