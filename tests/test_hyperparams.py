@@ -64,16 +64,17 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
     validated = {env: text for env, text in entry_comments().items() if text.startswith("validated at")}
     assert {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"} <= set(validated)
     for env_id, text in validated.items():
-        claim = re.match(r"validated at 1M transitions: eval (\d+) \+- (\d+) \(mean \+- sample std over seeds 42-46\) "
-                         r"as the benchmark's (\w+)/([\w-]+) \((\S+):", text)  # fmt: skip
+        claim = re.match(r"validated at (\d+)([kM]) transitions: eval (-?\d+) \+- (\d+) \(mean \+- sample std over seeds "
+                         r"42-46\) as the benchmark's (\w+)/([\w-]+) \((\S+):", text)  # fmt: skip
         assert claim is not None, (env_id, text)
-        mean, std, algo, config, suite = claim.groups()
+        number, unit, mean, std, algo, config, suite = claim.groups()
+        assert int(number) * {"k": 1_000, "M": 1_000_000}[unit] == load_suites()[suite].budget_of(env_id), env_id
         entry = entries()[env_id]
         resolved = resolve_config(algo, config, env_id)
         # no wrapper or other zoo-only setting the benchmark did not have
         assert set(entry) - set(resolved["hyperparams"]) <= ZOO_ONLY_KEYS - {"env_wrapper", "vec_env_wrapper", "frame_stack"}
         assert entry["policy"] == resolved["policy"]
-        assert entry["n_timesteps"] == load_suites()[suite].budget
+        assert entry["n_timesteps"] == load_suites()[suite].budget_of(env_id)
         assert bool(entry.get("envpool")) == (resolved["sampler"] == "envpool") and entry["n_envs"] == resolved["n_envs"]
         normalize = eval(entry["normalize"]) if isinstance(entry.get("normalize"), str) else entry.get("normalize")
         assert normalize == resolved["normalize"], env_id
