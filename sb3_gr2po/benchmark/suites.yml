@@ -210,6 +210,21 @@ configs:
         target_kl: 0.05
         gamma: 0.9998882549305712
         policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh, log_std_init=-0.9279070956821984)"
+    # Small tasks (40-trial studies with benchmarks/tuning/small-tasks.yml: gymnasium envs, as their yml entries
+    # ship; observation normalisation for the continuous tasks), run by validation-small on fresh seeds.
+    gymnasium-obs-norm:
+      # the constructor's defaults on 16 gymnasium envs with running observation normalisation: the continuous
+      # small tasks' studies' setting, under the trials' hyperparameters
+      sampler: gymnasium
+      n_envs: 16
+      normalize: {norm_obs: true, norm_reward: false}
+    # CartPole-v1 at 50k (25 complete, 15 pruned): six trials reached the maximum 500 on the tuning seed; the five
+    # with the highest mean of their 10 intermediate evaluations, 26, 14, 32, 18 and 28.
+    cartpole-50k-trial-26: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 26}}
+    cartpole-50k-trial-14: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 14}}
+    cartpole-50k-trial-32: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 32}}
+    cartpole-50k-trial-18: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 18}}
+    cartpole-50k-trial-28: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 28}}
     constructor-defaults:
       # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
       # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
@@ -314,6 +329,21 @@ suites:
       - {algo: gr2po, config: walker2d-1m-trial-23, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
       - {algo: gr2po, config: walker2d-1m-trial-22, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
       - {algo: gr2po, config: walker2d-1m-trial-26, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
+
+  validation-small:
+    description: >-
+      The small tasks' studies on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget
+      they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); the constructor's
+      defaults (16 gymnasium envs) for reference.
+    envs: [CartPole-v1]
+    budget: {CartPole-v1: 50000}
+    runs:
+      - {algo: gr2po, config: constructor-defaults, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: cartpole-50k-trial-14, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: cartpole-50k-trial-32, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: cartpole-50k-trial-18, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: cartpole-50k-trial-28, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
