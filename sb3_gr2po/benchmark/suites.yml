@@ -225,6 +225,13 @@ configs:
     cartpole-50k-trial-32: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 32}}
     cartpole-50k-trial-18: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 18}}
     cartpole-50k-trial-28: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 28}}
+    # InvertedPendulum-v5 at 100k (22 complete, 18 pruned): 14 trials reached the maximum 1,000; the five with the
+    # highest mean of their 10 intermediate evaluations, 30, 39, 14, 20 and 38.
+    invertedpendulum-100k-trial-30: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 30}}
+    invertedpendulum-100k-trial-39: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 39}}
+    invertedpendulum-100k-trial-14: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 14}}
+    invertedpendulum-100k-trial-20: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 20}}
+    invertedpendulum-100k-trial-38: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 38}}
     constructor-defaults:
       # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
       # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
@@ -335,15 +342,35 @@ suites:
       The small tasks' studies on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget
       they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); the constructor's
       defaults (16 gymnasium envs) for reference.
-    envs: [CartPole-v1]
-    budget: {CartPole-v1: 50000}
+    envs: [CartPole-v1, InvertedPendulum-v5]
+    budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000}
     runs:
-      - {algo: gr2po, config: constructor-defaults, seeds: [2000, 2001, 2002]}
+      - {algo: gr2po, config: constructor-defaults, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: gymnasium-obs-norm, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
       - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-14, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-32, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-18, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-28, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: invertedpendulum-100k-trial-30, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+      - {algo: gr2po, config: invertedpendulum-100k-trial-39, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+      - {algo: gr2po, config: invertedpendulum-100k-trial-14, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+      - {algo: gr2po, config: invertedpendulum-100k-trial-20, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+      - {algo: gr2po, config: invertedpendulum-100k-trial-38, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+
+  small-tasks:
+    description: >-
+      GR2PO's yml entries of the small tasks (each chosen on validation-small's fresh seeds) on the reported
+      seeds 42-46, at the budget it was tuned at, against the constructor's defaults and, where RL Zoo publishes
+      one for the task, SB3's PPO with the zoo's settings.
+    envs: [CartPole-v1]
+    budget: {CartPole-v1: 50000}
+    runs:
+      - {algo: random, config: uniform, seeds: [42, 43, 44, 45, 46]}
+      - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
+      - {algo: ppo, config: zoo, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1]}
+      # chosen on validation-small: 500 on all three seeds (as trial 32); of the two, the higher training return
+      - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
