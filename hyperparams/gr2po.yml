@@ -1,21 +1,20 @@
 # GR2PO hyperparameters for RL Baselines3 Zoo (python -m rl_zoo3.train --algo gr2po --env ENV).
 #
-# Hopper-v5 is TUNED at 1M transitions and VALIDATED (its comment and the VALIDATED paragraph below say how).
-# The other TUNED entries come from early Optuna studies run with benchmarks/tuning/tune.sh (TPE sampler, median
-# pruner, sampler seed 0, the zoo's own evaluation: 4 evaluations x 10 episodes per trial) on the
-# project's 2-core CPU machine. All trials are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv;
-# each env's report CSV and best trial (converted by the zoo converter) are next to them. Budgets
-# are SMALL (the "tuned at" line): these values are the best found at that budget, n_timesteps is
-# that budget, and they have not been validated on longer runs or on held-out seeds.
-# Those early studies ran without VecNormalize (the 1M studies normalise observations: benchmarks/tuning/envpool.yml).
-# NOT TUNED entries say what they were derived from.
-# VALIDATED entries (Hopper, Walker2d, HalfCheetah, Ant v5) are a benchmark configuration measured by
-# `python -m sb3_gr2po.benchmark run mujoco-1m` on the reported seeds 42-46, on EnvPool (without it the zoo
-# falls back to gymnasium's envs, not measured): Hopper-v5's is the 1M study's trial chosen on fresh seeds
-# 2000-2002, the other three are the benchmark's gr2po/default (the default's value was chosen on seeds
-# 1000-1002; the Walker2d-v5 study at 1M found no trial above 413 and is not validated yet; HalfCheetah's is running); their comment states the
-# mean +- sample std of those rows (deterministic evaluation, 10 episodes, frozen normalisation) and
-# n_timesteps is that budget. tests/test_hyperparams.py checks both against the committed rows.
+# VALIDATED entries are a benchmark configuration measured by `python -m sb3_gr2po.benchmark run SUITE` on the
+# reported seeds 42-46; their comment states the mean +- sample std of those rows (deterministic evaluation, 10
+# episodes, frozen normalisation), n_timesteps is that budget, and tests/test_hyperparams.py checks both, and the
+# entry against the benchmark's configuration. TUNED and VALIDATED entries are a trial of a 40-trial study
+# (benchmarks/tuning/tune.sh: TPE with the study's own seed, median pruner on 10 evaluations, tuning seeds >= 1000)
+# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 (1M transitions, EnvPool, suite mujoco-1m)
+# and CartPole-v1 (50k, gymnasium's envs, suite small-tasks). The other validated entries are the setting their
+# study ran under, which none of its trials beat on the fresh seeds (InvertedPendulum-v5: small-tasks), or the
+# benchmark's gr2po/default (Walker2d, HalfCheetah and Ant v5: mujoco-1m; the Walker2d-v5 study at 1M found no trial
+# above 413 and its five best are being validated; HalfCheetah's study is running). The locomotion entries hold on
+# EnvPool (without it the zoo falls back to gymnasium's envs, not measured).
+# The entries that say "tuned at" come from early Optuna studies (TPE sampler seed 0, 4 evaluations x 10 episodes
+# per trial, 8-16 trials, small budgets, no VecNormalize) and have not been validated on held-out seeds. All trials
+# are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv, each env's report CSV and best trial (converted by the zoo
+# converter) next to them. NOT TUNED entries say what they were derived from.
 # Every other entry is NOT VALIDATED and says so on the line above its name.
 
 default:
@@ -26,23 +25,23 @@ default:
   n_steps: 64
   batch_size: 256
 
-# tuned at 20k transitions, 16 trials (8 complete, 8 pruned); best trial 5: eval 500.0 (the maximum)
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 50k transitions: eval 492 +- 17 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/cartpole-50k-trial-26 (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md). TUNED: trial 26 of
+# the study gr2po-CartPole-v1-50000 (benchmarks/tuning/, 50k transitions a trial, 40 trials, gymnasium envs), chosen
+# among its five best on fresh seeds 2000-2002 (validation-small: 500 on each; the constructor's defaults 500, 500, 492).
 CartPole-v1:
   n_envs: 8
-  n_timesteps: !!float 2e4
+  n_timesteps: !!float 5e4
   policy: 'MlpPolicy'
-  n_steps: 128
-  batch_size: 256
-  n_epochs: 10
-  learning_rate: 0.0018728574852125367
+  n_steps: 512
+  batch_size: 64
+  n_epochs: 20
+  learning_rate: 0.0001765346457814518
   clip_range: 0.4
-  advantage_clip: 2.0
-  ent_coef: 2.1427023420364567e-07
-  target_kl: 0.1
-  gamma: 0.9952134173452422
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.385)"
+  advantage_clip: 5.0
+  ent_coef: 0.0007037111625323954
+  gamma: 0.9735698122163658
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.3712124872894322)"
 
 # tuned at 150k transitions, 16 trials (10 complete, 6 pruned); best trial 13: eval -137.1
 # NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
@@ -62,23 +61,15 @@ Pendulum-v1:
   gamma: 0.9998056343843269
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=0.386)"
 
-# tuned at 50k transitions, 16 trials (8 complete, 8 pruned); best trial 1: eval 1000.0 (the maximum)
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 100k transitions: eval 1000 +- 0 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/gymnasium-obs-norm (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md): the constructor's
+# defaults on 16 gymnasium envs with observation normalisation, the setting of the study gr2po-InvertedPendulum-v5-100000
+# (benchmarks/tuning/, 40 trials), none of whose five best beat it on fresh seeds 2000-2002 (validation-small). NOT TUNED.
 InvertedPendulum-v5:
-  n_envs: 8
-  n_timesteps: !!float 5e4
+  n_envs: 16
+  n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
-  n_steps: 512
-  batch_size: 1024
-  n_epochs: 10
-  learning_rate: 0.0028075134263740196
-  clip_range: 0.4
-  advantage_clip: 2.0
-  ent_coef: 4.5946332062881026e-08
-  target_kl: 0.1
-  gamma: 0.9998171590661542
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-0.488)"
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
 
 # tuned at 100k transitions, 12 trials (8 complete, 4 pruned); best trial 9: eval 6669.5
 # NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up

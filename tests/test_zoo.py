@@ -137,13 +137,14 @@ def test_cli_scripts_list_gr2po(tmp_path):
 
 
 def test_train_then_enjoy(tmp_path):
-    out = run([*TRAIN, "--env", "CartPole-v1", "-n", "2048", "-f", "logs", "--eval-freq", "-1", "--seed", "0"], tmp_path)
+    with open(default_config_path()) as handle:
+        entry = yaml.safe_load(handle)["CartPole-v1"]
+    rollout = entry["n_envs"] * entry["n_steps"]  # one rollout of the shipped entry
+    out = run([*TRAIN, "--env", "CartPole-v1", "-n", str(rollout), "-f", "logs", "--eval-freq", "-1", "--seed", "0"], tmp_path)
     assert "hyperparams/gr2po.yml" in out.stdout  # the package's own default config
     run_dir = tmp_path / "logs" / "gr2po" / "CartPole-v1_1"
     model = GR2PO.load(run_dir / "CartPole-v1.zip")
-    with open(default_config_path()) as handle:
-        entry = yaml.safe_load(handle)["CartPole-v1"]
-    assert model.num_timesteps == 2048 and model.n_envs == entry["n_envs"] and model.n_steps == entry["n_steps"]
+    assert model.num_timesteps == rollout and model.n_envs == entry["n_envs"] and model.n_steps == entry["n_steps"]
     out = run(
         [
             sys.executable,
