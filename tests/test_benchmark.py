@@ -339,13 +339,31 @@ def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypa
         checkpointed.append((timesteps, len(json.loads(self.state_path.read_text())["curve"])))
 
     monkeypatch.setattr(RunTrainer, "checkpoint", spy)
-    trainer = RunTrainer(suite, Run("long", "Pendulum-v1", "gr2po", "default", 3, 32768), tmp_path / "run")
+    run = Run("long", "Pendulum-v1", "gr2po", "default", 3, 32768)
+    trainer = RunTrainer(suite, run, tmp_path / "run")
     trainer.train()
     # 16 envs: each callback step is 16 transitions, and 4,096 (budget / 8) is a multiple of 16
     assert [timesteps for timesteps, _ in checkpointed] == [4096 * k for k in range(1, 9)]
     assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # budget / 2
     # each checkpoint holds the curve up to its own point (the evaluation at 16,384 before its checkpoint)
     assert [points for _, points in checkpointed] == [1, 1, 1, 2, 2, 2, 2, 3]
+
+    # killed after its 5th checkpoint (20,480: between two evaluations), it resumes on both schedules
+    checkpointed.clear()
+
+    def killed_after_five(self, timesteps, wall_s):
+        spy(self, timesteps, wall_s)
+        if len(checkpointed) == 5:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(RunTrainer, "checkpoint", killed_after_five)
+    with pytest.raises(KeyboardInterrupt):
+        RunTrainer(suite, run, tmp_path / "again").train()
+    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
+    resumed = RunTrainer(suite, run, tmp_path / "again")
+    resumed.train()
+    assert [timesteps for timesteps, _ in checkpointed] == [4096 * k for k in range(1, 9)]  # 24,576 on: after the resume
+    assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # no evaluation lost or repeated
 
 
 def test_two_workers_share_one_queue(tmp_path):
@@ -599,14 +617,20 @@ def test_a_suite_can_give_each_env_its_own_budget(tmp_path):
     out = _benchmark("--suites-file", str(path), "--results-dir", str(results), "list", "sized", cwd=tmp_path)
     assert "Pendulum-v1 2,000, Hopper-v5 3,000 transitions a run" in out.stdout
     bad_budgets = [
-        ({"Hopper-v5": 3000}, r"a budget per env must give each of the suite's envs \['Pendulum-v1', 'Hopper-v5'\] one"),
+        ({"Hopper-v5": 3000}, r"budget: as a mapping must give each of the suite's envs \['Pendulum-v1', 'Hopper-v5'\]"),
         ({"Hopper-v5": 3000, "Pendulum-v1": 0}, r"budget \(Pendulum-v1\) must be a whole number of transitions >= 1, got 0"),
-        (1.5, r"budget \(Pendulum-v1\) must be a whole number of transitions >= 1, got 1.5"),
+        (1.5, r"budget must be a whole number of transitions >= 1, or \{env: transitions\}, got 1.5"),
+        (float("inf"), r"budget must be a whole number of transitions >= 1, or \{env: transitions\}, got inf"),
     ]
-    for n, (budget, match) in enumerate(bad_budgets):
+    bad_specs = [({"budget": budget}, match) for budget, match in bad_budgets] + [
+        ({"budget": 1000, "checkpoints": 0}, r"checkpoints must be a whole number >= 1, got 0"),
+        ({"budget": 1000, "evaluations": 2.5}, r"evaluations must be a whole number >= 1, got 2.5"),
+        ({"budget": {"Hopper-v5": 3, "Pendulum-v1": 2}, "wall_clock_s": 60}, r"a wall-clock suite \(wall_clock_s\) takes one"),
+    ]
+    for n, (spec, match) in enumerate(bad_specs):
         (tmp_path / str(n)).mkdir()  # another file: suites files are read once per path
         with pytest.raises(ValueError, match=rf"suite 'bad': {match}"):
-            load_suites(_suites_file(tmp_path / str(n), {"bad": {"envs": envs, "budget": budget, "runs": runs}}))
+            load_suites(_suites_file(tmp_path / str(n), {"bad": {"envs": envs, "runs": runs, **spec}}))
 
 
 def test_a_task_s_normalised_cell_takes_all_its_rows(tmp_path):

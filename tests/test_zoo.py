@@ -407,14 +407,19 @@ def test_zoo_check_trains_the_shipped_entry_with_the_zoo_and_evaluates_it_as_the
     """benchmarks/zoo_check.py: the zoo's own command, the benchmark's evaluation, one row per (env, seed), resumable."""
     from pathlib import Path
 
+    from zoo_plugins.experiment_manager import entry_comments
+
     script = Path(__file__).resolve().parents[1] / "benchmarks" / "zoo_check.py"
     out_json = tmp_path / "check.json"
-    command = [sys.executable, str(script), "--envs", "CartPole-v1", "--seeds", "3000", "--timesteps", "1024",
+    with open(default_config_path()) as handle:
+        entry = yaml.safe_load(handle)["CartPole-v1"]
+    rollout = entry["n_envs"] * entry["n_steps"]  # one rollout of the shipped entry
+    command = [sys.executable, str(script), "--envs", "CartPole-v1", "--seeds", "3000", "--timesteps", str(rollout),
                "--out", str(out_json)]  # fmt: skip
     first = run(command, tmp_path)
     row = json.loads(out_json.read_text())["results"]["CartPole-v1"]["3000"]
-    assert row["timesteps"] == 1024 and 8 <= row["eval_return"] <= 500  # CartPole's returns: at least 8, at most 500
-    assert row["entry_comment"].startswith("tuned at 20k transitions, 16 trials") and "NOT VALIDATED" in row["entry_comment"]
+    assert row["timesteps"] == rollout and 8 <= row["eval_return"] <= 500  # CartPole's returns: at least 8, at most 500
+    assert row["entry_comment"] == entry_comments()["CartPole-v1"] and row["entry_comment"].startswith("validated at 50k")
     assert f"eval {row['eval_return']:.1f}" in first.stdout
     again = run(command, tmp_path)  # done: nothing is trained again, the row stays
     assert again.stdout == "" and json.loads(out_json.read_text())["results"]["CartPole-v1"]["3000"] == row

@@ -10,7 +10,7 @@ import yaml
 
 from zoo_plugins.hyperparams_opt import yml_hyperparams
 
-if len(sys.argv) not in (3, 4):
+if len(sys.argv) not in (3, 4) or (len(sys.argv) == 4 and not sys.argv[3].isdigit()):
     sys.exit("usage: best_to_yml.py STORAGE STUDY [TRIAL]")
 storage, study_name = sys.argv[1], sys.argv[2]
 study = optuna.load_study(study_name=study_name, storage=storage)

@@ -15,6 +15,7 @@ import csv
 import hashlib
 import inspect
 import json
+import math
 import re
 from dataclasses import dataclass
 from functools import cache
@@ -158,6 +159,11 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             raise ValueError(f"suite {name!r}: figures must be a mapping of a figure's name to its title and entries")
         figures = tuple(_figure(name, key, figure, entries) for key, figure in (spec.get("figures") or {}).items())
         env_budgets = _env_budgets(name, spec["budget"], spec["envs"])
+        for key in ("evaluations", "checkpoints", "eval_episodes"):
+            if key in spec and not _whole_positive(spec[key]):
+                raise ValueError(f"suite {name!r}: {key} must be a whole number >= 1, got {spec[key]!r}")
+        if isinstance(spec["budget"], dict) and spec.get("wall_clock_s") is not None:
+            raise ValueError(f"suite {name!r}: a wall-clock suite (wall_clock_s) takes one budget (a cap), not one per env")
         suites[name] = Suite(
             name=name,
             description=spec.get("description", ""),
@@ -182,15 +188,23 @@ def _env_budgets(suite: str, spec: Any, envs: list[str]) -> tuple[tuple[str, int
     if isinstance(spec, dict):
         if set(spec) != set(envs):
             raise ValueError(
-                f"suite {suite!r}: a budget per env must give each of the suite's envs {list(envs)} one, got {sorted(spec)}"
+                f"suite {suite!r}: budget: as a mapping must give each of the suite's envs {list(envs)} its transitions, "
+                f"got {sorted(spec)}"
             )
-        budgets = [(env, spec[env]) for env in envs]
+        budgets = [(f"budget ({env})", env, spec[env]) for env in envs]
     else:
-        budgets = [(env, spec) for env in envs]
-    for env, budget in budgets:
-        if isinstance(budget, bool) or not isinstance(budget, int | float) or budget < 1 or budget != int(budget):
-            raise ValueError(f"suite {suite!r}: budget ({env}) must be a whole number of transitions >= 1, got {budget!r}")
-    return tuple((env, int(budget)) for env, budget in budgets)
+        budgets = [("budget", env, spec) for env in envs]
+    for key, _, budget in budgets:
+        if not _whole_positive(budget):
+            allowed = "a whole number of transitions >= 1" + ("" if "(" in key else ", or {env: transitions}")
+            raise ValueError(f"suite {suite!r}: {key} must be {allowed}, got {budget!r}")
+    return tuple((env, int(budget)) for _, env, budget in budgets)
+
+
+def _whole_positive(value: Any) -> bool:
+    """A count a suite gives (transitions, evaluations, checkpoints): a finite whole number >= 1."""
+    is_number = not isinstance(value, bool) and isinstance(value, int | float)
+    return is_number and math.isfinite(value) and value >= 1 and value == int(value)
 
 
 def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]) -> Figure:

@@ -340,8 +340,9 @@ suites:
   validation-small:
     description: >-
       The small tasks' studies on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget
-      they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); the constructor's
-      defaults (16 gymnasium envs) for reference.
+      they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); for reference, the
+      setting each study ran under (the constructor's defaults on 16 gymnasium envs; with observation
+      normalisation for the continuous tasks).
     envs: [CartPole-v1, InvertedPendulum-v5]
     budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000}
     runs:
@@ -361,7 +362,7 @@ suites:
   small-tasks:
     description: >-
       GR2PO's yml entries of the small tasks (each chosen on validation-small's fresh seeds) on the reported
-      seeds 42-46, at the budget it was tuned at, against the constructor's defaults and, where RL Zoo publishes
+      seeds 42-46, at its study's budget, against the constructor's defaults and, where RL Zoo publishes
       one for the task, SB3's PPO with the zoo's settings.
     envs: [CartPole-v1, InvertedPendulum-v5]
     budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000}
