@@ -232,6 +232,13 @@ configs:
     invertedpendulum-100k-trial-14: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 14}}
     invertedpendulum-100k-trial-20: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 20}}
     invertedpendulum-100k-trial-38: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 38}}
+    # Pendulum-v1 at 200k (22 complete, 18 pruned): its five best complete trials, 27 (-139 on its tuning seed),
+    # 26 (-149), 13 (-158), 37 (-179) and 34 (-220).
+    pendulum-200k-trial-27: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 27}}
+    pendulum-200k-trial-26: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 26}}
+    pendulum-200k-trial-13: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 13}}
+    pendulum-200k-trial-37: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 37}}
+    pendulum-200k-trial-34: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 34}}
     constructor-defaults:
       # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
       # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
@@ -343,11 +350,11 @@ suites:
       they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); for reference, the
       setting each study ran under (the constructor's defaults on 16 gymnasium envs; with observation
       normalisation for the continuous tasks).
-    envs: [CartPole-v1, InvertedPendulum-v5]
-    budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000}
+    envs: [CartPole-v1, InvertedPendulum-v5, Pendulum-v1]
+    budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000, Pendulum-v1: 200000}
     runs:
       - {algo: gr2po, config: constructor-defaults, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
-      - {algo: gr2po, config: gymnasium-obs-norm, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+      - {algo: gr2po, config: gymnasium-obs-norm, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5, Pendulum-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-14, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-32, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
@@ -358,6 +365,11 @@ suites:
       - {algo: gr2po, config: invertedpendulum-100k-trial-14, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
       - {algo: gr2po, config: invertedpendulum-100k-trial-20, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
       - {algo: gr2po, config: invertedpendulum-100k-trial-38, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5]}
+      - {algo: gr2po, config: pendulum-200k-trial-27, seeds: [2000, 2001, 2002], envs: [Pendulum-v1]}
+      - {algo: gr2po, config: pendulum-200k-trial-26, seeds: [2000, 2001, 2002], envs: [Pendulum-v1]}
+      - {algo: gr2po, config: pendulum-200k-trial-13, seeds: [2000, 2001, 2002], envs: [Pendulum-v1]}
+      - {algo: gr2po, config: pendulum-200k-trial-37, seeds: [2000, 2001, 2002], envs: [Pendulum-v1]}
+      - {algo: gr2po, config: pendulum-200k-trial-34, seeds: [2000, 2001, 2002], envs: [Pendulum-v1]}
 
   small-tasks:
     description: >-
