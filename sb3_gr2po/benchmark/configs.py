@@ -185,20 +185,20 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
 
 def _env_budgets(suite: str, spec: Any, envs: list[str]) -> tuple[tuple[str, int], ...]:
     """A suite's ``budget:``, one positive number of transitions or a mapping of each of its envs to one."""
-    if isinstance(spec, dict):
-        if set(spec) != set(envs):
-            raise ValueError(
-                f"suite {suite!r}: budget: as a mapping must give each of the suite's envs {list(envs)} its transitions, "
-                f"got {sorted(spec)}"
-            )
-        budgets = [(f"budget ({env})", env, spec[env]) for env in envs]
-    else:
-        budgets = [("budget", env, spec) for env in envs]
-    for key, _, budget in budgets:
-        if not _whole_positive(budget):
-            allowed = "a whole number of transitions >= 1" + ("" if "(" in key else ", or {env: transitions}")
-            raise ValueError(f"suite {suite!r}: {key} must be {allowed}, got {budget!r}")
-    return tuple((env, int(budget)) for _, env, budget in budgets)
+    transitions = "a whole number of transitions >= 1"
+    if not isinstance(spec, dict):
+        if not _whole_positive(spec):
+            raise ValueError(f"suite {suite!r}: budget must be {transitions}, or {{env: transitions}}, got {spec!r}")
+        return tuple((env, int(spec)) for env in envs)
+    if set(spec) != set(envs):
+        raise ValueError(
+            f"suite {suite!r}: budget: as a mapping must give each of the suite's envs {list(envs)} its transitions, "
+            f"got {sorted(spec)}"
+        )
+    for env in envs:
+        if not _whole_positive(spec[env]):
+            raise ValueError(f"suite {suite!r}: budget ({env}) must be {transitions}, got {spec[env]!r}")
+    return tuple((env, int(spec[env])) for env in envs)
 
 
 def _whole_positive(value: Any) -> bool:
