@@ -366,6 +366,51 @@ def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypa
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # no evaluation lost or repeated
 
 
+
+def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
+    """
+    In a wall-clock suite both schedules count training seconds. A fake clock (1,024 transitions a
+    second) makes the seconds exact: checkpoints every 4 s, evaluations every 16 s, a 32 s budget.
+    """
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 10_000_000, "wall_clock_s": 32, "evaluations": 2, "checkpoints": 8,
+            "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
+    monkeypatch.setattr(RunTrainer, "wall_s", lambda self: 0.0 if self.model is None else self.model.num_timesteps / 1024)
+    checkpointed: list[tuple[int, float]] = []  # (transitions, the state's training seconds)
+    original = RunTrainer.checkpoint
+
+    def spy(self, timesteps, wall_s):
+        original(self, timesteps, wall_s)
+        checkpointed.append((timesteps, json.loads(self.state_path.read_text())["wall_s"]))
+
+    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
+    run = Run("clock", "Pendulum-v1", "gr2po", "default", 3, 10_000_000)
+    trainer = RunTrainer(suite, run, tmp_path / "run")
+    row = trainer.train()
+    assert checkpointed == [(4096 * k, 4.0 * k) for k in range(1, 9)]  # every 4 s, whatever the 10M cap says
+    assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # every 16 s
+    assert row["timesteps"] == 10_000_000 and row["wall_s"] == 32.0  # stopped at its seconds
+
+    # killed after its 3rd checkpoint (12 s), it resumes at 12 s on both schedules
+    checkpointed.clear()
+
+    def killed_after_three(self, timesteps, wall_s):
+        spy(self, timesteps, wall_s)
+        if len(checkpointed) == 3:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(RunTrainer, "checkpoint", killed_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        RunTrainer(suite, run, tmp_path / "again").train()
+    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
+    resumed = RunTrainer(suite, run, tmp_path / "again")
+    assert resumed.train()["wall_s"] == 32.0
+    assert checkpointed == [(4096 * k, 4.0 * k) for k in range(1, 9)]
+    assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]
+
 def test_two_workers_share_one_queue(tmp_path):
     """Two 'machines' (own results and work folders) on one sqlite storage: each run trained once."""
     suites = _suites_file(

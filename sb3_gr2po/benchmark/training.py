@@ -272,7 +272,9 @@ class RunTrainer:
         """
         Model, normalisation statistics (and SAC's replay buffer) into a folder of their own, then the
         state that names that folder (written atomically), then the older folders are removed: until
-        the state is replaced, it names the previous checkpoint, whole and consistent with it.
+        the state is replaced, it names the previous checkpoint, whole and consistent with it. The
+        checkpoint at the budget is written too, although the runner removes the run's folder once its
+        row is in: a kill between the last evaluation and the row then costs no training.
         """
         assert self.model is not None
         model = self.model
