@@ -376,16 +376,18 @@ suites:
       GR2PO's yml entries of the small tasks (each chosen on validation-small's fresh seeds) on the reported
       seeds 42-46, at its study's budget, against the constructor's defaults and, where RL Zoo publishes
       one for the task, SB3's PPO with the zoo's settings.
-    envs: [CartPole-v1, InvertedPendulum-v5]
-    budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000}
+    envs: [CartPole-v1, InvertedPendulum-v5, Pendulum-v1]
+    budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000, Pendulum-v1: 200000}
     runs:
       - {algo: random, config: uniform, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
-      - {algo: ppo, config: zoo, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1]}
+      - {algo: ppo, config: zoo, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1, Pendulum-v1]}
       # chosen on validation-small: 500 on all three seeds (as trial 32); of the two, the higher training return
       - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1]}
       # InvertedPendulum-v5: no trial beat the study's own setting (1,000 on all three seeds; trial 39 the same)
       - {algo: gr2po, config: gymnasium-obs-norm, seeds: [42, 43, 44, 45, 46], envs: [InvertedPendulum-v5]}
+      # Pendulum-v1: the best and least spread on validation-small (-121, -123, -130; the study's setting -1,070)
+      - {algo: gr2po, config: pendulum-200k-trial-37, seeds: [42, 43, 44, 45, 46], envs: [Pendulum-v1]}
 
   mujoco-long:
     description: "GR2PO and PPO on the same sampler at 10M transitions."
