@@ -366,7 +366,6 @@ def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypa
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # no evaluation lost or repeated
 
 
-
 def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
     """
     In a wall-clock suite both schedules count training seconds. A fake clock (1,024 transitions a
@@ -410,6 +409,7 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     assert resumed.train()["wall_s"] == 32.0
     assert checkpointed == [(4096 * k, 4.0 * k) for k in range(1, 9)]
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]
+
 
 def test_two_workers_share_one_queue(tmp_path):
     """Two 'machines' (own results and work folders) on one sqlite storage: each run trained once."""
