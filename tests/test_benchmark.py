@@ -323,6 +323,39 @@ def test_killed_runner_resumes_from_the_last_checkpoint(tmp_path):
     assert len(read_rows(results / "resume.csv")) == 1
 
 
+class _CheckpointSpy:
+    """
+    Records what each checkpoint wrote (``record(trainer, timesteps)``: one entry), and trains a run
+    that is killed after its n-th checkpoint, then resumed from it by a new trainer.
+    """
+
+    def __init__(self, monkeypatch, record):
+        from sb3_gr2po.benchmark.training import RunTrainer
+
+        self.monkeypatch, self.record, self.entries, self.kill_after = monkeypatch, record, [], None
+        original = RunTrainer.checkpoint
+
+        def checkpoint(trainer, timesteps, wall_s):
+            original(trainer, timesteps, wall_s)
+            self.entries.append(record(trainer, timesteps))
+            if len(self.entries) == self.kill_after:
+                raise KeyboardInterrupt
+
+        monkeypatch.setattr(RunTrainer, "checkpoint", checkpoint)
+
+    def killed_and_resumed(self, suite, run, run_dir, kill_after):
+        """The resumed trainer and its row; ``entries`` then lists every checkpoint of the run, both attempts'."""
+        from sb3_gr2po.benchmark.training import RunTrainer
+
+        self.entries.clear()
+        self.kill_after = kill_after
+        with pytest.raises(KeyboardInterrupt):
+            RunTrainer(suite, run, run_dir).train()
+        self.kill_after = None
+        resumed = RunTrainer(suite, run, run_dir)
+        return resumed, resumed.train()
+
+
 def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypatch):
     """A long run checkpoints more often than it evaluates: a kill must lose one checkpoint interval, not one evaluation's."""
     from sb3_gr2po.benchmark.configs import Run
@@ -331,38 +364,22 @@ def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypa
     spec = {"envs": ["Pendulum-v1"], "budget": 32768, "evaluations": 2, "checkpoints": 8, "eval_episodes": 1,
             "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
     suite = load_suites(_suites_file(tmp_path, {"long": spec}))["long"]
-    checkpointed: list[tuple[int, int]] = []  # (transitions, curve points held)
-    original = RunTrainer.checkpoint
-
-    def spy(self, timesteps, wall_s):
-        original(self, timesteps, wall_s)
-        checkpointed.append((timesteps, len(json.loads(self.state_path.read_text())["curve"])))
-
-    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
+    # (transitions, curve points held)
+    spy = _CheckpointSpy(
+        monkeypatch, lambda trainer, timesteps: (timesteps, len(json.loads(trainer.state_path.read_text())["curve"]))
+    )
     run = Run("long", "Pendulum-v1", "gr2po", "default", 3, 32768)
     trainer = RunTrainer(suite, run, tmp_path / "run")
     trainer.train()
     # 16 envs: each callback step is 16 transitions, and 4,096 (budget / 8) is a multiple of 16
-    assert [timesteps for timesteps, _ in checkpointed] == [4096 * k for k in range(1, 9)]
+    assert [timesteps for timesteps, _ in spy.entries] == [4096 * k for k in range(1, 9)]
     assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # budget / 2
     # each checkpoint holds the curve up to its own point (the evaluation at 16,384 before its checkpoint)
-    assert [points for _, points in checkpointed] == [1, 1, 1, 2, 2, 2, 2, 3]
+    assert [points for _, points in spy.entries] == [1, 1, 1, 2, 2, 2, 2, 3]
 
     # killed after its 5th checkpoint (20,480: between two evaluations), it resumes on both schedules
-    checkpointed.clear()
-
-    def killed_after_five(self, timesteps, wall_s):
-        spy(self, timesteps, wall_s)
-        if len(checkpointed) == 5:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(RunTrainer, "checkpoint", killed_after_five)
-    with pytest.raises(KeyboardInterrupt):
-        RunTrainer(suite, run, tmp_path / "again").train()
-    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
-    resumed = RunTrainer(suite, run, tmp_path / "again")
-    resumed.train()
-    assert [timesteps for timesteps, _ in checkpointed] == [4096 * k for k in range(1, 9)]  # 24,576 on: after the resume
+    resumed, _ = spy.killed_and_resumed(suite, run, tmp_path / "again", kill_after=5)
+    assert [timesteps for timesteps, _ in spy.entries] == [4096 * k for k in range(1, 9)]  # 24,576 on: after the resume
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # no evaluation lost or repeated
 
 
@@ -378,36 +395,21 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
             "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
     suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
     monkeypatch.setattr(RunTrainer, "wall_s", lambda self: 0.0 if self.model is None else self.model.num_timesteps / 1024)
-    checkpointed: list[tuple[int, float]] = []  # (transitions, the state's training seconds)
-    original = RunTrainer.checkpoint
-
-    def spy(self, timesteps, wall_s):
-        original(self, timesteps, wall_s)
-        checkpointed.append((timesteps, json.loads(self.state_path.read_text())["wall_s"]))
-
-    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
+    # (transitions, the state's training seconds)
+    spy = _CheckpointSpy(
+        monkeypatch, lambda trainer, timesteps: (timesteps, json.loads(trainer.state_path.read_text())["wall_s"])
+    )
     run = Run("clock", "Pendulum-v1", "gr2po", "default", 3, 10_000_000)
     trainer = RunTrainer(suite, run, tmp_path / "run")
     row = trainer.train()
-    assert checkpointed == [(4096 * k, 4.0 * k) for k in range(1, 9)]  # every 4 s, whatever the 10M cap says
+    assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]  # every 4 s, whatever the 10M cap says
     assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # every 16 s
     assert row["timesteps"] == 10_000_000 and row["wall_s"] == 32.0  # stopped at its seconds
 
     # killed after its 3rd checkpoint (12 s), it resumes at 12 s on both schedules
-    checkpointed.clear()
-
-    def killed_after_three(self, timesteps, wall_s):
-        spy(self, timesteps, wall_s)
-        if len(checkpointed) == 3:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(RunTrainer, "checkpoint", killed_after_three)
-    with pytest.raises(KeyboardInterrupt):
-        RunTrainer(suite, run, tmp_path / "again").train()
-    monkeypatch.setattr(RunTrainer, "checkpoint", spy)
-    resumed = RunTrainer(suite, run, tmp_path / "again")
-    assert resumed.train()["wall_s"] == 32.0
-    assert checkpointed == [(4096 * k, 4.0 * k) for k in range(1, 9)]
+    resumed, row = spy.killed_and_resumed(suite, run, tmp_path / "again", kill_after=3)
+    assert row["wall_s"] == 32.0
+    assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]
 
 
