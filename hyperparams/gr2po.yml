@@ -5,9 +5,9 @@
 # episodes, frozen normalisation), n_timesteps is that budget, and tests/test_hyperparams.py checks both, and the
 # entry against the benchmark's configuration. TUNED and VALIDATED entries are a trial of a 40-trial study
 # (benchmarks/tuning/tune.sh: TPE with the study's own seed, median pruner on 10 evaluations, tuning seeds >= 1000)
-# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 (1M transitions, EnvPool, suite mujoco-1m)
-# and CartPole-v1 (50k, gymnasium's envs, suite small-tasks). The other validated entries are the setting their
-# study ran under, which none of its trials beat on the fresh seeds (InvertedPendulum-v5: small-tasks), or the
+# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 (1M transitions, EnvPool, suite mujoco-1m),
+# CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other validated entries
+# are the setting their study ran under, which none of its trials beat on the fresh seeds (InvertedPendulum-v5: small-tasks), or the
 # benchmark's gr2po/default (Walker2d, HalfCheetah and Ant v5: mujoco-1m; the Walker2d-v5 study at 1M found no trial
 # above 413 and its five best are being validated; HalfCheetah's study is running). The locomotion entries hold on
 # EnvPool (without it the zoo falls back to gymnasium's envs, not measured).
@@ -43,23 +43,25 @@ CartPole-v1:
   gamma: 0.9735698122163658
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.3712124872894322)"
 
-# tuned at 150k transitions, 16 trials (10 complete, 6 pruned); best trial 13: eval -137.1
-# NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
-# (identical across studies); the issue on learning re-tunes it at real budgets.
+# validated at 200k transitions: eval -255 +- 69 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/pendulum-200k-trial-37 (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md); RL Zoo's PPO
+# there -209 +- 72, the constructor's defaults without normalisation -1008 +- 57. TUNED: trial 37 of the study
+# gr2po-Pendulum-v1-200000 (benchmarks/tuning/, 200k transitions a trial, 40 trials, gymnasium envs, observation
+# normalisation), chosen among its five best on fresh seeds 2000-2002 (validation-small: -121, -123, -130).
 Pendulum-v1:
-  n_envs: 8
-  n_timesteps: !!float 1.5e5
+  n_envs: 4
+  n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
-  n_steps: 256
-  batch_size: 1024
-  n_epochs: 20
-  learning_rate: 0.00022217879646398107
-  clip_range: 0.1
-  advantage_clip: 1.0
-  ent_coef: 3.6080951572955263e-06
-  target_kl: 0.1
-  gamma: 0.9998056343843269
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=0.386)"
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 512
+  batch_size: 512
+  n_epochs: 10
+  learning_rate: 0.00035729698912147185
+  clip_range: 0.2
+  advantage_clip: 2.0
+  ent_coef: 4.6625714076713336e-05
+  gamma: 0.9995651708015184
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=0.28058563328305386)"
 
 # validated at 100k transitions: eval 1000 +- 0 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/gymnasium-obs-norm (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md): the constructor's
