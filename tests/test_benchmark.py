@@ -413,6 +413,54 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]
 
 
+def test_a_reported_point_can_be_re_run_on_a_fresh_seed(tmp_path):
+    """
+    `--fresh-seeds` runs an entry on a seed the suite does not list (a re-check); the report keeps such
+    rows out of the table and sets each next to the listed seeds' spread. Seeds and selections that
+    match nothing are refused, naming the option.
+    """
+    runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}]
+    spec = {"envs": ["Pendulum-v1"], "budget": 4096, "evaluations": 1, "checkpoints": 1, "eval_episodes": 1, "runs": runs}
+    suites, results = _suites_file(tmp_path, {"recheck": spec}), tmp_path / "results"
+    common = [
+        "--results-dir",
+        str(results),
+        "--suites-file",
+        str(suites),
+        "run",
+        "recheck",
+        "--work-dir",
+        str(tmp_path / "runs"),
+    ]
+    _benchmark(*common, "--jobs", "1", cwd=tmp_path)
+    refusals = [
+        (
+            ["--seeds", "5"],
+            "--seeds [5]: not among suite 'recheck''s seeds [1, 2]; a seed of its own (a re-check) takes --fresh-seeds",
+        ),
+        (["--fresh-seeds", "2", "5"], "--fresh-seeds: suite 'recheck': fresh seeds [2] are among its own seeds [1, 2]"),
+        (["--only", "gr2po/nope"], "nothing of suite 'recheck' matches --only ['gr2po/nope']"),
+    ]
+    for extra, message in refusals:
+        refused = _benchmark(*common, *extra, cwd=tmp_path, check=False)
+        assert refused.returncode == 2 and message in refused.stderr, refused.stderr
+    again = _benchmark(*common, "--fresh-seeds", "5", "--jobs", "1", cwd=tmp_path)
+    assert "0 of 1 runs already finished, 1 newly queued" in again.stdout  # the fresh seed only
+    rows = {row["seed"]: row for row in read_rows(results / "recheck.csv")}
+    assert sorted(rows) == [1, 2, 5]
+
+    out = tmp_path / "benchmark.md"
+    _benchmark("--results-dir", str(results), "--suites-file", str(suites), "report", "--out", str(out), cwd=tmp_path)
+    page = out.read_text()
+    from sb3_gr2po.benchmark.report import _fmt, _mean_std
+
+    listed = [rows[1]["eval_return"], rows[2]["eval_return"]]
+    assert "Rows: 2 current, 1 on seeds the suite does not list (re-checks, below)." in page
+    assert f"| Pendulum-v1 | gr2po/default | 2/2 | {_mean_std(listed)} |" in page  # the fresh seed not among them
+    extent = f"{_fmt(min(listed))} to {_fmt(max(listed))}"
+    assert f"| Pendulum-v1 | gr2po/default | 5 | {_fmt(rows[5]['eval_return'])} | {_mean_std(listed)} | {extent} |" in page
+
+
 def test_two_workers_share_one_queue(tmp_path):
     """Two 'machines' (own results and work folders) on one sqlite storage: each run trained once."""
     suites = _suites_file(

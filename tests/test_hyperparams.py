@@ -62,7 +62,8 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
 
     root = Path(__file__).resolve().parents[1]
     validated = {env: text for env, text in entry_comments().items() if text.startswith("validated at")}
-    assert {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5", "CartPole-v1", "InvertedPendulum-v5", "Pendulum-v1"} <= set(validated)
+    shipped = {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5", "CartPole-v1", "InvertedPendulum-v5", "Pendulum-v1"}
+    assert shipped <= set(validated)
     for env_id, text in validated.items():
         claim = re.match(r"validated at (\d+)([kM]) transitions: eval (-?\d+) \+- (\d+) \(mean \+- sample std over seeds "
                          r"42-46\) as the benchmark's (\w+)/([\w-]+) \((\S+):", text)  # fmt: skip

@@ -5,8 +5,9 @@ finished run, and a report generated from the CSVs alone.
     python -m sb3_gr2po.benchmark list
     python -m sb3_gr2po.benchmark run mujoco-1m --jobs 2
     python -m sb3_gr2po.benchmark run mujoco-1m --only ppo/zoo --seeds 42 43
+    python -m sb3_gr2po.benchmark run ablations --only "gr2po/n_envs=32" --envs Hopper-v5 --fresh-seeds 47
     python -m sb3_gr2po.benchmark run mujoco-1m --storage postgresql://user@dbhost/bench   # on every machine
-    python -m sb3_gr2po.benchmark report
+    python -m sb3_gr2po.benchmark report     # a fresh seed's row is set beside the listed seeds' spread
 
 Suites and configurations: ``sb3_gr2po/benchmark/suites.yml``. Protocol and results:
 ``docs/benchmark.md``.
@@ -66,7 +67,23 @@ def _run(args: argparse.Namespace) -> int:
         print(f"--threads must be >= 1, got {args.threads}", file=sys.stderr)
         return 2
     suite = suites[args.suite]
-    runs = _select(suite.runs(args.seeds), args.only, args.envs)
+    unlisted = sorted(set(args.seeds or []) - set(suite.seeds))
+    if unlisted:
+        print(f"--seeds {unlisted}: not among suite {suite.name!r}'s seeds {list(suite.seeds)}; "
+              "a seed of its own (a re-check) takes --fresh-seeds", file=sys.stderr)  # fmt: skip
+        return 2
+    fresh = args.fresh_seeds or []
+    try:
+        fresh_runs = suite.fresh_runs(fresh)
+    except ValueError as error:
+        print(f"--fresh-seeds: {error}; those take --seeds", file=sys.stderr)
+        return 2
+    # --fresh-seeds alone runs only them; with --seeds, both
+    listed_runs = suite.runs(args.seeds) if args.seeds or not fresh else []
+    runs = _select(listed_runs + fresh_runs, args.only, args.envs)
+    if not runs:
+        print(f"nothing of suite {suite.name!r} matches --only {args.only} --envs {args.envs}", file=sys.stderr)
+        return 2
     runner = SuiteRunner(
         suite,
         Path(args.results_dir),
@@ -75,6 +92,7 @@ def _run(args: argparse.Namespace) -> int:
         threads_per_run=args.threads,
         storage=args.storage,
         progress=not args.no_progress,
+        fresh_seeds=tuple(sorted(set(fresh))),
     )
     failures = runner.run(runs)
     if failures:
@@ -88,7 +106,8 @@ def _train(args: argparse.Namespace) -> int:
     from sb3_gr2po.benchmark.training import RunTrainer
 
     suite = load_suites(args.suites_file)[args.suite]
-    run = next(run for run in suite.runs() if run.run_id == args.run_id)
+    fresh = [] if args.fresh_seed is None else [args.fresh_seed]
+    run = next(run for run in suite.runs() + suite.fresh_runs(fresh) if run.run_id == args.run_id)
     run_dir = Path(args.run_dir)
     trainer = RunTrainer(suite, run, run_dir, threads=args.threads)
     row = trainer.train()
@@ -126,7 +145,13 @@ def main(argv: list[str] | None = None) -> int:
 
     run = commands.add_parser("run", help="run (or resume) what is left of a suite")
     run.add_argument("suite")
-    run.add_argument("--seeds", type=int, nargs="+", help="only these seeds")
+    run.add_argument("--seeds", type=int, nargs="+", help="only these of the suite's seeds")
+    run.add_argument(
+        "--fresh-seeds",
+        type=int,
+        nargs="+",
+        help="seeds the suite does not list, run for every entry selected (a re-check of a reported point)",
+    )
     run.add_argument("--only", nargs="+", metavar="ALGO[/CONFIG]", help="only these algorithms/configurations")
     run.add_argument("--envs", nargs="+", help="only these envs")
     run.add_argument("--jobs", type=int, default=2, help="runs at a time on this machine (default: %(default)s)")
@@ -146,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("run_id")
     train.add_argument("--run-dir", required=True)
     train.add_argument("--threads", type=int, default=1)
+    train.add_argument("--fresh-seed", type=int, help="the run's seed is one the suite does not list")
     train.set_defaults(handler=_train)
 
     report = commands.add_parser("report", help="write docs/benchmark.md and its figures from the CSVs")

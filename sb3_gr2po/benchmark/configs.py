@@ -17,6 +17,7 @@ import inspect
 import json
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -104,23 +105,48 @@ class Suite:
         """The envs the entry ``(algo, config)`` runs on: its own ``envs:`` or, by default, the suite's."""
         return dict(self.entry_envs).get((algo, config), self.envs)
 
-    def runs(self, seeds: list[int] | None = None) -> list[Run]:
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """Every seed that some entry of the suite runs."""
+        return tuple(sorted({seed for _, _, entry_seeds in self.entries for seed in entry_seeds}))
+
+    def runs(self, seeds: Iterable[int] | None = None) -> list[Run]:
         """
         The grid in the order it is run: seed-major, so a suite stopped part-way has comparable
         seeds of every (env, algo, config) rather than all seeds of a few.
 
         :param seeds: only these seeds (each entry keeps its own seed list otherwise)
         """
+        chosen = None if seeds is None else set(seeds)
         runs: list[Run] = []
-        all_seeds = sorted({seed for _, _, entry_seeds in self.entries for seed in entry_seeds})
-        for seed in all_seeds:
-            if seeds is not None and seed not in seeds:
+        for seed in self.seeds:
+            if chosen is not None and seed not in chosen:
                 continue
-            for algo, config, entry_seeds in self.entries:
-                if seed in entry_seeds:
-                    envs = self.envs_of(algo, config)
-                    runs.extend(Run(self.name, env, algo, config, seed, self.budget_of(env)) for env in envs)
+            runs.extend(
+                self._runs_on(seed, [(algo, config) for algo, config, entry_seeds in self.entries if seed in entry_seeds])
+            )
         return runs
+
+    def fresh_runs(self, seeds: Iterable[int]) -> list[Run]:
+        """
+        Every entry on seeds the suite does not list (a re-check of a reported point on a seed of its
+        own, from the documented command), seed-major as :meth:`runs`.
+
+        :raises ValueError: on a seed the suite lists (``runs`` runs those)
+        """
+        seeds = sorted(set(seeds))
+        listed = [seed for seed in seeds if seed in self.seeds]
+        if listed:
+            raise ValueError(f"suite {self.name!r}: fresh seeds {listed} are among its own seeds {list(self.seeds)}")
+        entries = [(algo, config) for algo, config, _ in self.entries]
+        return [run for seed in seeds for run in self._runs_on(seed, entries)]
+
+    def _runs_on(self, seed: int, entries: list[tuple[str, str]]) -> list[Run]:
+        return [
+            Run(self.name, env, algo, config, seed, self.budget_of(env))
+            for algo, config in entries
+            for env in self.envs_of(algo, config)
+        ]
 
 
 @cache

@@ -66,6 +66,9 @@ class SuiteResults:
         self.stale_rows: dict[tuple[str, str, str, str], list[dict[str, Any]]] = defaultdict(list)
         self.stale = 0
         self.foreign = 0  # rows of a budget, env or configuration the suite no longer has
+        #: current rows on a seed their entry does not list (``run --fresh-seeds``: a re-check of a reported point)
+        self.rechecks: list[dict[str, Any]] = []
+        listed = {(algo, config): seeds for algo, config, seeds in suite.entries}
         for row in read_rows(suite_csv(results_dir, suite.name)):
             key = (row["env"], row["algo"], row["config"])
             if key not in hashes or row["timesteps"] != suite.budget_of(row["env"]):
@@ -73,9 +76,11 @@ class SuiteResults:
             elif row["config_hash"] != hashes[key]:
                 self.stale += 1
                 self.stale_rows[(*key, row["config_hash"])].append(row)
+            elif row["seed"] not in listed[key[1:]]:
+                self.rechecks.append(row)
             else:
                 self.rows[key].append(row)
-        for rows in [*self.rows.values(), *self.stale_rows.values()]:
+        for rows in [*self.rows.values(), *self.stale_rows.values(), self.rechecks]:
             rows.sort(key=lambda row: row["seed"])
 
     @property
@@ -359,6 +364,7 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             if results.foreign
             else ""
         )
+        + (f", {len(results.rechecks)} on seeds the suite does not list (re-checks, below)" if results.rechecks else "")
         + ".",
         "",
     ]
@@ -423,6 +429,23 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             cells = [env, _label(algo, config), f"`{made_with}`", str(len(rows))]
             cells += [_mean_std([row["eval_return"] for row in rows]), _mean_std([row["train_return"] for row in rows])]
             lines.append("| " + " | ".join([*cells, commits]) + " |")
+        lines.append("")
+    if results.rechecks:
+        lines += [
+            "**Re-checks** (`run --fresh-seeds`: a point of the table on a seed its entry does not list), left "
+            "out of the table and the aggregates, next to the entry's listed seeds: their mean ± sample std "
+            "and range.",
+            "",
+            "| env | algo/config | seed | eval return | listed seeds: mean ± std | listed seeds: range |",
+            "|---|---|---|---|---|---|",
+        ]
+        for row in sorted(results.rechecks, key=lambda row: (row["env"], row["algo"], row["config"], row["seed"])):
+            key = (row["env"], row["algo"], row["config"])
+            reported = [other["eval_return"] for other in results.rows.get(key, [])]
+            spread = _mean_std(reported) if reported else "no rows"
+            extent = f"{_fmt(min(reported))} to {_fmt(max(reported))}" if reported else ""
+            cells = [row["env"], _label(row["algo"], row["config"]), str(row["seed"]), _fmt(row["eval_return"])]
+            lines.append("| " + " | ".join([*cells, spread, extent]) + " |")
         lines.append("")
     if suite.wall_clock_s is not None and results.rows:
         lines += [
