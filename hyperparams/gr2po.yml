@@ -17,8 +17,9 @@
 # converter) next to them. NOT TUNED entries say what they were derived from.
 # Every other entry is NOT VALIDATED and says so on the line above its name.
 
+# NOT VALIDATED: the zoo's fallback for an env without an entry; not tuned: GR2PO's constructor defaults but
+# for shorter rollouts (n_steps 64 instead of 256) and minibatches of 256 (instead of 1,024).
 default:
-  # not tuned: GR2PO's constructor defaults, smaller rollouts
   n_envs: 16
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'

@@ -48,8 +48,7 @@ def test_entry_comments_are_the_lines_right_above_each_entry(tmp_path):
 def test_every_entry_says_whether_it_is_validated():
     assert set(entry_comments()) == set(entries())  # the parser sees every entry the zoo reads
     for env_id, text in entry_comments().items():
-        if env_id != "default":
-            assert text.startswith("validated at") or "NOT VALIDATED" in text, env_id
+        assert text.startswith("validated at") or "NOT VALIDATED" in text, env_id
 
 
 def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
