@@ -141,8 +141,15 @@ def test_zoo_route_vec_env_wrapper(tmp_path):
         timeout=300,
     )
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    model = GR2PO.load(tmp_path / "logs" / "gr2po" / "Hopper-v5_1" / "Hopper-v5.zip")
+    run = tmp_path / "logs" / "gr2po" / "Hopper-v5_1"
+    model = GR2PO.load(run / "Hopper-v5.zip")
     assert model.num_timesteps == 1024
+    # the pool's episodes reach the zoo's monitor folder (what plot_train reads), not 8 empty files
+    from stable_baselines3.common.monitor import load_results
+
+    assert sorted(path.name for path in run.glob("*monitor.csv")) == ["envpool.monitor.csv"]
+    episodes = load_results(str(run))
+    assert len(episodes) >= 8 and episodes["l"].sum() <= 1024 + 8 * 64  # Hopper's random episodes end within a rollout
 
 
 def test_replace_with_envpool_keeps_size_and_seed():
@@ -150,4 +157,24 @@ def test_replace_with_envpool_keeps_size_and_seed():
 
     env = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=3, seed=7))
     assert env.num_envs == 3 and env.unwrapped._seed == 7
-    np.testing.assert_array_equal(env.reset(), EnvPoolVecEnv("Hopper-v5", 3, seed=7).reset())
+    np.testing.assert_array_equal(env.reset(), EnvPoolVecEnv("Hopper-v5", 3, seed=7, observation_dtype=np.float64).reset())
+
+
+def test_replace_with_envpool_keeps_the_zoo_s_env_kwargs_and_observation_dtype():
+    from sb3_gr2po.common.envpool_vec_env import replace_with_envpool
+
+    def steps_to_first_end(venv):
+        venv.reset()
+        rng = np.random.default_rng(0)
+        for step in range(1, 301):
+            _, _, dones, _ = venv.step(rng.uniform(-1, 1, (venv.num_envs, 3)).astype(np.float32))
+            if dones.any():
+                return step
+        return None
+
+    falls = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=2, seed=7))
+    assert falls.observation_space.dtype == np.float64 and falls.reset().dtype == np.float64  # gymnasium's dtype
+    assert steps_to_first_end(falls) is not None  # random actions: the hopper falls within 300 steps
+    kept = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=2, seed=7, env_kwargs={"terminate_when_unhealthy": False}))
+    assert kept.unwrapped._make_kwargs == {"terminate_when_unhealthy": False}
+    assert steps_to_first_end(kept) is None  # the option reached EnvPool: no episode ends before its 1,000 steps

@@ -15,12 +15,14 @@ Requires the optional ``envpool`` package (``pip install "sb3-gr2po[envpool]"``)
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
@@ -202,20 +204,55 @@ def make_envpool_vec_env(env_id: str, n_envs: int, seed: int = 0, monitor: bool 
 def replace_with_envpool(venv: VecEnv) -> VecEnv:
     """
     RL Zoo route: as the ``vec_env_wrapper`` hyperparameter, swap the zoo's ``DummyVecEnv`` for an
-    EnvPool one of the same task, size and seed::
+    EnvPool one of the same task, size, seed, options and observation dtype::
 
         Hopper-v5:
           n_envs: 64
           vec_env_wrapper: sb3_gr2po.common.envpool_vec_env.replace_with_envpool
 
-    The zoo builds its gymnasium envs first (a one-off cost), then this closes them.
+    The zoo builds its gymnasium envs first (a one-off cost), then this closes them. The task's
+    options are those the zoo's ``env_kwargs`` gave gymnasium (what the env's spec holds beyond the
+    registered ones, ``render_mode`` aside; EnvPool must know them by the same names). Each of the
+    zoo's envs had a ``Monitor`` writing ``<rank>.monitor.csv`` in the run's folder: those files,
+    still empty, are removed, and the pool's ``VecMonitor`` writes every episode to one
+    ``envpool.monitor.csv`` there (with the monitors' ``info_keywords``), so the zoo's ``plot_train``
+    reads the run as it reads a DummyVecEnv one. (The monitors of a ``SubprocVecEnv``, in other
+    processes, are out of reach: its files stay, and the pool then writes none.)
 
     :param venv: the VecEnv the zoo made (``make_vec_env`` of gymnasium envs)
-    :return: ``VecMonitor(EnvPoolVecEnv(...))`` with the same env id, ``num_envs`` and seed
+    :return: ``VecMonitor(EnvPoolVecEnv(...))`` with the same env id, ``num_envs``, seed, options and dtype
     """
     spec = venv.get_attr("spec")[0]
+    registered = gym.spec(spec.id).kwargs
+    options = {  # render_mode: make_vec_env's own (EnvPool does not render), not a task option
+        key: value
+        for key, value in spec.kwargs.items()
+        if key != "render_mode" and (key not in registered or registered[key] != value)
+    }
     # make_vec_env stores the seeds for the first reset (VecEnv.seed); env 0's is the base seed.
     first_seed = getattr(venv, "_seeds", [None])[0]
     num_envs = venv.num_envs
+    dtype = venv.observation_space.dtype
+    monitors = _monitors(venv)
+    files = [monitor.results_writer.file_handler.name for monitor in monitors if monitor.results_writer is not None]
+    info_keywords = monitors[0].info_keywords if monitors else ()
     venv.close()
-    return make_envpool_vec_env(spec.id, num_envs, seed=0 if first_seed is None else int(first_seed))
+    filename = None
+    if files:
+        for path in files:  # written by the zoo's Monitors before any episode: a header only
+            os.remove(path)
+        filename = os.path.join(os.path.dirname(files[0]), "envpool")
+    pool = EnvPoolVecEnv(spec.id, num_envs, seed=0 if first_seed is None else int(first_seed), observation_dtype=dtype,
+                         **options)  # fmt: skip
+    return VecMonitor(pool, filename=filename, info_keywords=tuple(info_keywords))
+
+
+def _monitors(venv: VecEnv) -> list[Monitor]:
+    """The ``Monitor`` of each env of a ``DummyVecEnv`` (under the zoo's wrappers); none for other VecEnvs."""
+    found = []
+    for env in getattr(venv, "envs", []):
+        while isinstance(env, gym.Wrapper) and not isinstance(env, Monitor):
+            env = env.env
+        if isinstance(env, Monitor):
+            found.append(env)
+    return found
