@@ -165,7 +165,7 @@ def test_train_then_enjoy(tmp_path):
     assert "Loading latest experiment, id=1" in out.stdout
 
 
-def test_an_envpool_entry_trains_on_envpool_and_fills_the_monitor_files(tmp_path):
+def test_an_envpool_entry_trains_on_envpool_fills_the_monitor_files_and_plays_back(tmp_path):
     pytest.importorskip("envpool")
     import csv
 
@@ -192,6 +192,11 @@ def test_an_envpool_entry_trains_on_envpool_and_fills_the_monitor_files(tmp_path
     out = run([sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "gr2po", "--env", "Hopper-v5", "-f", "logs", "-n", "200",
                "--no-render"], tmp_path)  # fmt: skip
     assert "Loading latest experiment, id=1" in out.stdout
+    # and a video of the EnvPool-trained model, on gymnasium's env (MuJoCo renders off-screen through EGL)
+    run([sys.executable, "-m", "rl_zoo3.record_video", "--algo", "gr2po", "--env", "Hopper-v5", "-f", "logs", "-n", "50",
+         "-o", "videos"], tmp_path, env_vars={"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")})  # fmt: skip
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    assert video.name == "final-model-gr2po-Hopper-v5-step-0-to-step-50.mp4" and video.stat().st_size > 1000
 
 
 def test_the_shipped_validated_entry_trains_as_the_benchmark_measured_it(tmp_path):
