@@ -67,6 +67,47 @@ configs:
       # not the paper's grouping (an option): the group is the transitions at the same step of their episodes
       like: [gr2po, default]
       hyperparams: {group_by: episode_step, n_steps: 1024}
+    # The rest of issue 9's list (item 1), each one change from gr2po/default as it ships now:
+    N-256:
+      # a large group (EnvPool steps it cheaply): 16x the transitions a rollout, 1/16 the updates
+      like: [gr2po, default]
+      n_envs: 256
+    N-1024-T-64:
+      # the largest group, with T = 64 so that an update sees as many transitions as N-256's (65,536)
+      like: [gr2po, default]
+      n_envs: 1024
+      hyperparams: {n_steps: 64}
+    paper-actor:
+      # the paper's 256-256-128 actor (its Table II for Ant and Walker2d) at N = 16
+      like: [gr2po, default]
+      hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128])"}
+    no-obs-norm:
+      # no observation normalisation (as the constructor's env-id path: GR2PO("MlpPolicy", env_id))
+      like: [gr2po, default]
+      normalize: null
+    obs-and-reward-norm:
+      # VecNormalize's reward scaling too (the per-index z-score should make it irrelevant: a check)
+      like: [gr2po, default]
+      normalize: {norm_obs: true, norm_reward: true}
+    lr-linear:
+      # the learning rate decays linearly to 0 over the budget (RL Zoo's lin_ schedule)
+      like: [gr2po, default]
+      hyperparams: {learning_rate: lin_3e-4}
+    target-kl-0.02:
+      # the paper's KL early stop (off by default, as SB3's PPO)
+      like: [gr2po, default]
+      hyperparams: {target_kl: 0.02}
+    # T against gamma: the zero tail of eq. (3) makes the last ~1/(1-gamma) steps of a rollout
+    # near-immediate-reward advantages; with gamma-0.97, T-1024 and the default this is a 2x3 grid.
+    gamma-0.999:
+      like: [gr2po, default]
+      hyperparams: {gamma: 0.999}
+    T-1024-gamma-0.97:
+      like: [gr2po, default]
+      hyperparams: {n_steps: 1024, gamma: 0.97}
+    T-1024-gamma-0.999:
+      like: [gr2po, default]
+      hyperparams: {n_steps: 1024, gamma: 0.999}
     lookahead-256:
       # not the paper's method (an option): every trained return sums at least 256 rewards
       like: [gr2po, default]
@@ -413,7 +454,9 @@ suites:
   diagnosis-1m:
     description: >-
       Why GR2PO lags PPO at 1M transitions (issue 9): one change at a time from gr2po/default, on two
-      tasks, on tuning seeds (1000-1001), not the reported 42-46.
+      tasks (Hopper and Walker2d, where the gap is largest), on tuning seeds (1000-1001), not the reported
+      42-46: update schedule, minibatch, T, N, gamma and T x gamma, learning rate and its schedule, epochs,
+      entropy, KL stop, network, normalisation, grouping.
     envs: [Hopper-v5, Walker2d-v5]
     budget: 1000000
     runs:
@@ -429,6 +472,17 @@ suites:
       - {algo: gr2po, config: ent-0.01, seeds: [1000, 1001]}
       - {algo: gr2po, config: group-by-episode-step, seeds: [1000, 1001]}
       - {algo: ppo, config: same-sampler, seeds: [1000, 1001]}
+      # the rest of issue 9's list, added after the rows above (made with the initial std of 1)
+      - {algo: gr2po, config: N-256, seeds: [1000, 1001]}
+      - {algo: gr2po, config: N-1024-T-64, seeds: [1000, 1001]}
+      - {algo: gr2po, config: paper-actor, seeds: [1000, 1001]}
+      - {algo: gr2po, config: no-obs-norm, seeds: [1000, 1001]}
+      - {algo: gr2po, config: obs-and-reward-norm, seeds: [1000, 1001]}
+      - {algo: gr2po, config: lr-linear, seeds: [1000, 1001]}
+      - {algo: gr2po, config: target-kl-0.02, seeds: [1000, 1001]}
+      - {algo: gr2po, config: gamma-0.999, seeds: [1000, 1001]}
+      - {algo: gr2po, config: T-1024-gamma-0.97, seeds: [1000, 1001]}
+      - {algo: gr2po, config: T-1024-gamma-0.999, seeds: [1000, 1001]}
 
   candidates-1m:
     description: >-
