@@ -174,6 +174,7 @@ configs:
     "n_envs=32": {like: [gr2po, default], n_envs: 32, hyperparams: {batch_size: 2048}}
     "n_envs=128": {like: [gr2po, default], n_envs: 128, hyperparams: {batch_size: 8192}}
     "n_envs=512": {like: [gr2po, default], n_envs: 512, hyperparams: {batch_size: 32768}}
+    "n_envs=1024": {like: [gr2po, default], n_envs: 1024, hyperparams: {batch_size: 65536}}
     # Return estimation: the paper's three signals (its return estimator is gr2po/default), the GAE
     # variant in both readings.
     "estimator=reward": {like: [gr2po, default], hyperparams: {advantage_estimator: reward}}
@@ -519,8 +520,9 @@ suites:
   ablations:
     description: >-
       The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
-      Hopper and Walker2d, 3 seeds. The budget is provisional (3M): the issue asks for the budget where
-      the default configuration has learned, to be set once the learning issue's default has learned at a budget.
+      Hopper and Walker2d, 3 seeds, 3M transitions: the issue asks for a budget where the default has
+      learned, and by 3M its curves have flattened (seed 42: Hopper near 600 from 0.6M to 3M, Walker2d near
+      400 from 0.6M, 490 at 3M), though far below PPO's.
     envs: [Hopper-v5, Walker2d-v5]
     budget: 3000000
     runs:
@@ -529,6 +531,7 @@ suites:
       - {algo: gr2po, config: "n_envs=32", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=128", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_envs=1024", seeds: [42, 43, 44]}  # 262,144 transitions an update: 11 updates in 3M
       - {algo: gr2po, config: "estimator=reward", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group_index", seeds: [42, 43, 44]}
@@ -540,7 +543,7 @@ suites:
       group-size:
         title: "group size N (T = 256, 4 minibatches of 64 N, 10 epochs)"
         entries: {"gr2po/n_envs=8": N = 8, "gr2po/default": N = 16 (default), "gr2po/n_envs=32": N = 32,
-                  "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512}
+                  "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512, "gr2po/n_envs=1024": N = 1024}
       return-estimation:
         title: "return estimation"
         entries: {"gr2po/default": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
