@@ -235,6 +235,15 @@ configs:
     walker2d-1m-trial-23: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 23}}
     walker2d-1m-trial-22: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 22}}
     walker2d-1m-trial-26: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Walker2d-v5-1000000-trials.csv, number: 26}}
+    # HalfCheetah (42 trials: 24 complete, 16 pruned, 2 failed by the heartbeat after kills): its five best
+    # complete trials, 35 (4,206 on its tuning seed), 30 (3,776), 41 (3,554), 28 (3,495) and 38 (3,426); all
+    # five have ratio clip 0.4, advantage clip 2, 20 epochs, target_kl 0.1, gamma 0.979-0.990, a tanh
+    # actor and an initial std of 0.19-0.35 (the default's 0.37; the study's setting reached 3,131 on 42-46).
+    halfcheetah-1m-trial-35: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 35}}
+    halfcheetah-1m-trial-30: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 30}}
+    halfcheetah-1m-trial-41: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 41}}
+    halfcheetah-1m-trial-28: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 28}}
+    halfcheetah-1m-trial-38: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 38}}
     hopper-1m-trial-32:
       # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
       # CSV before `trial:` existed (its log_std_init differs from the trial's in the 16th digit); its
@@ -370,7 +379,7 @@ suites:
     description: >-
       Tuning results on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget they
       were tuned at, before they may ship (issue 9, item 4).
-    envs: [Hopper-v5, Walker2d-v5]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     budget: 1000000
     runs:
       - {algo: gr2po, config: default, seeds: [2000, 2001, 2002]}  # what a trial must beat to ship
@@ -385,6 +394,11 @@ suites:
       - {algo: gr2po, config: walker2d-1m-trial-23, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
       - {algo: gr2po, config: walker2d-1m-trial-22, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
       - {algo: gr2po, config: walker2d-1m-trial-26, seeds: [2000, 2001, 2002], envs: [Walker2d-v5]}
+      - {algo: gr2po, config: halfcheetah-1m-trial-35, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
+      - {algo: gr2po, config: halfcheetah-1m-trial-30, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
+      - {algo: gr2po, config: halfcheetah-1m-trial-41, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
+      - {algo: gr2po, config: halfcheetah-1m-trial-28, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
+      - {algo: gr2po, config: halfcheetah-1m-trial-38, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
 
   validation-small:
     description: >-
