@@ -7,10 +7,11 @@
 # (benchmarks/tuning/tune.sh: TPE with the study's own seed, median pruner on 10 evaluations, tuning seeds >= 1000)
 # chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 (1M transitions, EnvPool, suite mujoco-1m),
 # CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other validated entries
-# are the setting their study ran under, which none of its trials beat on the fresh seeds (InvertedPendulum-v5: small-tasks), or the
-# benchmark's gr2po/default (Walker2d, HalfCheetah and Ant v5: mujoco-1m; the Walker2d-v5 study at 1M found no trial
-# above 413 and its five best are being validated; HalfCheetah's study is running). The locomotion entries hold on
-# EnvPool (without it the zoo falls back to gymnasium's envs, not measured).
+# are the setting their study ran under, which none of its trials beat on the fresh seeds (InvertedPendulum-v5:
+# small-tasks), or the benchmark's gr2po/default (Walker2d, HalfCheetah and Ant v5: mujoco-1m; the Walker2d-v5 study
+# at 1M found no trial above 413, HalfCheetah-v5's best scored 4,206 on its tuning seed; both studies' five best are
+# being validated). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's envs, not
+# measured).
 # The entries that say "tuned at" come from early Optuna studies (TPE sampler seed 0, 4 evaluations x 10 episodes
 # per trial, 8-16 trials, small budgets, no VecNormalize) and have not been validated on held-out seeds. All trials
 # are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv, each env's report CSV and best trial (converted by the zoo
