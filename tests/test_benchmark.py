@@ -385,16 +385,33 @@ def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypa
 
 def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
     """
-    In a wall-clock suite both schedules count training seconds. A fake clock (1,024 transitions a
-    second) makes the seconds exact: checkpoints every 4 s, evaluations every 16 s, a 32 s budget.
+    In a wall-clock suite both schedules count training seconds. A fake clock makes them exact: each
+    step of the 16 envs takes 1/64 s (1,024 transitions a second), each evaluation 100 s and each
+    checkpoint 10 s, which training seconds must leave out; checkpoints every 4 s, evaluations every
+    16 s, a 32 s budget.
     """
+    import types
+
+    from sb3_gr2po.benchmark import training
     from sb3_gr2po.benchmark.configs import Run
-    from sb3_gr2po.benchmark.training import RunTrainer
+    from sb3_gr2po.benchmark.training import BenchmarkCallback, RunTrainer
 
     spec = {"envs": ["Pendulum-v1"], "budget": 10_000_000, "wall_clock_s": 32, "evaluations": 2, "checkpoints": 8,
             "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
     suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
-    monkeypatch.setattr(RunTrainer, "wall_s", lambda self: 0.0 if self.model is None else self.model.num_timesteps / 1024)
+    clock = [0.0]
+    monkeypatch.setattr(training, "time", types.SimpleNamespace(monotonic=lambda: clock[0]))
+
+    def costs(method, seconds):
+        def timed(*args, **kwargs):
+            clock[0] += seconds
+            return method(*args, **kwargs)
+
+        return timed
+
+    monkeypatch.setattr(BenchmarkCallback, "_on_step", costs(BenchmarkCallback._on_step, 1 / 64))
+    monkeypatch.setattr(RunTrainer, "_evaluate", costs(RunTrainer._evaluate, 100.0))
+    monkeypatch.setattr(RunTrainer, "checkpoint", costs(RunTrainer.checkpoint, 10.0))
     # (transitions, the state's training seconds)
     spy = _CheckpointSpy(
         monkeypatch, lambda trainer, timesteps: (timesteps, json.loads(trainer.state_path.read_text())["wall_s"])
@@ -404,7 +421,8 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     row = trainer.train()
     assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]  # every 4 s, whatever the 10M cap says
     assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # every 16 s
-    assert row["timesteps"] == 10_000_000 and row["wall_s"] == 32.0  # stopped at its seconds
+    assert [float(point["wall_s"]) for point in trainer.curve] == [0.0, 16.0, 32.0]
+    assert row["wall_s"] == 32.0 and row["fps"] == 1024.0  # stopped at its seconds, evaluations left out
 
     # killed after its 3rd checkpoint (12 s), it resumes at 12 s on both schedules
     resumed, row = spy.killed_and_resumed(suite, run, tmp_path / "again", kill_after=3)
@@ -415,13 +433,23 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
 
 def test_a_reported_point_can_be_re_run_on_a_fresh_seed(tmp_path):
     """
-    `--fresh-seeds` runs an entry on a seed the suite does not list (a re-check); the report keeps such
+    `--fresh-seeds` runs each entry on those seeds it does not list (a re-check); the report keeps such
     rows out of the table and sets each next to the listed seeds' spread. Seeds and selections that
-    match nothing are refused, naming the option.
+    match nothing are refused, naming the options.
     """
-    runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}]
+    runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}, {"algo": "gr2po", "config": "short", "seeds": [1]}]
     spec = {"envs": ["Pendulum-v1"], "budget": 4096, "evaluations": 1, "checkpoints": 1, "eval_episodes": 1, "runs": runs}
-    suites, results = _suites_file(tmp_path, {"recheck": spec}), tmp_path / "results"
+    suites = _suites_file(tmp_path, {"recheck": spec})
+    data = yaml.safe_load(suites.read_text())
+    data["configs"]["gr2po"]["short"] = {"like": ["gr2po", "default"], "hyperparams": {"n_steps": 64}}
+    suites.write_text(yaml.safe_dump(data))
+    suite, results = load_suites(suites)["recheck"], tmp_path / "results"
+    # the runner finds a queued run by its id whatever its seed (a machine sharing the queue, too)
+    for run in suite.runs() + suite.fresh_runs([2, 5]):
+        assert suite.run_of(run.run_id) == run
+    assert suite.run_of("Pendulum-v1__gr2po__default__seed5__999") is None  # not the suite's budget
+    assert [(run.config, run.seed) for run in suite.fresh_runs([2, 5])] == [("short", 2), ("default", 5), ("short", 5)]
+
     common = [
         "--results-dir",
         str(results),
@@ -434,31 +462,38 @@ def test_a_reported_point_can_be_re_run_on_a_fresh_seed(tmp_path):
     ]
     _benchmark(*common, "--jobs", "1", cwd=tmp_path)
     refusals = [
-        (
-            ["--seeds", "5"],
-            "--seeds [5]: not among suite 'recheck''s seeds [1, 2]; a seed of its own (a re-check) takes --fresh-seeds",
-        ),
-        (["--fresh-seeds", "2", "5"], "--fresh-seeds: suite 'recheck': fresh seeds [2] are among its own seeds [1, 2]"),
+        (["--seeds", "5"], "--seeds [5]: not among suite 'recheck''s seeds [1, 2]; a seed of its own (a re-check) takes "
+                           "--fresh-seeds"),
+        (["--fresh-seeds", "1", "--only", "gr2po/default"],
+         "nothing of suite 'recheck' matches --fresh-seeds [1] --only ['gr2po/default'] (an entry that lists a seed runs it "
+         "with --seeds)"),
         (["--only", "gr2po/nope"], "nothing of suite 'recheck' matches --only ['gr2po/nope']"),
-    ]
+    ]  # fmt: skip
     for extra, message in refusals:
         refused = _benchmark(*common, *extra, cwd=tmp_path, check=False)
         assert refused.returncode == 2 and message in refused.stderr, refused.stderr
-    again = _benchmark(*common, "--fresh-seeds", "5", "--jobs", "1", cwd=tmp_path)
+    # seed 2: listed by default (done), not by short; with --seeds 1 as well: both kinds in one queue
+    again = _benchmark(*common, "--seeds", "1", "--fresh-seeds", "2", "--jobs", "1", cwd=tmp_path)
+    assert "2 of 3 runs already finished, 1 newly queued" in again.stdout, again.stdout
+    again = _benchmark(*common, "--fresh-seeds", "5", "--only", "gr2po/default", "--jobs", "1", cwd=tmp_path)
     assert "0 of 1 runs already finished, 1 newly queued" in again.stdout  # the fresh seed only
-    rows = {row["seed"]: row for row in read_rows(results / "recheck.csv")}
-    assert sorted(rows) == [1, 2, 5]
+    rows = {(row["config"], row["seed"]): row for row in read_rows(results / "recheck.csv")}
+    assert sorted(rows) == [("default", 1), ("default", 2), ("default", 5), ("short", 1), ("short", 2)]
 
     out = tmp_path / "benchmark.md"
     _benchmark("--results-dir", str(results), "--suites-file", str(suites), "report", "--out", str(out), cwd=tmp_path)
     page = out.read_text()
     from sb3_gr2po.benchmark.report import _fmt, _mean_std
 
-    listed = [rows[1]["eval_return"], rows[2]["eval_return"]]
-    assert "Rows: 2 current, 1 on seeds the suite does not list (re-checks, below)." in page
+    listed = [rows["default", 1]["eval_return"], rows["default", 2]["eval_return"]]
+    assert "Rows: 3 current, 2 on seeds their entry does not list (re-checks, below)." in page
     assert f"| Pendulum-v1 | gr2po/default | 2/2 | {_mean_std(listed)} |" in page  # the fresh seed not among them
+    assert f"| Pendulum-v1 | gr2po/short | 1/1 | {_mean_std([rows['short', 1]['eval_return']])} |" in page
     extent = f"{_fmt(min(listed))} to {_fmt(max(listed))}"
-    assert f"| Pendulum-v1 | gr2po/default | 5 | {_fmt(rows[5]['eval_return'])} | {_mean_std(listed)} | {extent} |" in page
+    assert (
+        f"| Pendulum-v1 | gr2po/default | 5 | {_fmt(rows['default', 5]['eval_return'])} | {_mean_std(listed)} | {extent} |"
+        in page
+    )
 
 
 def test_two_workers_share_one_queue(tmp_path):

@@ -148,8 +148,8 @@ def test_zoo_route_vec_env_wrapper(tmp_path):
     from stable_baselines3.common.monitor import load_results
 
     assert sorted(path.name for path in run.glob("*monitor.csv")) == ["envpool.monitor.csv"]
-    episodes = load_results(str(run))
-    assert len(episodes) >= 8 and episodes["l"].sum() <= 1024 + 8 * 64  # Hopper's random episodes end within a rollout
+    episodes = load_results(str(run))  # a random hopper falls within 1,024 steps: episodes of every env
+    assert len(episodes) >= 8 and (episodes["l"] > 0).all() and episodes["r"].notna().all()
 
 
 def test_replace_with_envpool_keeps_size_and_seed():
@@ -158,6 +158,27 @@ def test_replace_with_envpool_keeps_size_and_seed():
     env = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=3, seed=7))
     assert env.num_envs == 3 and env.unwrapped._seed == 7
     np.testing.assert_array_equal(env.reset(), EnvPoolVecEnv("Hopper-v5", 3, seed=7, observation_dtype=np.float64).reset())
+
+
+def test_replace_with_envpool_removes_only_empty_monitor_files_and_refuses_info_keywords(tmp_path):
+    from sb3_gr2po.common.envpool_vec_env import replace_with_envpool
+
+    fresh = make_vec_env("Hopper-v5", n_envs=2, seed=7, monitor_dir=str(tmp_path / "fresh"))
+    replace_with_envpool(fresh).close()
+    assert sorted(path.name for path in (tmp_path / "fresh").iterdir()) == ["envpool.monitor.csv"]
+
+    stepped = make_vec_env("Hopper-v5", n_envs=2, seed=7, monitor_dir=str(tmp_path / "stepped"))
+    stepped.reset()
+    for _ in range(300):  # random actions: both envs end episodes, which their Monitors write
+        stepped.step(np.random.default_rng(0).uniform(-1, 1, (2, 3)).astype(np.float32))
+    with pytest.warns(UserWarning, match="holds episodes; kept"):
+        replace_with_envpool(stepped).close()
+    names = sorted(path.name for path in (tmp_path / "stepped").iterdir())
+    assert names == ["0.monitor.csv", "1.monitor.csv", "envpool.monitor.csv"]
+
+    logging = make_vec_env("Hopper-v5", n_envs=2, monitor_kwargs={"info_keywords": ("x_position",)})
+    with pytest.raises(ValueError, match=r"monitor_kwargs info_keywords \('x_position',\) with EnvPool \(Hopper-v5\)"):
+        replace_with_envpool(logging)
 
 
 def test_replace_with_envpool_keeps_the_zoo_s_env_kwargs_and_observation_dtype():
@@ -176,5 +197,8 @@ def test_replace_with_envpool_keeps_the_zoo_s_env_kwargs_and_observation_dtype()
     assert falls.observation_space.dtype == np.float64 and falls.reset().dtype == np.float64  # gymnasium's dtype
     assert steps_to_first_end(falls) is not None  # random actions: the hopper falls within 300 steps
     kept = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=2, seed=7, env_kwargs={"terminate_when_unhealthy": False}))
-    assert kept.unwrapped._make_kwargs == {"terminate_when_unhealthy": False}
+    import torch as th
+
+    # the zoo's option, and EnvPool's threads as torch's (the zoo's --num-threads), at most one per env
+    assert kept.unwrapped._make_kwargs == {"terminate_when_unhealthy": False, "num_threads": min(th.get_num_threads(), 2)}
     assert steps_to_first_end(kept) is None  # the option reached EnvPool: no episode ends before its 1,000 steps

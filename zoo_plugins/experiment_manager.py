@@ -31,7 +31,6 @@ from unittest import mock
 
 import gymnasium as gym
 import optuna
-import torch as th
 from rl_zoo3 import exp_manager as zoo_exp_manager
 from rl_zoo3.exp_manager import ExperimentManager
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -156,27 +155,19 @@ class GR2POExperimentManager(ExperimentManager):
             return super().create_envs(n_envs, eval_env, no_log)
         if eval_env:
             return self._create_eval_envs_like_envpool(n_envs)
-        from sb3_gr2po.common.envpool_vec_env import EnvPoolVecEnv
+        from sb3_gr2po.common.envpool_vec_env import zoo_envpool_vec_env
 
         if self.env_wrapper is not None:
             raise ValueError(
                 f"envpool: true and env_wrapper ({self.env_wrapper}) in the {self.env_name.gym_id} entry: EnvPool's C++ envs "
                 "cannot be wrapped by gymnasium wrappers; drop one of the two"
             )
-        log_dir = None if no_log else self.save_path
         reference = gym.spec(self.env_name.gym_id).make(**self.env_kwargs)
-        gymnasium_space = reference.observation_space
+        gymnasium_dtype = reference.observation_space.dtype
         reference.close()
-        # EnvPool's worker threads follow torch's (the zoo's --num-threads), so `--num-threads 1` keeps a
-        # run on one core, as two runs sharing a machine need
-        kwargs = {"num_threads": min(th.get_num_threads(), n_envs), **self.env_kwargs}
-        pool = EnvPoolVecEnv(self.env_name.gym_id, n_envs, seed=self.seed or 0, observation_dtype=gymnasium_space.dtype,
-                             **kwargs)  # fmt: skip
-        if log_dir is not None:
-            os.makedirs(log_dir, exist_ok=True)
-        filename = None if log_dir is None else os.path.join(log_dir, "envpool")
         info_keywords = tuple(self.monitor_kwargs.get("info_keywords", ()))  # Monitor's other options do not apply
-        env: VecEnv = VecMonitor(pool, filename=filename, info_keywords=info_keywords)
+        env: VecEnv = zoo_envpool_vec_env(self.env_name.gym_id, n_envs, self.seed or 0, gymnasium_dtype, self.env_kwargs,
+                                          None if no_log else self.save_path, info_keywords)  # fmt: skip
         if self.vec_env_wrapper is not None:
             env = self.vec_env_wrapper(env)
         env = self._maybe_normalize(env, eval_env)

@@ -73,16 +73,14 @@ def _run(args: argparse.Namespace) -> int:
               "a seed of its own (a re-check) takes --fresh-seeds", file=sys.stderr)  # fmt: skip
         return 2
     fresh = args.fresh_seeds or []
-    try:
-        fresh_runs = suite.fresh_runs(fresh)
-    except ValueError as error:
-        print(f"--fresh-seeds: {error}; those take --seeds", file=sys.stderr)
-        return 2
-    # --fresh-seeds alone runs only them; with --seeds, both
+    # --fresh-seeds alone runs only them (for the entries that do not list them); with --seeds, both
     listed_runs = suite.runs(args.seeds) if args.seeds or not fresh else []
-    runs = _select(listed_runs + fresh_runs, args.only, args.envs)
+    runs = _select(listed_runs + suite.fresh_runs(fresh), args.only, args.envs)
     if not runs:
-        print(f"nothing of suite {suite.name!r} matches --only {args.only} --envs {args.envs}", file=sys.stderr)
+        chosen = " ".join(f"--{name.replace('_', '-')} {value}" for name, value in vars(args).items()
+                          if name in ("seeds", "fresh_seeds", "only", "envs") and value)  # fmt: skip
+        why = " (an entry that lists a seed runs it with --seeds)" if fresh else ""
+        print(f"nothing of suite {suite.name!r} matches {chosen}{why}", file=sys.stderr)
         return 2
     runner = SuiteRunner(
         suite,
@@ -92,7 +90,6 @@ def _run(args: argparse.Namespace) -> int:
         threads_per_run=args.threads,
         storage=args.storage,
         progress=not args.no_progress,
-        fresh_seeds=tuple(sorted(set(fresh))),
     )
     failures = runner.run(runs)
     if failures:
@@ -106,8 +103,9 @@ def _train(args: argparse.Namespace) -> int:
     from sb3_gr2po.benchmark.training import RunTrainer
 
     suite = load_suites(args.suites_file)[args.suite]
-    fresh = [] if args.fresh_seed is None else [args.fresh_seed]
-    run = next(run for run in suite.runs() + suite.fresh_runs(fresh) if run.run_id == args.run_id)
+    run = suite.run_of(args.run_id)
+    if run is None:
+        raise ValueError(f"suite {suite.name!r} has no run {args.run_id!r}")
     run_dir = Path(args.run_dir)
     trainer = RunTrainer(suite, run, run_dir, threads=args.threads)
     row = trainer.train()
@@ -150,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         "--fresh-seeds",
         type=int,
         nargs="+",
-        help="seeds the suite does not list, run for every entry selected (a re-check of a reported point)",
+        help="seeds an entry does not list, run for each such entry selected (a re-check of a reported point)",
     )
     run.add_argument("--only", nargs="+", metavar="ALGO[/CONFIG]", help="only these algorithms/configurations")
     run.add_argument("--envs", nargs="+", help="only these envs")
@@ -171,7 +169,6 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("run_id")
     train.add_argument("--run-dir", required=True)
     train.add_argument("--threads", type=int, default=1)
-    train.add_argument("--fresh-seed", type=int, help="the run's seed is one the suite does not list")
     train.set_defaults(handler=_train)
 
     report = commands.add_parser("report", help="write docs/benchmark.md and its figures from the CSVs")

@@ -129,17 +129,25 @@ class Suite:
 
     def fresh_runs(self, seeds: Iterable[int]) -> list[Run]:
         """
-        Every entry on seeds the suite does not list (a re-check of a reported point on a seed of its
-        own, from the documented command), seed-major as :meth:`runs`.
-
-        :raises ValueError: on a seed the suite lists (``runs`` runs those)
+        Each entry on those of ``seeds`` that it does not list (a re-check of a reported point on a seed
+        of its own, from the documented command), seed-major as :meth:`runs`. An entry that lists a
+        seed runs it in :meth:`runs`, not here.
         """
-        seeds = sorted(set(seeds))
-        listed = [seed for seed in seeds if seed in self.seeds]
-        if listed:
-            raise ValueError(f"suite {self.name!r}: fresh seeds {listed} are among its own seeds {list(self.seeds)}")
-        entries = [(algo, config) for algo, config, _ in self.entries]
-        return [run for seed in seeds for run in self._runs_on(seed, entries)]
+        return [
+            run
+            for seed in sorted(set(seeds))
+            for run in self._runs_on(seed, [(algo, config) for algo, config, listed in self.entries if seed not in listed])
+        ]
+
+    def run_of(self, run_id: str) -> Run | None:
+        """The run of the grid, or on a seed its entry does not list, that ``run_id`` names (``None``: no such run)."""
+        for algo, config, _ in self.entries:
+            for env in self.envs_of(algo, config):
+                prefix, suffix = f"{env}__{algo}__{config}__seed", f"__{self.budget_of(env)}"
+                seed = run_id[len(prefix) : -len(suffix)]
+                if run_id.startswith(prefix) and run_id.endswith(suffix) and re.fullmatch(r"-?\d+", seed):
+                    return Run(self.name, env, algo, config, int(seed), self.budget_of(env))
+        return None
 
     def _runs_on(self, seed: int, entries: list[tuple[str, str]]) -> list[Run]:
         return [

@@ -364,7 +364,7 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             if results.foreign
             else ""
         )
-        + (f", {len(results.rechecks)} on seeds the suite does not list (re-checks, below)" if results.rechecks else "")
+        + (f", {len(results.rechecks)} on seeds their entry does not list (re-checks, below)" if results.rechecks else "")
         + ".",
         "",
     ]
@@ -532,7 +532,7 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
     all_rows: list[dict[str, Any]] = []
     for suite in suites:
         results = SuiteResults(suite, results_dir)
-        all_rows += [row for rows in results.rows.values() for row in rows]
+        all_rows += [row for rows in results.rows.values() for row in rows] + results.rechecks
         figure = figure_path(out_dir, suite)
         drawn = not suite.figures and plot_curves(results, figure)  # a suite with figures: theirs instead
         lines += suite_section(results, figure if drawn else None, out_dir)

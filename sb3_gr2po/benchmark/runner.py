@@ -103,8 +103,6 @@ class SuiteRunner:
         took 688 s instead of about 100 s
     :param storage: Optuna RDB URL shared by several machines, or ``None``
     :param progress: show progress bars (on a terminal)
-    :param fresh_seeds: seeds the suite does not list, whose runs may be queued (``--fresh-seeds``:
-        every machine sharing the queue must be given them too)
     """
 
     suite: Suite
@@ -114,7 +112,6 @@ class SuiteRunner:
     threads_per_run: int | None = None
     storage: str | None = None
     progress: bool = True
-    fresh_seeds: tuple[int, ...] = ()
     failures: list[str] = field(default_factory=list, init=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False)
     _finished: int = field(default=0, init=False)
@@ -183,11 +180,11 @@ class SuiteRunner:
 
     def _objective(self, trial: optuna.Trial) -> float:
         run_id, run_hash = trial.user_attrs.get("run"), trial.user_attrs.get("config_hash")
-        runs = {run.run_id: run for run in self.suite.runs() + self.suite.fresh_runs(self.fresh_seeds)}
-        if run_id not in runs:  # a trial the queue did not make (queue drained under a race)
+        # by its id, whatever its seed: a machine sharing the queue runs another's fresh-seed re-check too
+        run = None if run_id is None else self.suite.run_of(run_id)
+        if run is None:  # a trial the queue did not make (queue drained under a race)
             trial.study.stop()
             raise optuna.TrialPruned("no queued run")
-        run = runs[run_id]
         if run_hash != current_hashes(self.suite)[(run.env, run.algo, run.config)]:
             # queued before a default changed: the run is queued again under the current configuration
             raise optuna.TrialPruned(f"{run_id} was queued with an older configuration")
@@ -228,8 +225,6 @@ class SuiteRunner:
             "--threads",
             str(self.threads),
         ]
-        if run.seed not in self.suite.seeds:
-            command += ["--fresh-seed", str(run.seed)]
         # One thread per BLAS/OpenMP pool as well: two runs share the 2 cores.
         env = {**os.environ, "OMP_NUM_THREADS": str(self.threads), "OPENBLAS_NUM_THREADS": str(self.threads)}
         with self._lock:

@@ -545,7 +545,9 @@ suites:
       - {algo: gr2po, config: "n_envs=32", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=128", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "n_envs=1024", seeds: [42, 43, 44]}  # 262,144 transitions an update: 11 updates in 3M
+      # 262,144 transitions an update: SB3 collects whole rollouts, so 12 updates and 3,145,728 transitions (N = 512:
+      # 23 and 3,014,656; N <= 128 within 0.5 % of 3M); the rows' `timesteps` is the budget, the curves' last point the count
+      - {algo: gr2po, config: "n_envs=1024", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=reward", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group_index", seeds: [42, 43, 44]}

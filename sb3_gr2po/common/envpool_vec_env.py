@@ -16,6 +16,7 @@ Requires the optional ``envpool`` package (``pip install "sb3-gr2po[envpool]"``)
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -201,6 +202,48 @@ def make_envpool_vec_env(env_id: str, n_envs: int, seed: int = 0, monitor: bool 
     return VecMonitor(env) if monitor else env
 
 
+def zoo_envpool_vec_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    observation_dtype: Any,
+    options: dict[str, Any],
+    monitor_dir: str | None,
+    info_keywords: Sequence[str] = (),
+) -> VecMonitor:
+    """
+    A zoo run's EnvPool envs, for both of its routes (GR2PO's ``envpool: true`` entry key and
+    :func:`replace_with_envpool`): one pool of the task with the zoo's seed, options (``env_kwargs``)
+    and gymnasium's observation dtype, under a ``VecMonitor`` that writes every episode to
+    ``<monitor_dir>/envpool.monitor.csv`` (what the zoo's ``plot_train`` reads). EnvPool's worker
+    threads follow torch's (the zoo's ``--num-threads``), so ``--num-threads 1`` keeps a run on one core,
+    as two runs sharing a machine need.
+
+    :param env_id: the task
+    :param n_envs: number of envs
+    :param seed: seed of env 0
+    :param observation_dtype: gymnasium's observation dtype for the task
+    :param options: the task's options, by EnvPool's names (an unknown one is refused by EnvPool)
+    :param monitor_dir: the run's folder, or ``None`` for no monitor file
+    :param info_keywords: the zoo's ``monitor_kwargs["info_keywords"]``: must be empty
+    :raises ValueError: on ``info_keywords`` (EnvPool's infos carry none of the keys a ``Monitor`` could log)
+    """
+    if info_keywords:
+        raise ValueError(
+            f"monitor_kwargs info_keywords {tuple(info_keywords)} with EnvPool ({env_id}): EnvPool's step infos have none of "
+            "these keys, so no episode could be logged; drop info_keywords or train on gymnasium's envs"
+        )
+    import torch as th
+
+    kwargs = {"num_threads": min(th.get_num_threads(), n_envs), **options}
+    pool = EnvPoolVecEnv(env_id, n_envs, seed=seed, observation_dtype=observation_dtype, **kwargs)
+    filename = None
+    if monitor_dir is not None:
+        os.makedirs(monitor_dir, exist_ok=True)
+        filename = os.path.join(monitor_dir, "envpool")
+    return VecMonitor(pool, filename=filename)
+
+
 def replace_with_envpool(venv: VecEnv) -> VecEnv:
     """
     RL Zoo route: as the ``vec_env_wrapper`` hyperparameter, swap the zoo's ``DummyVecEnv`` for an
@@ -214,13 +257,12 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
     options are those the zoo's ``env_kwargs`` gave gymnasium (what the env's spec holds beyond the
     registered ones, ``render_mode`` aside; EnvPool must know them by the same names). Each of the
     zoo's envs had a ``Monitor`` writing ``<rank>.monitor.csv`` in the run's folder: those files,
-    still empty, are removed, and the pool's ``VecMonitor`` writes every episode to one
-    ``envpool.monitor.csv`` there (with the monitors' ``info_keywords``), so the zoo's ``plot_train``
-    reads the run as it reads a DummyVecEnv one. (The monitors of a ``SubprocVecEnv``, in other
-    processes, are out of reach: its files stay, and the pool then writes none.)
+    still empty (no step taken, a header only), are removed, and the pool writes every episode to one
+    ``envpool.monitor.csv`` there (:func:`zoo_envpool_vec_env`). The monitors of a ``SubprocVecEnv``,
+    in other processes, are out of reach: a warning says so, their files stay, and the pool writes none.
 
     :param venv: the VecEnv the zoo made (``make_vec_env`` of gymnasium envs)
-    :return: ``VecMonitor(EnvPoolVecEnv(...))`` with the same env id, ``num_envs``, seed, options and dtype
+    :return: the pool under its ``VecMonitor``, with the same env id, ``num_envs``, seed, options and dtype
     """
     spec = venv.get_attr("spec")[0]
     registered = gym.spec(spec.id).kwargs
@@ -231,20 +273,30 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
     }
     # make_vec_env stores the seeds for the first reset (VecEnv.seed); env 0's is the base seed.
     first_seed = getattr(venv, "_seeds", [None])[0]
-    num_envs = venv.num_envs
-    dtype = venv.observation_space.dtype
+    num_envs, dtype = venv.num_envs, venv.observation_space.dtype
     monitors = _monitors(venv)
+    if not hasattr(venv, "envs"):
+        warnings.warn(
+            f"replace_with_envpool: the zoo's envs are a {type(venv).__name__}, whose Monitors live in other processes: "
+            "the pool's episodes reach the logs but no monitor file (use the zoo's default --vec-env dummy)",
+            stacklevel=2,
+        )
     files = [monitor.results_writer.file_handler.name for monitor in monitors if monitor.results_writer is not None]
     info_keywords = monitors[0].info_keywords if monitors else ()
+    fresh = all(monitor.get_total_steps() == 0 for monitor in monitors)
     venv.close()
-    filename = None
+    monitor_dir = None
     if files:
-        for path in files:  # written by the zoo's Monitors before any episode: a header only
-            os.remove(path)
-        filename = os.path.join(os.path.dirname(files[0]), "envpool")
-    pool = EnvPoolVecEnv(spec.id, num_envs, seed=0 if first_seed is None else int(first_seed), observation_dtype=dtype,
-                         **options)  # fmt: skip
-    return VecMonitor(pool, filename=filename, info_keywords=tuple(info_keywords))
+        monitor_dir = os.path.dirname(files[0])
+        for path in files:
+            with open(path) as file:
+                header_only = sum(1 for _ in file) <= 2  # Monitor's JSON line and the column names
+            if fresh and header_only:
+                os.remove(path)
+            else:  # a monitor that logged episodes (appending to an older file, or stepped before): kept
+                warnings.warn(f"replace_with_envpool: {path} holds episodes; kept", stacklevel=2)
+    seed = 0 if first_seed is None else int(first_seed)
+    return zoo_envpool_vec_env(spec.id, num_envs, seed, dtype, options, monitor_dir, info_keywords)
 
 
 def _monitors(venv: VecEnv) -> list[Monitor]:
