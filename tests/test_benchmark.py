@@ -793,6 +793,37 @@ def test_a_task_s_normalised_cell_takes_all_its_rows(tmp_path):
     assert tasks == envs and scores["gr2po/default"].tolist() == [[0.5, 0.5]]  # seed 1, the one on every task
 
 
+def test_a_suite_s_paper_numbers_stand_beside_its_rows(tmp_path):
+    """``paper:``: the paper's mean +- std per cell beside the rows' (and their ratio); a malformed one fails early."""
+    from sb3_gr2po.benchmark.report import SuiteResults, suite_section
+
+    runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}]
+    paper = {"source": "Table I, 5 seeds", "results": [
+        {"env": "Walker2d-v5", "algo": "gr2po", "config": "default", "train": [4000, 1000], "eval": [5000, 700]}]}  # fmt: skip
+    path = _suites_file(tmp_path, {"p": {"envs": ["Walker2d-v5"], "budget": 1000, "runs": runs, "paper": paper}})
+    suite = load_suites(path)["p"]
+    results = tmp_path / "results"
+    for run, (train, evaluation) in zip(suite.runs(), [(1000.0, 2000.0), (3000.0, 3000.0)], strict=True):
+        row = _row(env=run.env, seed=run.seed, train_return=train, eval_return=evaluation, timesteps=1000)
+        row.update(config_hash=config_hash(resolve_config(run.algo, run.config, run.env, path)))
+        record_run(results, "p", run.run_id, row, None, row["config_hash"])
+    page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
+    assert "**Against the paper** (Table I, 5 seeds)" in page
+    # eval 2500 +- 707 against 5000 +- 700: 0.50; train 2000 +- 1414 against 4000 +- 1000: 0.50
+    assert "| Walker2d-v5 | gr2po/default | 2 | 2500 ± 707 | 5000 ± 700 | 0.50 | 2000 ± 1414 | 4000 ± 1000 | 0.50 |" in page
+
+    for number, (bad, message) in enumerate([
+        ({**paper, "results": [{**paper["results"][0], "env": "Ant-v5"}]}, r"\('Ant-v5', 'gr2po', 'default'\) is not a cell"),
+        ({**paper, "results": [{**paper["results"][0], "eval": [5000]}]}, r"eval must be \[mean, sample std\], got \[5000\]"),
+        ({"results": paper["results"]}, "give a non-empty source and the results"),
+    ]):  # fmt: skip
+        folder = tmp_path / f"bad{number}"
+        folder.mkdir()
+        broken = _suites_file(folder, {"p": {"envs": ["Walker2d-v5"], "budget": 1000, "runs": runs, "paper": bad}})
+        with pytest.raises(ValueError, match=message):
+            load_suites(broken)
+
+
 def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     """``figures:`` (one per ablation): a table of the group's final returns per task and its own curves PNG."""
     import matplotlib.pyplot as plt

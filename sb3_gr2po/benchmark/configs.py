@@ -67,6 +67,17 @@ class Figure:
 
 
 @dataclass(frozen=True)
+class PaperResult:
+    """A number the paper reports for one of a suite's cells (its ``paper:`` key): mean and sample std."""
+
+    env: str
+    algo: str
+    config: str
+    train: tuple[float, float]
+    eval: tuple[float, float]
+
+
+@dataclass(frozen=True)
 class Suite:
     """A named grid of runs with its evaluation protocol."""
 
@@ -89,6 +100,9 @@ class Suite:
     figures: tuple[Figure, ...] = ()
     #: a budget per env (``budget: {env: transitions}``, tasks of different sizes); ``budget`` is then the largest
     env_budgets: tuple[tuple[str, int], ...] = ()
+    #: the paper's numbers for some of the suite's cells (``paper: {source, results}``), and where they come from
+    paper: tuple[PaperResult, ...] = ()
+    paper_source: str = ""
 
     def budget_of(self, env: str) -> int:
         """The transitions a run on ``env`` trains for (its own budget, or the suite's)."""
@@ -198,6 +212,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
                 raise ValueError(f"suite {name!r}: {key} must be a whole number >= 1, got {spec[key]!r}")
         if isinstance(spec["budget"], dict) and spec.get("wall_clock_s") is not None:
             raise ValueError(f"suite {name!r}: a wall-clock suite (wall_clock_s) takes one budget (a cap), not one per env")
+        paper = _paper(name, spec.get("paper"), entries, spec["envs"])
         suites[name] = Suite(
             name=name,
             description=spec.get("description", ""),
@@ -213,8 +228,39 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             entry_envs=tuple(entry_envs),
             figures=figures,
             env_budgets=env_budgets if isinstance(spec["budget"], dict) else (),
+            paper=paper,
+            paper_source="" if not paper else str(spec["paper"]["source"]),
         )
     return suites
+
+
+def _paper(suite: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]], envs: list[str]) -> tuple[PaperResult, ...]:
+    """
+    A suite's ``paper:`` key, what the paper reports for some of its cells: ``{source: "Table I ...", results:
+    [{env, algo, config, train: [mean, std], eval: [mean, std]}, ...]}``.
+    """
+    if spec is None:
+        return ()
+    where = f"suite {suite!r}, paper"
+    if not isinstance(spec, dict) or set(spec) != {"source", "results"} or not str(spec["source"]).strip():
+        raise ValueError(f"{where}: give a non-empty source and the results, got {spec!r}")
+    results = []
+    for item in spec["results"]:
+        cell = (item.get("env"), item.get("algo"), item.get("config"))
+        if cell[0] not in envs or not any(cell[1:] == (algo, config) for algo, config, _ in entries):
+            raise ValueError(f"{where}: {cell} is not a cell of the suite (its envs {envs} and entries)")
+        pairs = []
+        for key in ("train", "eval"):
+            pair = item.get(key)
+            if not (
+                isinstance(pair, list)
+                and len(pair) == 2
+                and all(isinstance(v, int | float) and math.isfinite(v) for v in pair)
+            ):
+                raise ValueError(f"{where}: {cell} {key} must be [mean, sample std], got {pair!r}")
+            pairs.append((float(pair[0]), float(pair[1])))
+        results.append(PaperResult(cell[0], cell[1], cell[2], pairs[0], pairs[1]))
+    return tuple(results)
 
 
 def _env_budgets(suite: str, spec: Any, envs: list[str]) -> tuple[tuple[str, int], ...]:

@@ -430,6 +430,23 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             cells += [_mean_std([row["eval_return"] for row in rows]), _mean_std([row["train_return"] for row in rows])]
             lines.append("| " + " | ".join([*cells, commits]) + " |")
         lines.append("")
+    if suite.paper:
+        lines += [
+            f"**Against the paper** ({suite.paper_source}): this suite's rows beside the paper's numbers for the "
+            "same task and method; *ratio*: the mean here over the paper's mean.",
+            "",
+            "| env | algo/config | seeds | eval return | the paper's | ratio | train return | the paper's | ratio |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for paper in suite.paper:
+            rows = results.rows.get((paper.env, paper.algo, paper.config), [])
+            cells = [paper.env, _label(paper.algo, paper.config), str(len(rows))]
+            for column, (mean, std) in (("eval_return", paper.eval), ("train_return", paper.train)):
+                values = [row[column] for row in rows if math.isfinite(row[column])]
+                ratio = f"{np.mean(values) / mean:.2f}" if values and mean != 0 else "–"
+                cells += [_mean_std(values), f"{_fmt(mean)} ± {_fmt(std)}", ratio]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
     if results.rechecks:
         lines += [
             "**Re-checks** (`run --fresh-seeds`: a point of the table on a seed its entry does not list), left "

@@ -12,6 +12,8 @@
 # the suite's envs only (a trial tuned on one task).
 # `figures: {name: {title, entries: {algo/config: label}}}` draws groups of entries (one per ablation),
 # each with a table of their final returns, instead of one figure of all entries.
+# `paper: {source, results: [{env, algo, config, train: [mean, std], eval: [mean, std]}]}`: what the paper
+# reports for some of the suite's cells; the report sets the suite's rows beside them.
 # Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
 
 configs:
@@ -456,7 +458,7 @@ suites:
   paper-walker2d:
     description: >-
       The paper at its own budget: Walker2d-v5, 80M transitions, the 256-256-128 actor, EnvPool,
-      against its Table I (GR2PO eval 5024 +- 738, training 4399 +- 1038; 5 seeds). Several hours a run
+      against its Table I (the `paper:` key below; the report sets the rows beside it). Several hours a run
       here with two runs at a time (80M at the default's 5,700 Walker2d transitions/s in mujoco-1m is 3.9 h;
       the larger actor is slower); checkpoints every 1M transitions, so it resumes across days.
     envs: [Walker2d-v5]
@@ -465,6 +467,10 @@ suites:
     checkpoints: 80
     runs:
       - {algo: gr2po, config: paper, seeds: [42, 43, 44]}
+    paper:
+      source: "its Table I: 80M transitions, mean ± sample std over 5 seeds"
+      results:
+        - {env: Walker2d-v5, algo: gr2po, config: paper, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
 
   diagnosis-1m:
     description: >-
@@ -581,6 +587,13 @@ suites:
     runs:
       - {algo: gr2po, config: paper, seeds: [42, 43, 44, 45, 46]}
       - {algo: grpo, config: paper, seeds: [42, 43, 44, 45, 46]}
+    paper:
+      source: "its Table I: 80M transitions, mean ± sample std over 5 seeds"
+      results:
+        - {env: Ant-v5, algo: gr2po, config: paper, train: [5403.09, 344.14], eval: [6335.25, 104.08]}
+        - {env: Walker2d-v5, algo: gr2po, config: paper, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
+        - {env: Ant-v5, algo: grpo, config: paper, train: [1006.23, 3.94], eval: [1012.77, 5.86]}
+        - {env: Walker2d-v5, algo: grpo, config: paper, train: [158.72, 48.96], eval: [129.60, 40.87]}
 
   paper-gpu-humanoid:
     description: >-
@@ -592,6 +605,10 @@ suites:
     checkpoints: 200
     runs:
       - {algo: gr2po, config: paper-humanoid, seeds: [42, 43, 44, 45, 46]}
+    paper:
+      source: "its Table I: 400M transitions, mean ± sample std over 5 seeds"
+      results:
+        - {env: Humanoid-v5, algo: gr2po, config: paper-humanoid, train: [6896.20, 617.05], eval: [8330.68, 759.20]}
 
   wallclock-15min:
     description: >-
