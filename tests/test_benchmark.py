@@ -332,7 +332,8 @@ class _CheckpointSpy:
     def __init__(self, monkeypatch, record):
         from sb3_gr2po.benchmark.training import RunTrainer
 
-        self.monkeypatch, self.record, self.entries, self.kill_after = monkeypatch, record, [], None
+        self.entries: list = []
+        self.kill_after: int | None = None
         original = RunTrainer.checkpoint
 
         def checkpoint(trainer, timesteps, wall_s):

@@ -155,13 +155,12 @@ class Suite:
 
     def run_of(self, run_id: str) -> Run | None:
         """The run of the grid, or on a seed its entry does not list, that ``run_id`` names (``None``: no such run)."""
-        for algo, config, _ in self.entries:
-            for env in self.envs_of(algo, config):
-                prefix, suffix = f"{env}__{algo}__{config}__seed", f"__{self.budget_of(env)}"
-                seed = run_id[len(prefix) : -len(suffix)]
-                if run_id.startswith(prefix) and run_id.endswith(suffix) and re.fullmatch(r"-?\d+", seed):
-                    return Run(self.name, env, algo, config, int(seed), self.budget_of(env))
-        return None
+        seed = re.fullmatch(r".+__seed(-?\d+)__\d+", run_id)
+        if seed is None:
+            return None
+        # every entry on that seed, matched by Run.run_id itself: the id's format lives in one place
+        candidates = self._runs_on(int(seed[1]), [(algo, config) for algo, config, _ in self.entries])
+        return next((run for run in candidates if run.run_id == run_id), None)
 
     def _runs_on(self, seed: int, entries: list[tuple[str, str]]) -> list[Run]:
         return [
