@@ -359,7 +359,7 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
     source = Path(__file__).resolve().parents[1] / "benchmarks" / "tuning"
     folder = tmp_path / "tuning"
     folder.mkdir()
-    for name in ("tune.sh", "best_to_yml.py", "export_trials.py"):
+    for name in ("tune.sh", "best_to_yml.py", "export_trials.py", "restore_study.py"):
         shutil.copy(source / name, folder / name)
     storage = f"sqlite:///{folder / 'studies.db'}"
     study_name = "gr2po-CartPole-v1-1024"
@@ -389,6 +389,39 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
     assert all(path.read_bytes() == content for path, content in committed.items())
     names = optuna.get_all_study_names(storage)
     assert len(names) == 2 and len(optuna.load_study(study_name=max(names), storage=storage).trials) == 1
+
+
+def test_tune_sh_continues_a_study_from_its_committed_trials_on_a_new_machine(tmp_path):
+    """studies.db is not committed: the trials CSV is, and tune.sh rebuilds the study from it and goes on."""
+    import shutil
+    from pathlib import Path
+
+    source = Path(__file__).resolve().parents[1] / "benchmarks" / "tuning"
+    folder = tmp_path / "tuning"
+    folder.mkdir()
+    for name in ("tune.sh", "best_to_yml.py", "export_trials.py", "restore_study.py"):
+        shutil.copy(source / name, folder / name)
+    study_name = "gr2po-CartPole-v1-1024"
+    # the last session's machine: one trial done, one cut off mid-way, exported and committed; then gone
+    gone = f"sqlite:///{tmp_path / 'gone.db'}"
+    run([*optimize_command(gone, study_name, 1024, 1), "-f", "logs0"], tmp_path)
+    study = optuna.load_study(study_name=study_name, storage=gone)
+    first = study.trials[0]
+    cut_off = study.ask(fixed_distributions=first.distributions)
+    run([sys.executable, str(folder / "export_trials.py"), gone, str(folder), "--study", study_name], tmp_path)
+    settings = {"SEED": "7", "N_EVALUATIONS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    out = run(["bash", str(folder / "tune.sh"), "CartPole-v1", "1024", "2"], tmp_path, settings)
+    storage = f"sqlite:///{folder / 'studies.db'}"
+    assert f"restored study {study_name} in {storage}: 3 trials (1 complete, 1 fail, 1 waiting)" in out.stderr
+    assert "(1 trials done): continuing it up to 2 trials (sampler seed 8)" in out.stderr
+    trials = optuna.load_study(study_name=study_name, storage=storage).trials
+    assert [t.state.name for t in trials] == ["COMPLETE", "FAIL", "COMPLETE"]
+    assert trials[0].params == first.params and trials[0].value == first.value
+    assert trials[0].intermediate_values == first.intermediate_values
+    assert trials[2].params == cut_off.params  # the cut-off trial ran again with its parameters
+    assert (folder / "CartPole-v1-1024-best.yml").exists() and (folder / "CartPole-v1-1024-report.csv").exists()
+    with open(folder / f"{study_name}-trials.csv", newline="") as file:
+        assert [row["state"] for row in csv.DictReader(file)] == ["COMPLETE", "FAIL", "COMPLETE"]
 
 
 def test_a_stale_running_trial_does_not_count_against_max_total_trials(tmp_path):

@@ -6,7 +6,10 @@ Per study, ``FOLDER/<study>-trials.csv``: one row a trial, with everything ``tri
 knows (number, value, state, start/end times, params, user and system attributes) plus the values
 the pruner saw (``intermediate_values_<step>``, one column an evaluation step) and, where today's
 converter reads the trial's parameters, ``yml_hyperparams``: the trial as a ``gr2po.yml`` entry (JSON,
-full precision), which a benchmark configuration can name (``trial:`` in ``suites.yml``). ``FOLDER/studies.csv``:
+full precision), which a benchmark configuration can name (``trial:`` in ``suites.yml``), and ``frozen_trial``:
+the trial exactly as Optuna holds it (JSON: state, value, times, parameters with their distributions, user and
+system attributes, intermediate values), from which ``restore_study.py`` rebuilds the study on another
+machine (the sqlite file is not committed). ``FOLDER/studies.csv``:
 one row a study (name, direction, number of trials, user attributes such as the zoo's command line,
 and the search space as Optuna's distribution JSON); rows of studies not exported this time are kept.
 """
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import fcntl
 import json
 from collections.abc import Iterable
 from pathlib import Path
@@ -60,6 +64,30 @@ def trial_yml(trial: optuna.trial.FrozenTrial) -> str:
         return ""
 
 
+def frozen_trial_json(trial: optuna.trial.FrozenTrial) -> str:
+    """The trial as Optuna holds it, as JSON: what ``restore_study.py`` needs to add it to a new storage."""
+    times = {
+        key: None if moment is None else moment.isoformat()
+        for key, moment in (("datetime_start", trial.datetime_start), ("datetime_complete", trial.datetime_complete))
+    }
+    return json.dumps(
+        {
+            "number": trial.number,
+            "state": trial.state.name,
+            "value": trial.value,
+            **times,
+            "params": trial.params,
+            "distributions": {
+                name: json.loads(optuna.distributions.distribution_to_json(d)) for name, d in trial.distributions.items()
+            },
+            "user_attrs": trial.user_attrs,
+            "system_attrs": trial.system_attrs,
+            "intermediate_values": {str(step): value for step, value in trial.intermediate_values.items()},
+        },
+        sort_keys=True,
+    )
+
+
 def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None = None) -> list[Path]:
     """Write ``<study>-trials.csv`` for each study (all of the storage's by default) and update studies.csv."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -72,20 +100,31 @@ def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None
         if len(frame):
             entries = {trial.number: trial_yml(trial) for trial in study.get_trials(deepcopy=False)}
             frame.insert(len(frame.columns) - 1, "yml_hyperparams", frame["number"].map(entries))
-        frame.to_csv(path, index=False)
+            frozen = {trial.number: frozen_trial_json(trial) for trial in study.get_trials(deepcopy=False)}
+            frame["frozen_trial"] = frame["number"].map(frozen)
+        partial = path.with_name(f".{path.name}.partial")  # a kill mid-write leaves the committed file whole
+        frame.to_csv(partial, index=False)
+        partial.replace(path)
         written.append(path)
         rows[name] = study_row(study)
     index = folder / "studies.csv"
-    if index.exists():
-        with index.open(newline="") as file:
-            kept = {row["study_name"]: row for row in csv.DictReader(file)}
-        rows = {**kept, **rows}
-    fields = ["study_name", "direction", "n_trials"]
-    fields = [*fields, *sorted({key for row in rows.values() for key in row} - {*fields, "distributions"}), "distributions"]
-    with index.open("w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=fields, restval="")
-        writer.writeheader()
-        writer.writerows(rows.values())
+    # Two studies' tune.sh export while they run (one core each): the index is read, merged and replaced
+    # under a lock, so neither drops the other's row.
+    with (folder / ".studies.csv.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if index.exists():
+            with index.open(newline="") as file:
+                kept = {row["study_name"]: row for row in csv.DictReader(file)}
+            rows = {**kept, **rows}
+        fields = ["study_name", "direction", "n_trials"]
+        extra = sorted({key for row in rows.values() for key in row} - {*fields, "distributions"})
+        fields = [*fields, *extra, "distributions"]
+        partial = index.with_name(f".{index.name}.partial")
+        with partial.open("w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=fields, restval="")
+            writer.writeheader()
+            writer.writerows(rows.values())
+        partial.replace(index)
     written.append(index)
     return written
 

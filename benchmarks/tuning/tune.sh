@@ -19,10 +19,16 @@
 # the same command on a shared STORAGE), the same command continues it (or joins it) up to TRIALS; a
 # trial killed mid-way is failed by the heartbeat and re-run with its parameters.
 # Results are written only once the study has TRIALS complete or pruned trials (exit 3 otherwise).
+# Across machines: while the study runs its trials are exported every EXPORT_EVERY seconds (default 600)
+# to gr2po-ENV-BUDGET-trials.csv, which is committed; on a machine whose storage does not hold the study
+# (a new session's: studies.db is not committed) the same command rebuilds it from that file
+# (restore_study.py: every trial with its number, parameters and intermediate values; one cut off
+# mid-way is re-run) and continues it.
 # Never overwrites: when this env's results at this budget (ENV-BUDGET-report.csv, ENV-BUDGET-best.yml)
-# exist already, or its trials are committed but the storage does not hold the study, a new study and
-# its files get a UTC timestamp suffix (gr2po-ENV-BUDGET-STAMP, ENV-BUDGET-STAMP-report.csv, ...).
-# A study in progress can be exported (and committed) at any time without ending it:
+# exist already, or its trials are committed from before that column existed (not restorable) and the
+# storage does not hold the study, a new study and its files get a UTC timestamp suffix
+# (gr2po-ENV-BUDGET-STAMP, ENV-BUDGET-STAMP-report.csv, ...).
+# A study in progress can also be exported by hand at any time without ending it:
 #   python benchmarks/tuning/export_trials.py sqlite:///benchmarks/tuning/studies.db --study gr2po-ENV-BUDGET
 set -euo pipefail
 if [ $# -ne 3 ]; then
@@ -51,11 +57,17 @@ in_storage() {  # does the storage hold study $study?
 exported_elsewhere() {  # are trials of $study committed here although this storage does not hold it?
   [ -e "$here/$study-trials.csv" ] && ! in_storage
 }
+restorable() {  # were they exported with each trial as Optuna holds it (the frozen_trial column)?
+  head -n 1 "$here/$study-trials.csv" | grep -q frozen_trial
+}
 counted() {  # trials of $study that count towards TRIALS: complete or pruned
   python -c 'import sys, optuna
 s = optuna.load_study(study_name=sys.argv[2], storage=sys.argv[1])
 print(sum(t.state.name in ("COMPLETE", "PRUNED") for t in s.trials))' "$storage" "$study"
 }
+if ! finished && exported_elsewhere && restorable; then  # another machine's study, cut off: rebuild it here
+  python "$here/restore_study.py" "$storage" "$here/$study-trials.csv" >&2
+fi
 if finished || exported_elsewhere; then
   stamp=$(date -u +%Y%m%dT%H%M%SZ)
   study="$study-$stamp" name="$name-$stamp"
@@ -72,12 +84,27 @@ elif in_storage; then
 fi
 
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+export_now() { python "$here/export_trials.py" "$storage" "$here" --study "$study" > /dev/null; }
+# the trials so far, committed with the session's other results, are what a new machine continues from
+# (its output goes to the log, not to this script's: a caller waiting on our pipes is not kept waiting)
+(
+  trap 'kill "$sleeper" 2> /dev/null; exit 0' TERM
+  while true; do
+    sleep "${EXPORT_EVERY:-600}" &
+    sleeper=$!
+    wait "$sleeper"
+    export_now || true
+  done
+) >> "$here/$name.log" 2>&1 &
+exporter=$!
+trap 'kill "$exporter" 2> /dev/null || true; rm -rf "$work"' EXIT
 python -m rl_zoo3.train --algo gr2po --env "$env_id" -n "$budget" -optimize \
   --max-total-trials "$trials" --n-jobs 1 --sampler tpe --pruner median --n-startup-trials 5 \
   --n-evaluations "${N_EVALUATIONS:-4}" --eval-episodes 10 --seed "$seed" --no-optim-plots \
   --storage "$storage" --study-name "$study" -f "$work/logs" "${conf[@]}" \
   >> "$here/$name.log" 2>&1
+kill "$exporter" 2> /dev/null || true
+export_now
 done_trials=$(counted)
 if [ "$done_trials" -lt "$trials" ]; then  # e.g. another machine's trial still running: its results come later
   echo "tune.sh: study $study has $done_trials of $trials trials done; no results written (run the same command again to continue)" >&2
@@ -88,4 +115,3 @@ cp "$work"/logs/gr2po/report_*.csv "$work/report.csv"
 python "$here/best_to_yml.py" "$storage" "$study" > "$work/best.yml"
 mv "$work/report.csv" "$here/$name-report.csv"
 mv "$work/best.yml" "$here/$name-best.yml"
-python "$here/export_trials.py" "$storage" "$here" --study "$study"
