@@ -186,7 +186,9 @@ class EnvPoolVecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
-def make_envpool_vec_env(env_id: str, n_envs: int, seed: int = 0, monitor: bool = True, **kwargs: Any) -> VecEnv:
+def make_envpool_vec_env(
+    env_id: str, n_envs: int, seed: int = 0, monitor: bool = True, monitor_file: str | None = None, **kwargs: Any
+) -> VecEnv:
     """
     The EnvPool counterpart of ``make_vec_env``: an :class:`EnvPoolVecEnv` under ``VecMonitor``
     (episode returns and lengths for the ``rollout/`` logs).
@@ -195,11 +197,13 @@ def make_envpool_vec_env(env_id: str, n_envs: int, seed: int = 0, monitor: bool 
     :param n_envs: number of envs
     :param seed: seed of env 0 (env ``i`` gets ``seed + i``)
     :param monitor: wrap in ``VecMonitor``
+    :param monitor_file: with ``monitor``, the ``VecMonitor``'s ``filename``: every episode is written to
+        ``<monitor_file>.monitor.csv`` (``None``: no file)
     :param kwargs: further :class:`EnvPoolVecEnv` keyword arguments
     :return: the VecEnv
     """
     env: VecEnv = EnvPoolVecEnv(env_id, n_envs, seed=seed, **kwargs)
-    return VecMonitor(env) if monitor else env
+    return VecMonitor(env, filename=monitor_file) if monitor else env
 
 
 def zoo_envpool_vec_env(
@@ -236,12 +240,13 @@ def zoo_envpool_vec_env(
     import torch as th
 
     kwargs = {"num_threads": min(th.get_num_threads(), n_envs), **options}
-    pool = EnvPoolVecEnv(env_id, n_envs, seed=seed, observation_dtype=observation_dtype, **kwargs)
     filename = None
     if monitor_dir is not None:
         os.makedirs(monitor_dir, exist_ok=True)
         filename = os.path.join(monitor_dir, "envpool")
-    return VecMonitor(pool, filename=filename)
+    venv = make_envpool_vec_env(env_id, n_envs, seed, monitor_file=filename, observation_dtype=observation_dtype, **kwargs)
+    assert isinstance(venv, VecMonitor)
+    return venv
 
 
 def replace_with_envpool(venv: VecEnv) -> VecEnv:
