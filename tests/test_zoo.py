@@ -369,6 +369,11 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
     tune = ["bash", str(folder / "tune.sh"), "CartPole-v1", "1024"]
     # the script runs `python`: this interpreter's
     settings = {"SEED": "7", "N_EVALUATIONS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    # another machine went further with this study and committed its trials: this storage's would drop them
+    (folder / f"{study_name}-trials.csv").write_text("number,state\n0,COMPLETE\n1,COMPLETE\n")
+    refused = run([*tune, "2"], tmp_path, settings, check=False)
+    assert refused.returncode == 1 and "holds more trials (2) than study" in refused.stderr
+    (folder / f"{study_name}-trials.csv").unlink()
     out = run([*tune, "2"], tmp_path, settings)
     assert f"study {study_name} exists in {storage} and is not finished (1 trials done): continuing it up to 2" in out.stderr
     assert "(sampler seed 8)" in out.stderr  # SEED + the trials done: TPE's start-up draws are not repeated
@@ -409,9 +414,14 @@ def test_tune_sh_continues_a_study_from_its_committed_trials_on_a_new_machine(tm
     first = study.trials[0]
     cut_off = study.ask(fixed_distributions=first.distributions)
     run([sys.executable, str(folder / "export_trials.py"), gone, str(folder), "--study", study_name], tmp_path)
-    settings = {"SEED": "7", "N_EVALUATIONS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    settings = {"SEED": "7", "N_EVALUATIONS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}",
+                "EXPORT_EVERY": "1"}  # fmt: skip
     out = run(["bash", str(folder / "tune.sh"), "CartPole-v1", "1024", "2"], tmp_path, settings)
     storage = f"sqlite:///{folder / 'studies.db'}"
+    # the exporter ran every second without an error, and went with the script
+    assert "Traceback" not in (folder / "CartPole-v1-1024.log").read_text()
+    leftover = subprocess.run(["pgrep", "-f", str(folder / "tune.sh")], capture_output=True, text=True)
+    assert leftover.stdout == "", leftover.stdout
     assert f"restored study {study_name} in {storage}: 3 trials (1 complete, 1 fail, 1 waiting)" in out.stderr
     assert "(1 trials done): continuing it up to 2 trials (sampler seed 8)" in out.stderr
     trials = optuna.load_study(study_name=study_name, storage=storage).trials
@@ -419,6 +429,8 @@ def test_tune_sh_continues_a_study_from_its_committed_trials_on_a_new_machine(tm
     assert trials[0].params == first.params and trials[0].value == first.value
     assert trials[0].intermediate_values == first.intermediate_values
     assert trials[2].params == cut_off.params  # the cut-off trial ran again with its parameters
+    assert trials[2].system_attrs["failed_trial"] == 1  # as the heartbeat's retry marks it
+    assert trials[0].distributions == first.distributions and trials[0].datetime_start == first.datetime_start
     assert (folder / "CartPole-v1-1024-best.yml").exists() and (folder / "CartPole-v1-1024-report.csv").exists()
     with open(folder / f"{study_name}-trials.csv", newline="") as file:
         assert [row["state"] for row in csv.DictReader(file)] == ["COMPLETE", "FAIL", "COMPLETE"]

@@ -17,13 +17,16 @@ and the search space as Optuna's distribution JSON); rows of studies not exporte
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import fcntl
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TextIO
 
 import optuna
+import pandas as pd
 
 from zoo_plugins.hyperparams_opt import yml_hyperparams
 
@@ -88,30 +91,39 @@ def frozen_trial_json(trial: optuna.trial.FrozenTrial) -> str:
     )
 
 
+def trials_frame(study: optuna.Study) -> pd.DataFrame:
+    """The study's trials, a row each: ``trials_dataframe``'s columns, ``yml_hyperparams`` and ``frozen_trial``."""
+    frame = study.trials_dataframe(attrs=TRIAL_ATTRS)
+    if len(frame):
+        trials = study.get_trials(deepcopy=False)
+        entries = {trial.number: trial_yml(trial) for trial in trials}
+        frame.insert(len(frame.columns) - 1, "yml_hyperparams", frame["number"].map(entries))
+        frame["frozen_trial"] = frame["number"].map({trial.number: frozen_trial_json(trial) for trial in trials})
+    return frame
+
+
+@contextlib.contextmanager
+def replaced_atomically(path: Path) -> Iterator[TextIO]:
+    """A text file written beside ``path`` that replaces it once whole: a kill mid-write leaves the old one."""
+    partial = path.with_name(f".{path.name}.partial")
+    with partial.open("w", newline="") as file:
+        yield file
+    partial.replace(path)
+
+
 def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None = None) -> list[Path]:
     """Write ``<study>-trials.csv`` for each study (all of the storage's by default) and update studies.csv."""
     folder.mkdir(parents=True, exist_ok=True)
     names = list(study_names) if study_names is not None else optuna.get_all_study_names(storage)
-    written, rows = [], {}
-    for name in names:
-        study = optuna.load_study(study_name=name, storage=storage)
-        path = folder / f"{name}-trials.csv"
-        frame = study.trials_dataframe(attrs=TRIAL_ATTRS)
-        if len(frame):
-            entries = {trial.number: trial_yml(trial) for trial in study.get_trials(deepcopy=False)}
-            frame.insert(len(frame.columns) - 1, "yml_hyperparams", frame["number"].map(entries))
-            frozen = {trial.number: frozen_trial_json(trial) for trial in study.get_trials(deepcopy=False)}
-            frame["frozen_trial"] = frame["number"].map(frozen)
-        partial = path.with_name(f".{path.name}.partial")  # a kill mid-write leaves the committed file whole
-        frame.to_csv(partial, index=False)
-        partial.replace(path)
-        written.append(path)
-        rows[name] = study_row(study)
-    index = folder / "studies.csv"
-    # Two studies' tune.sh export while they run (one core each): the index is read, merged and replaced
-    # under a lock, so neither drops the other's row.
-    with (folder / ".studies.csv.lock").open("w") as lock:
+    # tune.sh exports while its study runs, two studies at once (one core each), and by hand: one export at a
+    # time in a folder, so that none drops another's row of studies.csv or writes over its file half-way.
+    with (folder / ".export.lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
+        studies = {name: optuna.load_study(study_name=name, storage=storage) for name in names}
+        frames = {name: trials_frame(study) for name, study in studies.items()}  # read before anything is written
+        # The index first: a restore needs the study's row (direction, the zoo's command line) with its trials.
+        index = folder / "studies.csv"
+        rows = {name: study_row(study) for name, study in studies.items()}
         if index.exists():
             with index.open(newline="") as file:
                 kept = {row["study_name"]: row for row in csv.DictReader(file)}
@@ -119,13 +131,16 @@ def export_studies(storage: str, folder: Path, study_names: Iterable[str] | None
         fields = ["study_name", "direction", "n_trials"]
         extra = sorted({key for row in rows.values() for key in row} - {*fields, "distributions"})
         fields = [*fields, *extra, "distributions"]
-        partial = index.with_name(f".{index.name}.partial")
-        with partial.open("w", newline="") as file:
+        with replaced_atomically(index) as file:
             writer = csv.DictWriter(file, fieldnames=fields, restval="")
             writer.writeheader()
             writer.writerows(rows.values())
-        partial.replace(index)
-    written.append(index)
+        written = [index]
+        for name, frame in frames.items():
+            path = folder / f"{name}-trials.csv"
+            with replaced_atomically(path) as file:
+                frame.to_csv(file, index=False)
+            written.append(path)
     return written
 
 

@@ -7,10 +7,13 @@ have; what is committed is ``export_trials.py``'s CSV. Its ``frozen_trial`` colu
 Optuna held it, so the trials are added back unchanged and with their numbers (a suite's ``trial:``
 names one by number): values, parameters with their distributions, the pruner's intermediate values,
 times, user and system attributes. The study's direction and user attributes (the zoo's command line)
-come from ``studies.csv`` in the same folder. A trial that was RUNNING or WAITING when it was exported
-(the exporting session ended mid-trial) comes back FAIL and its parameters are enqueued, as the
-heartbeat's retry would have done: TPE resumes with the full history and nothing counts twice.
-Refuses (exit 2) when the storage already holds the study or the CSV predates the ``frozen_trial`` column.
+come from ``studies.csv`` in the same folder (without its row: the zoo's direction, maximize). A trial
+that was RUNNING when it was exported (the exporting session ended mid-trial) comes back FAIL, and the
+heartbeat's own retry callback queues it again (as on the machine that ran it: the same parameters, at
+most ``MAX_RETRY`` times, after the restored trials so that their numbers stay); a queued (WAITING) trial
+comes back queued. TPE resumes with the full history and nothing counts twice. Refuses (exit 2), leaving
+the storage as it was, when the storage already holds the study, the CSV predates the ``frozen_trial``
+column or a trial cannot be rebuilt.
 """
 
 from __future__ import annotations
@@ -20,12 +23,14 @@ import csv
 import datetime
 import json
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
 import optuna
 
-UNFINISHED = ("RUNNING", "WAITING")
+from sb3_gr2po.common.optuna_storage import create_study
+
 SUFFIX = "-trials.csv"
 
 
@@ -34,15 +39,15 @@ class Refused(Exception):
 
 
 def frozen_trial(record: dict[str, Any]) -> optuna.trial.FrozenTrial:
-    """A trial of ``export_trials.frozen_trial_json``'s JSON, as Optuna's ``FrozenTrial`` (unfinished ones as FAIL)."""
-    state = "FAIL" if record["state"] in UNFINISHED else record["state"]
+    """A trial of ``export_trials.frozen_trial_json``'s JSON, as Optuna's ``FrozenTrial`` (a running one as FAIL)."""
+    state = "FAIL" if record["state"] == "RUNNING" else record["state"]
     times = {
         key: None if record[key] is None else datetime.datetime.fromisoformat(record[key])
         for key in ("datetime_start", "datetime_complete")
     }
-    if state != "COMPLETE" and times["datetime_complete"] is None:  # a finished trial needs an end
+    if state in ("FAIL", "PRUNED", "COMPLETE") and times["datetime_complete"] is None:  # a finished trial has an end
         times["datetime_complete"] = times["datetime_start"]
-    return optuna.trial.FrozenTrial(
+    trial = optuna.trial.FrozenTrial(
         number=record["number"],
         state=optuna.trial.TrialState[state],
         value=record["value"] if state == "COMPLETE" else None,
@@ -56,14 +61,32 @@ def frozen_trial(record: dict[str, Any]) -> optuna.trial.FrozenTrial:
         trial_id=record["number"],  # ignored by add_trial, which gives the storage's own id
         **times,
     )
+    return trial
+
+
+def retry_callback() -> Any:
+    """The heartbeat's retry of a stale trial, as the zoo's studies have it (``zoo_plugins.experiment_manager``)."""
+    from zoo_plugins.experiment_manager import MAX_RETRY
+
+    # Optuna >= 4.9 names it for what it does; RetryFailedTrialCallback is its deprecated alias.
+    callback_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
+    if callback_class is None:  # pragma: no cover - Optuna < 4.9
+        callback_class = optuna.storages.RetryFailedTrialCallback
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return callback_class(max_retry=MAX_RETRY)
 
 
 def study_index_row(folder: Path, study_name: str) -> dict[str, str]:
-    """The study's row in ``folder/studies.csv``."""
-    with (folder / "studies.csv").open(newline="") as file:
-        rows = {row["study_name"]: row for row in csv.DictReader(file)}
+    """The study's row in ``folder/studies.csv``, or the zoo's direction alone if it has none."""
+    index = folder / "studies.csv"
+    rows: dict[str, dict[str, str]] = {}
+    if index.exists():
+        with index.open(newline="") as file:
+            rows = {row["study_name"]: row for row in csv.DictReader(file)}
     if study_name not in rows:
-        raise Refused(f"{folder / 'studies.csv'} has no row for study {study_name}")
+        print(f"restore_study.py: {index} has no row for {study_name}: direction maximize (the zoo's)", file=sys.stderr)
+        return {"direction": "MAXIMIZE"}
     return rows[study_name]
 
 
@@ -81,15 +104,25 @@ def restore(storage: str, trials_csv: Path) -> optuna.Study:
     records = sorted((json.loads(row["frozen_trial"]) for row in rows), key=lambda record: record["number"])
     if [record["number"] for record in records] != list(range(len(records))):
         raise Refused(f"{trials_csv} does not hold trials 0..{len(records) - 1}: cannot keep numbers")
+    trials = [frozen_trial(record) for record in records]
     index = study_index_row(trials_csv.parent, study_name)
-    study = optuna.create_study(study_name=study_name, storage=storage, direction=index["direction"].lower())
-    for key, value in index.items():
-        if key.startswith("user_attrs_") and value != "":
-            study.set_user_attr(key[len("user_attrs_") :], value)
-    for record in records:
-        study.add_trial(frozen_trial(record))
-        if record["state"] in UNFINISHED:  # cut off with its session: run again, as the heartbeat's retry does
-            study.enqueue_trial(record["params"], user_attrs=record["user_attrs"])
+    study = create_study(study_name=study_name, storage=storage, direction=index["direction"].lower())
+    try:
+        for key, value in index.items():
+            if key.startswith("user_attrs_") and value != "":
+                study.set_user_attr(key[len("user_attrs_") :], value)
+        for record, trial in zip(records, trials, strict=True):
+            try:
+                study.add_trial(trial)  # checks the trial (its state against its times and value)
+            except ValueError as error:
+                raise Refused(f"trial {record['number']} ({record['state']}) cannot be rebuilt: {error}") from error
+        retry = retry_callback()
+        for record, trial in zip(records, trials, strict=True):
+            if record["state"] == "RUNNING":  # cut off with its session: queued again, after the numbered ones
+                retry(study, study.trials[trial.number])
+    except BaseException:
+        optuna.delete_study(study_name=study_name, storage=storage)  # no half-made study to continue from
+        raise
     return study
 
 
