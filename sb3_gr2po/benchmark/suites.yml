@@ -361,8 +361,9 @@ suites:
       - {algo: grpo, config: default, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
-      # the Hopper study's trial chosen on validation-1m's fresh seeds, reported here on the benchmark's 42-46
+      # the studies' trials chosen on validation-1m's fresh seeds, reported here on the benchmark's 42-46
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [42, 43, 44, 45, 46], envs: [Hopper-v5]}
+      - {algo: gr2po, config: halfcheetah-1m-trial-35, seeds: [42, 43, 44, 45, 46], envs: [HalfCheetah-v5]}
     # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
     normalize: {low: [random, uniform], high: [ppo, same-sampler]}
 
