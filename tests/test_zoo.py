@@ -351,8 +351,8 @@ def test_killed_worker_leaves_the_study_usable(tmp_path):
         assert states.count("FAIL") == 1 and states.count("COMPLETE") == 2, states
 
 
-def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_one(tmp_path):
-    """benchmarks/tuning/tune.sh: TRIALS is the study's total; a study cut off mid-way is continued, not restarted."""
+def tuning_folder(tmp_path):
+    """A copy of benchmarks/tuning's scripts in an empty folder: the studies and results a test makes stay there."""
     import shutil
     from pathlib import Path
 
@@ -361,6 +361,14 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
     folder.mkdir()
     for name in ("tune.sh", "best_to_yml.py", "export_trials.py", "restore_study.py"):
         shutil.copy(source / name, folder / name)
+    return folder
+
+
+def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_one(tmp_path):
+    """benchmarks/tuning/tune.sh: TRIALS is the study's total; a study cut off mid-way is continued, not restarted."""
+    from pathlib import Path
+
+    folder = tuning_folder(tmp_path)
     storage = f"sqlite:///{folder / 'studies.db'}"
     study_name = "gr2po-CartPole-v1-1024"
     # a session that ended mid-study: one trial in the storage, no results written
@@ -398,14 +406,9 @@ def test_tune_sh_continues_an_unfinished_study_and_never_overwrites_a_finished_o
 
 def test_tune_sh_continues_a_study_from_its_committed_trials_on_a_new_machine(tmp_path):
     """studies.db is not committed: the trials CSV is, and tune.sh rebuilds the study from it and goes on."""
-    import shutil
     from pathlib import Path
 
-    source = Path(__file__).resolve().parents[1] / "benchmarks" / "tuning"
-    folder = tmp_path / "tuning"
-    folder.mkdir()
-    for name in ("tune.sh", "best_to_yml.py", "export_trials.py", "restore_study.py"):
-        shutil.copy(source / name, folder / name)
+    folder = tuning_folder(tmp_path)
     study_name = "gr2po-CartPole-v1-1024"
     # the last session's machine: one trial done, one cut off mid-way, exported and committed; then gone
     gone = f"sqlite:///{tmp_path / 'gone.db'}"
