@@ -162,7 +162,9 @@ HalfCheetah-v5:
 
 # validated at 1M transitions: eval 383 +- 36 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
-# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
+# 16 EnvPool envs with observation normalisation. NOT TUNED: the study gr2po-Walker2d-v5-1000000 (40 trials) found
+# nothing better; on fresh seeds 2000-2002 (validation-1m) its five best trials give means of 418, 378, 314, 273 and
+# 211, this setting 590 (840, 484, 446).
 Walker2d-v5:
   n_envs: 16
   n_timesteps: !!float 1e6
