@@ -5,13 +5,12 @@
 # episodes, frozen normalisation), n_timesteps is that budget, and tests/test_hyperparams.py checks both, and the
 # entry against the benchmark's configuration. TUNED and VALIDATED entries are a trial of a 40-trial study
 # (benchmarks/tuning/tune.sh: TPE with the study's own seed, median pruner on 10 evaluations, tuning seeds >= 1000)
-# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 (1M transitions, EnvPool, suite mujoco-1m),
-# CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other validated entries
-# are the setting their study ran under, which none of its trials beat on the fresh seeds (InvertedPendulum-v5:
-# small-tasks), or the benchmark's gr2po/default (Walker2d, HalfCheetah and Ant v5: mujoco-1m; the Walker2d-v5 study
-# at 1M found no trial above 413, HalfCheetah-v5's best scored 4,206 on its tuning seed; both studies' five best are
-# being validated). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's envs, not
-# measured).
+# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 and HalfCheetah-v5 (1M transitions, EnvPool,
+# suite mujoco-1m), CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other
+# validated entries are the setting their study ran under, which none of its trials beat on the fresh seeds
+# (InvertedPendulum-v5: small-tasks; Walker2d-v5: mujoco-1m, the benchmark's gr2po/default), or gr2po/default without
+# a study yet (Ant-v5: mujoco-1m). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's
+# envs, not measured).
 # The entries that say "tuned at" come from early Optuna studies (TPE sampler seed 0, 4 evaluations x 10 episodes
 # per trial, 8-16 trials, small budgets, no VecNormalize) and have not been validated on held-out seeds. All trials
 # are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv, each env's report CSV and best trial (converted by the zoo
@@ -150,15 +149,28 @@ Hopper-v5:
   gamma: 0.9998909892739297
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.701729960684933)"
 
-# validated at 1M transitions: eval 3131 +- 673 (mean +- sample std over seeds 42-46) as the benchmark's
-# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
-# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
+# validated at 1M transitions: eval 3206 +- 297 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/halfcheetah-1m-trial-35 (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md); the default there
+# 3131 +- 673 (level: Welch p = 0.83), PPO on the same sampler 3196 +- 1929, RL Zoo's PPO 6208 +- 424. TUNED: trial 35
+# of the study gr2po-HalfCheetah-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 42 trials, on EnvPool),
+# chosen among its five best on fresh seeds 2000-2002 (validation-1m: 3749, 3309, 3687; the default there 3037,
+# 2303, 3409).
 HalfCheetah-v5:
   n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   envpool: true
   normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 512
+  batch_size: 128
+  n_epochs: 20
+  learning_rate: 8.80444060359161e-05
+  clip_range: 0.4
+  advantage_clip: 2.0
+  ent_coef: 1.092923671626822e-08
+  target_kl: 0.1
+  gamma: 0.9788395407658974
+  policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh, log_std_init=-1.650562374833181)"
 
 # validated at 1M transitions: eval 383 +- 36 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
