@@ -23,13 +23,13 @@ import csv
 import datetime
 import json
 import sys
-import warnings
 from pathlib import Path
 from typing import Any
 
 import optuna
 
-from sb3_gr2po.common.optuna_storage import create_study
+from sb3_gr2po.common.optuna_storage import create_study, retry_stale_trial_callback
+from zoo_plugins.experiment_manager import MAX_RETRY
 
 SUFFIX = "-trials.csv"
 
@@ -47,7 +47,7 @@ def frozen_trial(record: dict[str, Any]) -> optuna.trial.FrozenTrial:
     }
     if state in ("FAIL", "PRUNED", "COMPLETE") and times["datetime_complete"] is None:  # a finished trial has an end
         times["datetime_complete"] = times["datetime_start"]
-    trial = optuna.trial.FrozenTrial(
+    return optuna.trial.FrozenTrial(
         number=record["number"],
         state=optuna.trial.TrialState[state],
         value=record["value"] if state == "COMPLETE" else None,
@@ -61,20 +61,6 @@ def frozen_trial(record: dict[str, Any]) -> optuna.trial.FrozenTrial:
         trial_id=record["number"],  # ignored by add_trial, which gives the storage's own id
         **times,
     )
-    return trial
-
-
-def retry_callback() -> Any:
-    """The heartbeat's retry of a stale trial, as the zoo's studies have it (``zoo_plugins.experiment_manager``)."""
-    from zoo_plugins.experiment_manager import MAX_RETRY
-
-    # Optuna >= 4.9 names it for what it does; RetryFailedTrialCallback is its deprecated alias.
-    callback_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
-    if callback_class is None:  # pragma: no cover - Optuna < 4.9
-        callback_class = optuna.storages.RetryFailedTrialCallback
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return callback_class(max_retry=MAX_RETRY)
 
 
 def study_index_row(folder: Path, study_name: str) -> dict[str, str]:
@@ -116,7 +102,7 @@ def restore(storage: str, trials_csv: Path) -> optuna.Study:
                 study.add_trial(trial)  # checks the trial (its state against its times and value)
             except ValueError as error:
                 raise Refused(f"trial {record['number']} ({record['state']}) cannot be rebuilt: {error}") from error
-        retry = retry_callback()
+        retry = retry_stale_trial_callback(MAX_RETRY)  # as the zoo's studies have it
         for record, trial in zip(records, trials, strict=True):
             if record["state"] == "RUNNING":  # cut off with its session: queued again, after the numbered ones
                 retry(study, study.trials[trial.number])

@@ -63,20 +63,37 @@ def rdb_storage(url: str, heartbeat_interval: int, grace_period: int, max_retry:
     """
     import optuna
 
-    # Optuna >= 4.9 names the callback for what it does; RetryFailedTrialCallback is its deprecated alias.
-    callback_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
+    retry = retry_stale_trial_callback(max_retry)
+    # Optuna >= 4.9 takes it as heartbeat_stale_trial_callback, older releases as failed_trial_callback
+    name = (
+        "failed_trial_callback" if retry.__class__.__name__ == "RetryFailedTrialCallback" else "heartbeat_stale_trial_callback"
+    )
+    callback: dict[str, Any] = {name: retry}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        callback: dict[str, Any]
-        if callback_class is None:  # pragma: no cover - Optuna < 4.9
-            callback = {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=max_retry)}
-        else:
-            callback = {"heartbeat_stale_trial_callback": callback_class(max_retry=max_retry)}
         return retry_creation(
             lambda: optuna.storages.RDBStorage(
                 url, heartbeat_interval=heartbeat_interval, grace_period=grace_period, **callback
             )
         )
+
+
+def retry_stale_trial_callback(max_retry: int) -> Any:
+    """
+    Optuna's retry of a stale trial: a FAIL trial's parameters queued again as a WAITING trial, at most
+    ``max_retry`` times (its ``retry_history``); the storages' heartbeat calls it, ``restore_study.py`` too.
+
+    :param max_retry: how often a trial is retried
+    """
+    import optuna
+
+    # Optuna >= 4.9 names the callback for what it does; RetryFailedTrialCallback is its deprecated alias.
+    callback_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
+    if callback_class is None:  # pragma: no cover - Optuna < 4.9
+        callback_class = optuna.storages.RetryFailedTrialCallback
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return callback_class(max_retry=max_retry)
 
 
 def create_study(*args: Any, **kwargs: Any) -> Any:
