@@ -6,6 +6,7 @@ import copy
 import csv
 import itertools
 import json
+import math
 import os
 import signal
 import subprocess
@@ -825,6 +826,65 @@ def test_a_suite_s_paper_numbers_stand_beside_its_rows(tmp_path):
             load_suites(broken)
 
 
+def test_welch_p_is_welch_s_t_test():
+    """Against the hand computation: t from the unequal-variance standard error, Welch-Satterthwaite's df."""
+    from scipy import stats
+
+    from sb3_gr2po.benchmark.report import welch_p
+
+    # two a side, equal variances: 2 degrees of freedom, where the t distribution's two-sided p = 1 - |t| / sqrt(2 + t^2)
+    t = (20.0 - 50.0) / math.sqrt(200.0 / 2 + 200.0 / 2)
+    assert welch_p([10.0, 30.0], [40.0, 60.0]) == pytest.approx(1 - abs(t) / math.sqrt(2 + t * t), rel=1e-9)
+    # unequal sizes and variances: a (3 values) mean 2, variance 1; b (5 values) mean 10, variance 10
+    a, b = [1.0, 2.0, 3.0], [6.0, 8.0, 10.0, 12.0, 14.0]
+    se2_a, se2_b = 1.0 / 3, 10.0 / 5
+    t = (2.0 - 10.0) / math.sqrt(se2_a + se2_b)
+    df = (se2_a + se2_b) ** 2 / (se2_a**2 / 2 + se2_b**2 / 4)  # 5.16: not the pooled test's 6
+    assert welch_p(a, b) == pytest.approx(2 * stats.t.sf(abs(t), df), rel=1e-9)
+    assert welch_p(b, a) == welch_p(a, b)
+    assert welch_p(a, [*b, float("nan")]) == welch_p(a, b)  # a run with no eval return is not a value
+    # undefined, not 0 or 1: one run on a side, or no spread on either
+    assert welch_p([1.0], b) is None and welch_p(a, [4.0, float("nan")]) is None
+    assert welch_p([5.0, 5.0], [5.0, 5.0]) is None and welch_p([5.0, 5.0], [7.0, 7.0]) is None
+
+
+def test_a_suite_s_comparisons_are_tested_per_task(tmp_path):
+    """``compare:``: a pair of entries per task, both means, their difference and Welch's p; a bad pair fails early."""
+    from sb3_gr2po.benchmark.report import SuiteResults, suite_section
+
+    envs = ["Hopper-v5", "Walker2d-v5"]
+    runs = [
+        {"algo": "gr2po", "config": "default", "seeds": [1, 2]},
+        {"algo": "gr2po", "config": "N-64", "seeds": [1, 2], "envs": ["Hopper-v5"]},
+    ]
+    spec = {"envs": envs, "budget": 1000, "runs": runs, "compare": [["gr2po/N-64", "gr2po/default"]]}
+    path = _suites_file(tmp_path, {"c": spec})
+    suite = load_suites(path)["c"]
+    assert suite.comparisons == ((("gr2po", "N-64"), ("gr2po", "default")),)
+    results = tmp_path / "results"
+    values = {
+        ("default", "Hopper-v5"): [10.0, 30.0],
+        ("default", "Walker2d-v5"): [5.0, 7.0],
+        ("N-64", "Hopper-v5"): [40.0, 60.0],
+    }
+    for run in suite.runs():
+        row = _row(env=run.env, algo=run.algo, config=run.config, seed=run.seed, timesteps=1000)
+        row.update(eval_return=values[(run.config, run.env)][run.seed - 1])
+        row["config_hash"] = config_hash(resolve_config(run.algo, run.config, run.env, path))
+        record_run(results, "c", run.run_id, row, None, row["config_hash"])
+    page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
+    # p = 1 - |t| / sqrt(2 + t^2) at t = 30 / sqrt(200) (2 degrees of freedom); no Walker2d row (N-64 runs on Hopper only)
+    assert "| Hopper-v5 | gr2po/N-64 | 50.0 ± 14.1 (2) | gr2po/default | 20.0 ± 14.1 (2) | 30.0 | 0.17 |" in page
+    assert "| Walker2d-v5 | gr2po/N-64" not in page
+    for number, bad in enumerate([[["gr2po/N-64", "gr2po/N-64"]], [["gr2po/N-64"]], [["gr2po/N-4", "gr2po/default"]], "x"]):
+        folder = tmp_path / f"bad{number}"
+        folder.mkdir()
+        with pytest.raises(
+            ValueError, match=r"suite 'c': (each item of compare must be two different|compare must be a list)"
+        ):
+            load_suites(_suites_file(folder, {"c": {**spec, "compare": bad}}))
+
+
 def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     """``figures:`` (one per ablation): a table of the group's final returns per task and its own curves PNG."""
     import matplotlib.pyplot as plt
@@ -838,7 +898,7 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
         {"algo": "gr2po", "config": "N-4", "seeds": [1], "envs": ["Walker2d-v5"]},
     ]
     labels = {"gr2po/N-4": "N = 4", "gr2po/default": "N = 16", "gr2po/N-64": "N = 64"}
-    figures_ok = {"title": "group size", "entries": labels}
+    figures_ok = {"title": "group size", "entries": labels, "reference": "gr2po/default"}
     figures = {"group": figures_ok}
     path = _suites_file(tmp_path, {"abl": {"envs": envs, "budget": 1000, "runs": runs, "figures": figures}})
     suite = load_suites(path)["abl"]
@@ -879,13 +939,21 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     write_report([suite], results, out)
     assert (out.read_text(), (out.parent / "img" / "benchmark-abl" / "group.png").read_bytes()) == first
     assert "### abl: group size" in page
-    assert "| N = 4 (`gr2po/N-4`) | — | **9.0 (1)** |" in page  # the best mean per task in bold
+    # the best mean per task in bold; Welch's p against the reference, N = 16 (none from one run): two runs a side
+    # with equal variances have 2 degrees of freedom, where p = 1 - |t| / sqrt(2 + t^2): Hopper t = -30 / sqrt(200),
+    # p = 0.168; Walker2d t = 4 / sqrt(2), p = 0.106
+    assert "| N = 4 (`gr2po/N-4`) | — | **9.0 (1), p –** |" in page
     assert "| N = 16 (`gr2po/default`) | 20.0 ± 14.1 (2) | 6.0 ± 1.4 (2) |" in page
-    assert "| N = 64 (`gr2po/N-64`) | **50.0 ± 14.1 (2)** | 2.0 ± 1.4 (2) |" in page
+    assert "| N = 64 (`gr2po/N-64`) | **50.0 ± 14.1 (2), p 0.17** | 2.0 ± 1.4 (2), p 0.11 |" in page
+    assert "against `gr2po/default`'s on the same task" in page
     bad_figures = [
         ({"title": "t", "entries": {"gr2po/N-8": "x"}}, r"figure 'bad': entries must be some of the suite's runs"),
-        ({"entries": {"gr2po/N-4": "x"}}, r"figure 'bad': give exactly the keys title and entries, got \['entries'\]"),
-        ({"title": "t", "entires": {}}, r"give exactly the keys title and entries, got \['entires', 'title'\]"),
+        ({"entries": {"gr2po/N-4": "x"}}, r"figure 'bad': give the keys title and entries \(and, .*\), got \['entries'\]"),
+        ({"title": "t", "entires": {}}, r"give the keys title and entries \(and, .*\), got \['entires', 'title'\]"),
+        (
+            {"title": "t", "entries": {"gr2po/N-4": "x"}, "reference": "gr2po/default"},
+            r"figure 'bad': reference must be one of its entries \['gr2po/N-4'\], got 'gr2po/default'",
+        ),
         ({"title": None, "entries": {"gr2po/N-4": "x"}}, r"figure 'bad': title must be a non-empty string, got None"),
         ({"title": "t", "entries": {}}, r"figure 'bad': entries must be a non-empty mapping"),
         ({"title": "t", "entries": {"gr2po/N-4": "a | b"}}, r"the label of gr2po/N-4 must be a non-empty string without '\|'"),

@@ -64,6 +64,8 @@ class Figure:
     name: str  # part of its file name (report.figure_path)
     title: str
     entries: tuple[tuple[str, str, str], ...]  # (algo, config, label)
+    #: the entry the others are tested against (``reference:``, Welch's t-test per task), if any
+    reference: tuple[str, str] | None = None
 
 
 @dataclass(frozen=True)
@@ -103,6 +105,9 @@ class Suite:
     #: the paper's numbers for some of the suite's cells (``paper: {source, results}``), and where they come from
     paper: tuple[PaperResult, ...] = ()
     paper_source: str = ""
+    #: pairs of entries whose final eval returns the report tests against each other per task (``compare:``,
+    #: Welch's t-test), e.g. a shipped trial against the default it replaced
+    comparisons: tuple[tuple[tuple[str, str], tuple[str, str]], ...] = ()
 
     def budget_of(self, env: str) -> int:
         """The transitions a run on ``env`` trains for (its own budget, or the suite's)."""
@@ -212,6 +217,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
         if isinstance(spec["budget"], dict) and spec.get("wall_clock_s") is not None:
             raise ValueError(f"suite {name!r}: a wall-clock suite (wall_clock_s) takes one budget (a cap), not one per env")
         paper = _paper(name, spec.get("paper"), entries, spec["envs"])
+        comparisons = _comparisons(name, spec.get("compare"), entries)
         suites[name] = Suite(
             name=name,
             description=spec.get("description", ""),
@@ -229,6 +235,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
             env_budgets=env_budgets if isinstance(spec["budget"], dict) else (),
             paper=paper,
             paper_source="" if not paper else str(spec["paper"]["source"]),
+            comparisons=comparisons,
         )
     return suites
 
@@ -262,6 +269,26 @@ def _paper(suite: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]
     return tuple(results)
 
 
+def _comparisons(
+    suite: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]
+) -> tuple[tuple[tuple[str, str], tuple[str, str]], ...]:
+    """A suite's ``compare:`` key: a list of ``[algo/config, algo/config]`` pairs of its entries."""
+    if spec is None:
+        return ()
+    listed = {f"{algo}/{config}": (algo, config) for algo, config, _ in entries}
+    if not isinstance(spec, list):
+        raise ValueError(f"suite {suite!r}: compare must be a list of [algo/config, algo/config] pairs, got {spec!r}")
+    pairs = []
+    for pair in spec:
+        if not (isinstance(pair, list) and len(pair) == 2 and all(key in listed for key in pair) and pair[0] != pair[1]):
+            raise ValueError(
+                f"suite {suite!r}: each item of compare must be two different entries of the suite {sorted(listed)}, "
+                f"got {pair!r}"
+            )
+        pairs.append((listed[pair[0]], listed[pair[1]]))
+    return tuple(pairs)
+
+
 def _env_budgets(suite: str, spec: Any, envs: list[str]) -> tuple[tuple[str, int], ...]:
     """A suite's ``budget:``, one positive number of transitions or a mapping of each of its envs to one."""
     transitions = "a whole number of transitions >= 1"
@@ -287,13 +314,18 @@ def _whole_positive(value: Any) -> bool:
 
 
 def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]) -> Figure:
-    """A suite's ``figures:`` item: ``name: {title: ..., entries: {algo/config: legend label, ...}}``."""
+    """
+    A suite's ``figures:`` item: ``name: {title: ..., entries: {algo/config: legend label, ...}}``, and
+    optionally ``reference: algo/config``, one of the entries, the one the others are tested against.
+    """
     where = f"suite {suite!r}, figure {name!r}"
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", str(name)):
         raise ValueError(f"{where}: a figure's name is part of its file name: letters, digits, '_', '.', '-'")
-    if not isinstance(spec, dict) or set(spec) != {"title", "entries"}:
+    if not isinstance(spec, dict) or not {"title", "entries"} <= set(spec) <= {"title", "entries", "reference"}:
         got = sorted(spec) if isinstance(spec, dict) else type(spec).__name__
-        raise ValueError(f"{where}: give exactly the keys title and entries, got {got}")
+        raise ValueError(
+            f"{where}: give the keys title and entries (and, if the others are tested against one, reference), got {got}"
+        )
     if not isinstance(spec["title"], str) or not spec["title"].strip():
         raise ValueError(f"{where}: title must be a non-empty string, got {spec['title']!r}")
     if not isinstance(spec["entries"], dict) or not spec["entries"]:
@@ -305,7 +337,15 @@ def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tupl
     for key, label in spec["entries"].items():
         if not isinstance(label, str) or not label.strip() or "|" in label:
             raise ValueError(f"{where}: the label of {key} must be a non-empty string without '|', got {label!r}")
-    return Figure(name, spec["title"], tuple((*listed[key], label) for key, label in spec["entries"].items()))
+    reference = spec.get("reference")
+    if reference is not None and reference not in spec["entries"]:
+        raise ValueError(f"{where}: reference must be one of its entries {list(spec['entries'])}, got {reference!r}")
+    return Figure(
+        name,
+        spec["title"],
+        tuple((*listed[key], label) for key, label in spec["entries"].items()),
+        None if reference is None else listed[reference],
+    )
 
 
 def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE), read_trials: bool = True) -> dict[str, Any]:

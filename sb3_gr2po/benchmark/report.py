@@ -52,6 +52,27 @@ def _label(algo: str, config: str) -> str:
     return f"{algo}/{config}"
 
 
+def welch_p(a: list[float], b: list[float]) -> float | None:
+    """
+    The two-sided p-value of Welch's t-test (unequal variances) that ``a`` and ``b`` have the same mean:
+    how the report calls a difference between two entries' final returns real or not.
+
+    :return: ``None`` where it is undefined (fewer than two finite values on a side, or no spread on either)
+    """
+    from scipy import stats
+
+    a, b = [v for v in a if math.isfinite(v)], [v for v in b if math.isfinite(v)]
+    if len(a) < 2 or len(b) < 2 or np.var(a) + np.var(b) == 0:
+        return None
+    return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
+def _p(value: float | None) -> str:
+    if value is None:
+        return "–"
+    return "< 0.001" if value < 0.001 else f"{value:.2g}"
+
+
 class SuiteResults:
     """The current (non-stale) rows of one suite, grouped by ``(env, algo, config)``."""
 
@@ -325,6 +346,24 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     return lines
 
 
+def comparison_table(results: SuiteResults) -> list[str]:
+    """The suite's ``compare:`` pairs per task: both entries' eval return, their difference and Welch's p."""
+    suite = results.suite
+    lines = [
+        "| env | entry | eval return (runs) | against | its eval return (runs) | difference of means | Welch's p |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for first, second in suite.comparisons:
+        for env in suite.envs:
+            if env not in suite.envs_of(*first) or env not in suite.envs_of(*second):
+                continue
+            a, b = ([row["eval_return"] for row in results.rows.get((env, *entry), [])] for entry in (first, second))
+            difference = _fmt(float(np.mean(a) - np.mean(b))) if a and b else "–"
+            cells = [env, _label(*first), f"{_mean_std(a)} ({len(a)})", _label(*second), f"{_mean_std(b)} ({len(b)})"]
+            lines.append("| " + " | ".join([*cells, difference, _p(welch_p(a, b))]) + " |")
+    return lines
+
+
 def _run_id(suite: Suite, row: dict[str, Any]) -> str:
     from sb3_gr2po.benchmark.configs import Run
 
@@ -413,6 +452,15 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         ]
         if note:
             lines += [f"Left out of the aggregate: {note}.", ""]
+    if suite.comparisons:
+        lines += [
+            "**Compared** (the suite's `compare:` pairs): the final eval returns of two entries on the same task, "
+            "mean ± sample std (runs), and the two-sided p-value of Welch's t-test (unequal variances) that their "
+            "means are equal; with 3 to 5 seeds a side only a large difference reaches p < 0.05.",
+            "",
+            *comparison_table(results),
+            "",
+        ]
     if results.stale_rows:
         lines += [
             "**Rows made with an earlier configuration** of the entries above (their `config_hash` is not "
@@ -481,12 +529,18 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
     """
     One section per figure of the suite (``figures:``, e.g. one per ablation): the final eval return of
     its entries per task, mean ± sample std (seeds), the best mean of a task with two or more entries in
-    bold, and their curves.
+    bold, each entry's Welch p against the figure's reference (if it names one), and their curves.
     """
     suite = results.suite
     lines: list[str] = []
     for figure in suite.figures:
         lines += [f"### {suite.name}: {figure.title}", ""]
+        if figure.reference is not None:
+            lines += [
+                f"*p*: Welch's t-test (two-sided, unequal variances) of the entry's final eval returns against "
+                f"`{_label(*figure.reference)}`'s on the same task.",
+                "",
+            ]
         lines += ["| " + " | ".join(["value (algo/config)", *suite.envs]) + " |", "|" + "---|" * (len(suite.envs) + 1)]
         cells_of = [(env, algo, config) for env in suite.envs for algo, config, _ in figure.entries]
         means = {key: results.mean_eval(*key) for key in cells_of}
@@ -502,7 +556,11 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
                 if mean is None:
                     cells.append("—")
                     continue
-                cell = f"{_mean_std([row['eval_return'] for row in rows])} ({len(rows)})"
+                returns = [row["eval_return"] for row in rows]
+                cell = f"{_mean_std(returns)} ({len(rows)})"
+                if figure.reference is not None and (algo, config) != figure.reference:
+                    reference = [row["eval_return"] for row in results.rows.get((env, *figure.reference), [])]
+                    cell += f", p {_p(welch_p(returns, reference))}"
                 cells.append(f"**{cell}**" if _fmt(mean) == best[env] else cell)
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")

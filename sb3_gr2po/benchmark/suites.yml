@@ -10,8 +10,11 @@
 # A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget (`budget:` transitions a
 # run, or `{env: transitions}` for tasks of different sizes); an entry with `envs: [...]` runs on those of
 # the suite's envs only (a trial tuned on one task).
-# `figures: {name: {title, entries: {algo/config: label}}}` draws groups of entries (one per ablation),
-# each with a table of their final returns, instead of one figure of all entries.
+# `figures: {name: {title, entries: {algo/config: label}, reference: algo/config}}` draws groups of entries
+# (one per ablation), each with a table of their final returns, instead of one figure of all entries; with
+# `reference` (optional) the table gives each other entry's Welch p against it.
+# `compare: [[algo/config, algo/config], ...]`: pairs of entries the report tests against each other on
+# every task they share (Welch's t-test on the final eval returns).
 # `paper: {source, results: [{env, algo, config, train: [mean, std], eval: [mean, std]}]}`: what the paper
 # reports for some of the suite's cells; the report sets the suite's rows beside them.
 # Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
@@ -219,6 +222,16 @@ configs:
         gamma: 0.9995
         target_kl: 0.05
         policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh)"
+    # study-consensus with a larger group: on seed 1000 N = 4 alone took HalfCheetah from 2,851 to 773 and
+    # study-consensus reached -233 there, while the Walker2d study's five best all had N = 8. The minibatch
+    # stays 1,024, so the optimizer steps per transition stay study-consensus's (T = 512: 2, 4 and 8
+    # minibatches an update for N = 4, 8 and 16, with 4x, 2x and 1x the updates).
+    study-consensus-N-8:
+      like: [gr2po, study-consensus]
+      n_envs: 8
+    study-consensus-N-16:
+      like: [gr2po, study-consensus]
+      n_envs: 16
     # Validation of tuning results (issue 9): trials of the 1M studies, run by validation-1m on fresh seeds
     # (2000-2002) before one may become a yml entry; `trial:` reads a trial's hyperparameters, as the zoo
     # ran them, from its study's committed CSV (benchmarks/tuning/gr2po-ENV-1000000-trials.csv).
@@ -366,6 +379,11 @@ suites:
       - {algo: gr2po, config: halfcheetah-1m-trial-35, seeds: [42, 43, 44, 45, 46], envs: [HalfCheetah-v5]}
     # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
     normalize: {low: [random, uniform], high: [ppo, same-sampler]}
+    compare:  # Welch's t-test per task: the headline against PPO and GRPO, each shipped trial against the default
+      - [gr2po/default, ppo/same-sampler]
+      - [gr2po/default, grpo/default]
+      - [gr2po/hopper-1m-trial-38, gr2po/default]
+      - [gr2po/halfcheetah-1m-trial-35, gr2po/default]
 
   defaults-1m:
     description: >-
@@ -377,6 +395,7 @@ suites:
     runs:
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
+    compare: [[gr2po/constructor-defaults, ppo/sb3-defaults]]
 
   validation-1m:
     description: >-
@@ -513,8 +532,8 @@ suites:
       fitted state baseline (alone, with GAE, with more optimizer steps, with less initial noise).
       The critic-free candidates for a new default (the initial noise) are confirmed on 1001-1002.
       Then what the Hopper study at 1M points to: its best trial on fresh seeds (38) on the other three
-      tasks, its best trials' shared settings (study-consensus), and one change each from the shipped
-      default toward them (gamma, group size, advantage clip).
+      tasks, its best trials' shared settings (study-consensus), one change each from the shipped
+      default toward them (gamma, group size, advantage clip), and study-consensus with N = 8 and 16.
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
@@ -537,6 +556,8 @@ suites:
       - {algo: gr2po, config: gamma-0.9995, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: N-4, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: advantage-clip-1, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: study-consensus-N-8, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: study-consensus-N-16, seeds: [1000, 1001, 1002]}
 
   ablations:
     description: >-
@@ -565,14 +586,17 @@ suites:
     figures:  # one per ablation, each with the default for reference
       group-size:
         title: "group size N (T = 256, 4 minibatches of 64 N, 10 epochs)"
+        reference: gr2po/default
         entries: {"gr2po/n_envs=8": N = 8, "gr2po/default": N = 16 (default), "gr2po/n_envs=32": N = 32,
                   "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512, "gr2po/n_envs=1024": N = 1024}
       return-estimation:
         title: "return estimation"
+        reference: gr2po/default
         entries: {"gr2po/default": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
                   "gr2po/estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/estimator=reward": "reward: GRPO"}
       ratio-clipping:
         title: "ratio clipping (target_kl = 0.02 for all but the default)"
+        reference: gr2po/default
         entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/clip_range=0.3": "ε = 0.3",
                   "gr2po/clip_range=none": no clipping, "gr2po/default": "ε = 0.2, no target_kl (default)"}
 
