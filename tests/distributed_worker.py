@@ -18,6 +18,8 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
+
 GROUP, STEPS, BATCH, EPOCHS = 8, 16, 32, 2
 #: (name, target_kl, learning rate, further GR2PO arguments)
 CASES = [
@@ -25,6 +27,7 @@ CASES = [
     ("kl_stop", 0.002, 3e-2, {}),
     ("by_episode_step", None, 3e-4, {"group_by": "episode_step"}),
     ("gae_index", None, 3e-4, {"advantage_estimator": "gae_group_index"}),
+    ("obs_normalizer", None, 3e-4, {"policy_kwargs": {"features_extractor_class": NormalizingFlattenExtractor}}),
 ]
 
 
@@ -93,12 +96,17 @@ def run(rank: int, world: int, target_kl: float | None, learning_rate: float, gr
     initial = np.concatenate([p.detach().cpu().numpy().ravel() for p in model.policy.parameters()])
     model.train()
     weights = np.concatenate([p.detach().cpu().numpy().ravel() for p in model.policy.parameters()])
-    return {
+    results = {
         "advantages": buffer.advantages.copy(),
         "initial": initial,
         "weights": weights,
         "n_updates": np.array(model._n_updates),
     }
+    extractor = model.policy.features_extractor
+    if isinstance(extractor, NormalizingFlattenExtractor):  # its statistics after the update: mean, var, count
+        stats = extractor.normalizer
+        results["obs_stats"] = np.concatenate([stats.running_mean.numpy(), stats.running_var.numpy(), [float(stats.count)]])
+    return results
 
 
 def merged_running_stats(rank: int, world: int, group) -> np.ndarray:

@@ -885,6 +885,34 @@ def test_a_suite_s_comparisons_are_tested_per_task(tmp_path):
             load_suites(_suites_file(folder, {"c": {**spec, "compare": bad}}))
 
 
+def test_the_zoo_check_stands_beside_each_entry_s_claim(tmp_path):
+    """zoo_check.json on the page: each fresh seed beside its entry's validated mean +- std, and whether it is within 2 std."""
+    from sb3_gr2po.benchmark.report import ZOO_CHECK, write_report
+
+    def row(value: float, comment: str) -> dict:
+        return {"eval_return": value, "eval_std": 1.0, "timesteps": 1_003_520, "wall_s": 216.0, "git_sha": "abc",
+                "versions": "v", "machine": "m", "entry_comment": comment}  # fmt: skip
+
+    claim = "validated at 1M transitions: eval 1114 +- 333 (mean +- sample std over seeds 42-46) as the benchmark's ..."
+    results = {
+        "Hopper-v5": {"3001": row(447.0, claim), "3000": row(1781.0, claim)},  # 1114 - 2 * 333 = 448, 1114 + 666 = 1780
+        "Pusher-v5": {"3000": row(-40.0, "TUNED: trial 3 of a study at 20k (not validated)")},
+        "Pendulum-v1": {"3000": row(-131.0, "validated at 200k transitions: eval -255 +- 69 (mean +- ...)")},
+    }
+    (tmp_path / ZOO_CHECK).write_text(json.dumps({"protocol": "For each (env, seed): the zoo.", "results": results}))
+    page = write_report([], tmp_path, tmp_path / "benchmark.md").read_text()
+    assert "For each (env, seed): the zoo." in page
+    assert "| Hopper-v5 | 3000 | 1781 | 1,003,520 | 216 | 1114 ± 333 at 1M transitions | **no** |" in page
+    assert "| Hopper-v5 | 3001 | 447 | 1,003,520 | 216 | 1114 ± 333 at 1M transitions | **no** |" in page
+    assert "| Pendulum-v1 | 3000 | -131 | 1,003,520 | 216 | -255 ± 69.0 at 200k transitions | yes |" in page  # 124 <= 138
+    assert "| Pusher-v5 | 3000 | -40.0 | 1,003,520 | 216 | not validated | – |" in page
+    assert page.index("| Hopper-v5 | 3000") < page.index("| Hopper-v5 | 3001") < page.index("| Pendulum-v1")
+    assert "- commits: `abc`" in page
+    results["Hopper-v5"] = {"3000": row(1779.0, claim)}  # just within
+    (tmp_path / ZOO_CHECK).write_text(json.dumps({"protocol": "p", "results": results}))
+    assert "| 1114 ± 333 at 1M transitions | yes |" in write_report([], tmp_path, tmp_path / "benchmark.md").read_text()
+
+
 def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     """``figures:`` (one per ablation): a table of the group's final returns per task and its own curves PNG."""
     import matplotlib.pyplot as plt

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from distributed_worker import CASES, GROUP, run, synthetic_rollout
+from distributed_worker import CASES, GROUP, STEPS, run, synthetic_rollout
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from sb3_gr2po import GR2PO
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
 from sb3_gr2po.distributed.group import bytes_per_update
 
 HERE = Path(__file__).resolve().parent
@@ -84,6 +85,18 @@ def test_the_halves_advantages_differ_from_each_halfs_own_zscore(two_ranks):
     returns = discounted_returns(data["rewards"].astype(np.float64), episode_ends_from_starts(data["episode_starts"]), 0.99)
     local, _ = group_zscore(returns[:, :4], 1e-8)
     assert np.abs(np.clip(local, -3, 3) - two_ranks[0]["plain_advantages"]).max() > 0.1
+
+
+def test_the_policy_s_observation_statistics_are_those_of_the_whole_group(two_ranks):
+    """NormalizingFlattenExtractor across ranks: every rank's statistics are the whole rollout's, as on one process."""
+    observations = synthetic_rollout()["observations"].astype(np.float64).reshape(-1, 3)
+    whole = np.concatenate([observations.mean(axis=0), observations.var(axis=0), [STEPS * GROUP]])
+    single = run(0, 1, None, 3e-4, policy_kwargs={"features_extractor_class": NormalizingFlattenExtractor})
+    np.testing.assert_allclose(single["obs_stats"], whole, rtol=1e-12, atol=1e-12)
+    own_half = synthetic_rollout()["observations"][:, :4].astype(np.float64).reshape(-1, 3)
+    assert np.abs(own_half.mean(axis=0) - whole[:3]).max() > 0.01  # a rank's own half would be a different answer
+    for rank in range(2):
+        np.testing.assert_allclose(two_ranks[rank]["obs_normalizer_obs_stats"], whole, rtol=1e-12, atol=1e-12)
 
 
 def test_vecnormalize_statistics_merge_to_those_of_all_the_data(two_ranks):

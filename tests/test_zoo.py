@@ -165,6 +165,23 @@ def test_train_then_enjoy(tmp_path):
     assert "Loading latest experiment, id=1" in out.stdout
 
 
+def test_an_entry_names_the_actor_s_own_normalisation_and_enjoy_plays_it(tmp_path):
+    """A yml's policy_kwargs may name NormalizingFlattenExtractor: trained with it (statistics of the rollout), played back."""
+    conf = tmp_path / "own-norm.yml"
+    conf.write_text(
+        "Pendulum-v1:\n  n_envs: 4\n  n_timesteps: 256\n  policy: MlpPolicy\n  n_steps: 32\n  batch_size: 64\n"
+        '  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[16], features_extractor_class=NormalizingFlattenExtractor)"\n'
+    )
+    run([*TRAIN, "--env", "Pendulum-v1", "--conf-file", str(conf), "-f", "logs", "--eval-freq", "-1", "--seed", "0"], tmp_path)
+    model = GR2PO.load(tmp_path / "logs" / "gr2po" / "Pendulum-v1_1" / "Pendulum-v1.zip")
+    extractor = model.policy.features_extractor
+    assert type(extractor).__name__ == "NormalizingFlattenExtractor" and model.policy.net_arch == [16]
+    assert float(extractor.normalizer.count) == 256  # both rollouts' observations, each added after its update
+    out = run([sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "gr2po", "--env", "Pendulum-v1", "-f", "logs", "-n", "50",
+               "--no-render"], tmp_path)  # fmt: skip
+    assert "Loading latest experiment, id=1" in out.stdout
+
+
 def test_an_envpool_entry_trains_on_envpool_fills_the_monitor_files_and_plays_back(tmp_path):
     pytest.importorskip("envpool")
     import csv

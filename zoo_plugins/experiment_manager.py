@@ -139,9 +139,20 @@ class GR2POExperimentManager(ExperimentManager):
         route_mujoco_warnings()  # MuJoCo's deprecation warnings once each, not a line per env in MUJOCO_LOG.TXT
 
     def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> Any:
-        """GR2PO's own yml key ``envpool: true``: train on EnvPool's batched envs (see :meth:`create_envs`)."""
+        """
+        GR2PO's own yml key ``envpool: true``: train on EnvPool's batched envs (see :meth:`create_envs`);
+        ``policy_kwargs`` may name ``NormalizingFlattenExtractor`` (the actor's own observation normalisation).
+        """
         wants = bool(hyperparams.pop("envpool", False))
         self.envpool = wants and self.algo == ALGO and envpool_available(self.env_name.gym_id)
+        if self.algo == ALGO and isinstance(hyperparams.get("policy_kwargs"), str):
+            # the zoo's eval of the string, with GR2PO's own extractor among the names it may use
+            import rl_zoo3.exp_manager
+
+            from sb3_gr2po import NormalizingFlattenExtractor
+
+            names = {**vars(rl_zoo3.exp_manager), "NormalizingFlattenExtractor": NormalizingFlattenExtractor}
+            hyperparams["policy_kwargs"] = eval(hyperparams["policy_kwargs"], names)
         return super()._preprocess_hyperparams(hyperparams)
 
     def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:

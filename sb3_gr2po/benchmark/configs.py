@@ -534,9 +534,12 @@ def parse_policy_kwargs(text: str | None) -> dict[str, Any] | None:
     """
     if text is None:
         return None
-    from torch import nn  # noqa: F401  (names the zoo's strings use: nn.ReLU, ...)
+    from torch import nn
 
-    return eval(text)  # the zoo's convention for policy_kwargs in YAML
+    from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
+
+    # the zoo's convention for policy_kwargs in YAML, with the names its strings use (nn.ReLU, ...) and GR2PO's extractor
+    return eval(text, {"nn": nn, "NormalizingFlattenExtractor": NormalizingFlattenExtractor})
 
 
 def config_hash(resolved: dict[str, Any]) -> str:

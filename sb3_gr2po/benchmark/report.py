@@ -13,6 +13,7 @@ bootstrap confidence intervals from ``rliable``; learning curves as the mean ove
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import textwrap
@@ -570,6 +571,57 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
     return lines
 
 
+#: what ``benchmarks/zoo_check.py`` writes into the results folder
+ZOO_CHECK = "zoo_check.json"
+#: an entry comment's claim in ``hyperparams/gr2po.yml``: "validated at 1M transitions: eval 1114 +- 333 ..."
+_VALIDATED = re.compile(r"validated at ([^:]+): eval (-?\d+(?:\.\d+)?) \+- (\d+(?:\.\d+)?)")
+
+
+def zoo_check_section(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
+    """
+    The shipped zoo entries trained through the zoo on fresh seeds (``benchmarks/zoo_check.py``), each
+    beside what its yml comment claims (the validated mean ± sample std over the reported seeds).
+
+    :param path: the zoo check's JSON
+    :return: the section's lines (none without the file) and its rows (for the provenance lines)
+    """
+    if not path.exists():
+        return [], []
+    data = json.loads(path.read_text())
+    lines = [
+        "## The shipped zoo entries through the zoo",
+        "",
+        f"`python benchmarks/zoo_check.py` ({path.name}): {data['protocol']} *Claim*: the entry's comment in "
+        "`hyperparams/gr2po.yml` when the run was made (validated mean ± sample std over seeds 42–46); *within*: "
+        "whether the fresh seed's eval return lies within two of those sample stds of the claimed mean.",
+        "",
+        "| env | seed | eval return | transitions | wall-clock [s] | claim | within |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    rows = []
+    for env_id, seeds in sorted(data["results"].items()):
+        for seed, row in sorted(seeds.items(), key=lambda item: int(item[0])):
+            rows.append(row)
+            claim = _VALIDATED.search(row["entry_comment"])
+            if claim is None:
+                claimed, within = "not validated", "–"
+            else:
+                budget, mean, std = claim.group(1), float(claim.group(2)), float(claim.group(3))
+                claimed = f"{_fmt(mean)} ± {_fmt(std)} at {budget}"
+                within = "yes" if abs(row["eval_return"] - mean) <= 2 * std else "**no**"
+            cells = [
+                env_id,
+                seed,
+                f"{_fmt(row['eval_return'])}",
+                f"{row['timesteps']:,}",
+                _fmt(row["wall_s"]),
+                claimed,
+                within,
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+    return [*lines, ""], rows
+
+
 def _provenance(all_rows: list[dict[str, Any]]) -> list[str]:
     lines = ["Made with:", ""]
     for field, title in (("versions", "versions"), ("machine", "machine"), ("git_sha", "commits")):
@@ -612,6 +664,9 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
         drawn = not suite.figures and plot_curves(results, figure)  # a suite with figures: theirs instead
         lines += suite_section(results, figure if drawn else None, out_dir)
         lines += figure_sections(results, out_dir)
+    zoo_lines, zoo_rows = zoo_check_section(results_dir / ZOO_CHECK)
+    lines += zoo_lines
+    all_rows += zoo_rows
     if all_rows:
         lines += _provenance(all_rows)
     page = "\n".join(lines).rstrip() + "\n"

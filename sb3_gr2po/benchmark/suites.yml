@@ -90,6 +90,12 @@ configs:
       # no observation normalisation (as the constructor's env-id path: GR2PO("MlpPolicy", env_id))
       like: [gr2po, default]
       normalize: null
+    policy-obs-norm:
+      # no VecNormalize: the actor normalises its own observations (NormalizingFlattenExtractor, an option
+      # beyond the paper), with the statistics updated after each update instead of at every step
+      like: [gr2po, default]
+      normalize: null
+      hyperparams: {policy_kwargs: "dict(features_extractor_class=NormalizingFlattenExtractor)"}
     obs-and-reward-norm:
       # VecNormalize's reward scaling too (the per-index z-score should make it irrelevant: a check)
       like: [gr2po, default]
@@ -310,6 +316,11 @@ configs:
       # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
       sampler: gymnasium
       n_envs: 16
+    constructor-policy-obs-norm:
+      # GR2PO("MlpPolicy", env_id, policy_kwargs=dict(features_extractor_class=NormalizingFlattenExtractor)):
+      # the constructor's defaults with the actor's own observation normalisation (a candidate for item 3)
+      like: [gr2po, constructor-defaults]
+      hyperparams: {policy_kwargs: "dict(features_extractor_class=NormalizingFlattenExtractor)"}
     paper-humanoid:
       # The paper's Humanoid actor (512-512-256-128, its Table II), EnvPool, a large group.
       like: [gr2po, default]
@@ -518,6 +529,7 @@ suites:
       - {algo: gr2po, config: N-1024-T-64, seeds: [1000, 1001]}
       - {algo: gr2po, config: paper-actor, seeds: [1000, 1001]}
       - {algo: gr2po, config: no-obs-norm, seeds: [1000, 1001]}
+      - {algo: gr2po, config: policy-obs-norm, seeds: [1000, 1001]}
       - {algo: gr2po, config: obs-and-reward-norm, seeds: [1000, 1001]}
       - {algo: gr2po, config: lr-linear, seeds: [1000, 1001]}
       - {algo: gr2po, config: target-kl-0.02, seeds: [1000, 1001]}
@@ -558,6 +570,10 @@ suites:
       - {algo: gr2po, config: advantage-clip-1, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: study-consensus-N-8, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: study-consensus-N-16, seeds: [1000, 1001, 1002]}
+      # the actor's own observation normalisation instead of VecNormalize, on EnvPool and as a user constructs it
+      - {algo: gr2po, config: policy-obs-norm, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: constructor-policy-obs-norm, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002]}  # what it must beat
 
   ablations:
     description: >-

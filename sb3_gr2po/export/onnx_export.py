@@ -31,8 +31,8 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
-from torch.nn import functional as F
 
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor, ObservationNormalizer
 from sb3_gr2po.common.version import package_version
 
 DEFAULT_OPSET = 17
@@ -89,40 +89,6 @@ def check_vec_normalize(vec_normalize: VecNormalize, observation_space: spaces.S
                 f"vecnormalize statistics of shape {tuple(stats_shape)} do not match the model's {name} "
                 f"shape {tuple(space_shape or ())}: is this the vecnormalize.pkl of another run?"
             )
-
-
-class ObservationNormalizer(nn.Module):
-    """
-    VecNormalize's ``normalize_obs`` as a module: ``clip((x - mean) / sqrt(var + eps), -clip, clip)``.
-
-    Flat observations use inference-mode batch normalisation, which is exactly that formula and
-    exports as a single ``BatchNormalization`` node (fewer nodes: lower batch-1 latency).
-
-    :param mean: running mean of the observations
-    :param var: running variance of the observations
-    :param epsilon: VecNormalize's epsilon
-    :param clip_obs: VecNormalize's clip
-    """
-
-    mean: th.Tensor
-    var: th.Tensor
-    inv_std: th.Tensor
-
-    def __init__(self, mean: np.ndarray, var: np.ndarray, epsilon: float, clip_obs: float):
-        super().__init__()
-        self.register_buffer("mean", th.as_tensor(mean, dtype=th.float32))
-        self.register_buffer("var", th.as_tensor(var, dtype=th.float32))
-        # 1/std in float64 first, then float32: one rounding instead of two.
-        self.register_buffer("inv_std", th.as_tensor(1.0 / np.sqrt(var.astype(np.float64) + epsilon), dtype=th.float32))
-        self.epsilon = float(epsilon)
-        self.clip_obs = float(clip_obs)
-
-    def forward(self, obs: th.Tensor) -> th.Tensor:
-        if self.mean.dim() == 1:
-            normalized = F.batch_norm(obs, self.mean, self.var, training=False, eps=self.epsilon)
-        else:
-            normalized = (obs - self.mean) * self.inv_std
-        return th.clamp(normalized, -self.clip_obs, self.clip_obs)
 
 
 class DeterministicActor(nn.Module):
@@ -195,7 +161,14 @@ class DeterministicActor(nn.Module):
         raise NotImplementedError(f"no deterministic ONNX head for {type(dist).__name__}")
 
 
-def _normalization_metadata(vec_normalize: VecNormalize | None) -> dict[str, Any]:
+def _normalization_metadata(vec_normalize: VecNormalize | None, policy: BasePolicy) -> dict[str, Any]:
+    extractor = getattr(policy, "features_extractor", None)
+    if isinstance(extractor, NormalizingFlattenExtractor):  # the actor's own statistics, part of the policy
+        return {
+            "obs_normalization": "policy",
+            "epsilon": extractor.normalizer.epsilon,
+            "clip_obs": extractor.normalizer.clip_obs,
+        }
     if vec_normalize is None or not vec_normalize.norm_obs:
         return {"obs_normalization": "none"}
     return {
@@ -269,7 +242,7 @@ def export_onnx(
         "observation_space": repr(policy.observation_space),
         "action_space": repr(policy.action_space),
         "inputs": json.dumps(actor.input_names),
-        "normalization": json.dumps(_normalization_metadata(vec_normalize)),
+        "normalization": json.dumps(_normalization_metadata(vec_normalize, policy)),
         "deterministic": "true",
     }
     for key, value in metadata.items():

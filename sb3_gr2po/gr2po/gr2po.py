@@ -22,7 +22,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_normalize
 from threadpoolctl import threadpool_limits
 
 from sb3_gr2po.common.advantages import ESTIMATOR_NAMES, GROUPINGS, STATE_BASELINE_ESTIMATORS, AdvantageEstimator, GroupBy
@@ -34,6 +34,7 @@ from sb3_gr2po.common.buffers import (
     index_observations,
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
 from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
 from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActorPolicy
@@ -505,6 +506,15 @@ class GR2PO(OnPolicyAlgorithm):
         )
         self.policy = self.policy.to(self.device)
         self._maybe_recommend_cpu("ActorPolicy")
+        vec_normalize = None if self.env is None else unwrap_vec_normalize(self.env)
+        normalizing = isinstance(self.policy.features_extractor, NormalizingFlattenExtractor)
+        if normalizing and vec_normalize is not None and vec_normalize.norm_obs:
+            warnings.warn(
+                "the policy normalises its observations (NormalizingFlattenExtractor) and the env is a "
+                "VecNormalize with norm_obs=True: the observations are normalised twice; use one of them",
+                UserWarning,
+                stacklevel=2,
+            )
         if self.state_baseline:
             if not isinstance(self.observation_space, spaces.Box):
                 raise ValueError(
@@ -757,8 +767,14 @@ class GR2PO(OnPolicyAlgorithm):
                 break
         if not all(bool(th.isfinite(param).all()) for param in self.policy.parameters()):
             self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
-
         buffer = self.rollout_buffer
+        if isinstance(self.policy.features_extractor, NormalizingFlattenExtractor):
+            # After the update, not before: the rollout was sampled, and its log-probabilities are compared,
+            # under the statistics of before it. The next rollout is the first to see it in them. Only the
+            # rows trained on: with return_lookahead the last H move to the next rollout (counted there).
+            trained = self.rollout_buffer.observations[: buffer.trained_steps]  # type: ignore[attr-defined]
+            self.policy.features_extractor.normalizer.update(trained, self.group)
+
         if self.baseline is not None:  # fitted on this rollout, after scoring it (no lookahead: all rows are trained)
             inputs = self._baseline_inputs  # the features the rollout was scored with
             assert inputs is not None

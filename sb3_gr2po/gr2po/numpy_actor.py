@@ -4,7 +4,8 @@ The rollout's action sampling for the common CPU case, in numpy.
 A rollout step runs the actor on one small batch (``n_envs`` observations). For an MLP of a
 few thousand weights, PyTorch's per-operator dispatch costs several times the arithmetic, and
 numpy's per-call overhead is far smaller. This module mirrors, for the
-``FlattenExtractor`` + MLP + diagonal-Gaussian actor only, ``ActorPolicy.sample_actions``; every
+``FlattenExtractor`` (or ``NormalizingFlattenExtractor``) + MLP + diagonal-Gaussian actor only,
+``ActorPolicy.sample_actions``; every
 other policy samples through PyTorch. Only the *sampling* is done here: the log-probabilities
 and all gradients come from the PyTorch policy (on the stored actions), so a rounding
 difference between the two forwards cannot bias the update.
@@ -23,6 +24,7 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from sb3_gr2po.common.distributions import gaussian_sample
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
 
 if TYPE_CHECKING:
     from sb3_gr2po.gr2po.policies import ActorPolicy
@@ -46,6 +48,12 @@ class NumpyGaussianActor:
     def __init__(self, policy: ActorPolicy, rng: np.random.Generator):
         assert self.supports(policy), "policy not supported by NumpyGaussianActor"
         self.rng = rng
+        #: the actor's own observation statistics (mean, 1/std, clip), if it normalises its observations
+        self.normalization: tuple[np.ndarray, np.ndarray, float] | None = None
+        if isinstance(policy.features_extractor, NormalizingFlattenExtractor):
+            normalizer = policy.features_extractor.normalizer
+            mean, inv_std = (buffer.detach().numpy().reshape(-1).copy() for buffer in (normalizer.mean, normalizer.inv_std))
+            self.normalization = (mean, inv_std, normalizer.clip_obs)
         self.layers: list[tuple[np.ndarray, np.ndarray]] = []
         self.activations = []
         for module in policy.latent_pi:
@@ -70,12 +78,14 @@ class NumpyGaussianActor:
         """
         :param policy: the actor
         :return: whether this numpy path reproduces its sampling: CPU, flat non-image Box
-            observations, an MLP of Linear/Tanh/ReLU layers, and a plain diagonal Gaussian (no gSDE)
+            observations (flattened, or normalised by the actor's own statistics), an MLP of
+            Linear/Tanh/ReLU layers, and a plain diagonal Gaussian (no gSDE)
         """
         if policy.device.type != "cpu" or not isinstance(policy.action_dist, DiagGaussianDistribution):
             return False
         obs_space = policy.observation_space
-        if type(policy.features_extractor) is not FlattenExtractor or not isinstance(obs_space, spaces.Box):
+        extractor = type(policy.features_extractor)
+        if extractor not in (FlattenExtractor, NormalizingFlattenExtractor) or not isinstance(obs_space, spaces.Box):
             return False
         if is_image_space(obs_space) and policy.normalize_images:
             return False
@@ -88,6 +98,9 @@ class NumpyGaussianActor:
         :return: ``(n_envs, *action_shape)`` float32 actions ``μ + σ ε``, as ``ActorPolicy.sample_actions``
         """
         hidden = observations.reshape(observations.shape[0], -1).astype(np.float32)
+        if self.normalization is not None:
+            mean, inv_std, clip = self.normalization
+            hidden = np.clip((hidden - mean) * inv_std, -clip, clip)
         for (weight_t, bias), activation in zip(self.layers, self.activations, strict=False):
             hidden = hidden @ weight_t
             hidden += bias
