@@ -201,6 +201,11 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         ("diagnosis-1m", "gr2po", "T-128@earlier", None): ["Hopper-v5", "Walker2d-v5"],
         ("diagnosis-1m", "gr2po", "T-1024@earlier", None): ["Hopper-v5", "Walker2d-v5"],
         ("candidates-1m", "gr2po", "lookahead-256", None): ["Hopper-v5", "Walker2d-v5"],
+        # point 6: the diagnosis re-run from the default as shipped, seed 1000
+        **{
+            ("diagnosis-1m", "gr2po", f"{config}@current", (1000,)): ["Hopper-v5", "Walker2d-v5"]
+            for config in ("default", "N-256", "N-1024-T-64", "paper-actor", "no-obs-norm", "obs-and-reward-norm")
+        },
         ("candidates-1m", "gr2po", "default", (1000,)): four,
         ("candidates-1m", "gr2po", "default", (1000, 1001, 1002)): four,
         ("candidates-1m", "gr2po", "state-baseline", None): four,
