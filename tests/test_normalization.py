@@ -72,15 +72,21 @@ class RolloutObservations(BaseCallback):
 
 def test_gr2po_updates_the_statistics_after_each_update_from_that_rollout():
     env = make_vec_env("Pendulum-v1", n_envs=4, seed=0)
-    model = GR2PO("MlpPolicy", env, n_steps=32, n_epochs=2, seed=0, policy_kwargs=NORMALIZING)
+    model = GR2PO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=2, seed=0, policy_kwargs=NORMALIZING)
     spy = RolloutObservations()
+    events: list[str] = []  # the order of the optimizer's steps and the statistics' updates
+    normalizer = model.policy.features_extractor.normalizer
+    update, step = normalizer.update, model.policy.optimizer.step
+    normalizer.update = lambda *args: (events.append("update"), update(*args))[1]  # type: ignore[method-assign]
+    model.policy.optimizer.step = lambda *args, **kwargs: (events.append("step"), step(*args, **kwargs))[1]
     model.learn(3 * 128, callback=spy)
-    # rollout k was sampled (and scored) under the statistics of rollouts 1..k-1 only
+    # rollout k was sampled (and scored) under the statistics of rollouts 1..k-1 only, and each update ran
+    # under the statistics its rollout was sampled with: the statistics change once, after its last step
     assert spy.counts == [0.0, 128.0, 256.0]
+    assert events == (["step"] * 2 * 2 + ["update"]) * 3  # 2 epochs x 2 minibatches of 64, then the statistics
     first = spy.rollouts[0].reshape(-1, 3).astype(np.float64)
     np.testing.assert_allclose(spy.means[1], first.mean(axis=0), rtol=1e-5)
     seen = np.concatenate([rollout.reshape(-1, 3) for rollout in spy.rollouts]).astype(np.float64)
-    normalizer = model.policy.features_extractor.normalizer
     assert float(normalizer.count) == 384
     np.testing.assert_allclose(normalizer.running_mean.numpy(), seen.mean(axis=0), rtol=1e-9)
     np.testing.assert_allclose(normalizer.running_var.numpy(), seen.var(axis=0), rtol=1e-9)
@@ -126,7 +132,7 @@ def test_the_numpy_rollout_actor_and_onnx_normalise_as_the_policy(tmp_path):
     path = export_onnx(model, tmp_path / "actor.onnx")
     session = ort_session(path)
     normalization = json.loads(session.get_modelmeta().custom_metadata_map["normalization"])
-    assert normalization == {"obs_normalization": "policy", "epsilon": 1e-8, "clip_obs": 10.0}
+    assert normalization == {"obs_normalization": "policy", "policy_epsilon": 1e-8, "policy_clip_obs": 10.0}
     actual = session.run(None, {"observation": observations})[0]
     np.testing.assert_allclose(actual, model.predict(observations, deterministic=True)[0], atol=1e-5)
     # save/load: the same statistics, the same actions
@@ -140,7 +146,26 @@ def test_the_numpy_rollout_actor_and_onnx_normalise_as_the_policy(tmp_path):
     )
 
 
-def test_normalising_twice_is_warned():
+def test_normalising_twice_is_warned_and_exported_as_both(tmp_path):
     env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0), norm_reward=False)
     with pytest.warns(UserWarning, match="normalised twice"):
-        GR2PO("MlpPolicy", env, n_steps=16, policy_kwargs=NORMALIZING)
+        model = GR2PO("MlpPolicy", env, n_steps=16, policy_kwargs=NORMALIZING)
+    model.save(tmp_path / "model.zip")
+    loaded = GR2PO.load(tmp_path / "model.zip")  # no env: nothing to warn about yet
+    loaded.set_env(env)
+    with pytest.warns(UserWarning, match="normalised twice"):
+        loaded.learn(32)
+    # the graph applies both, VecNormalize's first: the metadata names both
+    path = export_onnx(loaded, tmp_path / "actor.onnx", vec_normalize=env)
+    normalization = json.loads(ort_session(path).get_modelmeta().custom_metadata_map["normalization"])
+    assert normalization["obs_normalization"] == "VecNormalize+policy" and normalization["policy_clip_obs"] == 10.0
+    assert normalization["clip_obs"] == env.clip_obs
+
+
+@pytest.mark.skipif(not th.cuda.is_available(), reason="needs a CUDA device")
+def test_the_statistics_update_on_a_cuda_device():
+    normalizer = RunningObservationNormalizer((3,)).to("cuda")
+    batch = np.random.default_rng(0).normal(2.0, 3.0, size=(50, 3))
+    normalizer.update(batch, LOCAL_GROUP)
+    np.testing.assert_allclose(normalizer.running_mean.cpu().numpy(), batch.mean(axis=0), rtol=1e-12)
+    assert normalizer.mean.device.type == "cuda"

@@ -75,6 +75,8 @@ class RunningObservationNormalizer(ObservationNormalizer):
     :class:`ObservationNormalizer` whose statistics it keeps itself: the mean and variance of every
     observation passed to :meth:`update`, combined exactly (Chan et al.'s parallel formula, in float64).
     Before the first update they are mean 0 and variance 1: observations pass unchanged (clipped).
+    The exact statistics are float64 buffers, so the module does not move to a device without float64
+    (Apple's MPS); CPU and CUDA work.
 
     :param shape: the observation shape
     :param epsilon: added to the variance, as VecNormalize's
@@ -109,7 +111,7 @@ class RunningObservationNormalizer(ObservationNormalizer):
             return
         batch_mean = totals[1:].reshape(shape) / batch_count
         batch_var = group.sum(((batch - batch_mean) ** 2).sum(axis=0).ravel()).reshape(shape) / batch_count
-        count, mean, var = float(self.count), self.running_mean.numpy(), self.running_var.numpy()
+        count, mean, var = float(self.count), self.running_mean.cpu().numpy(), self.running_var.cpu().numpy()
         total = count + batch_count
         delta = batch_mean - mean
         new_mean = mean + delta * batch_count / total

@@ -98,6 +98,7 @@ class DistributedGR2PO(GR2PO):
             "n_epochs": self.n_epochs,
             "target_kl set": int(self.target_kl is not None),
             "policy parameters": sum(param.numel() for param in self.policy.parameters()),
+            "policy buffers": sum(buffer.numel() for buffer in self.policy.buffers()),  # e.g. observation statistics
             "VecNormalize training": int(normalizing),
             "normalised observation size": sum(s.mean.size for s in running_stats_of(vec_normalize)) if normalizing else 0,
         }

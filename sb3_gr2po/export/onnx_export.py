@@ -162,21 +162,19 @@ class DeterministicActor(nn.Module):
 
 
 def _normalization_metadata(vec_normalize: VecNormalize | None, policy: BasePolicy) -> dict[str, Any]:
+    """What the graph normalises with: VecNormalize's statistics, the actor's own, both (in that order) or none."""
     extractor = getattr(policy, "features_extractor", None)
-    if isinstance(extractor, NormalizingFlattenExtractor):  # the actor's own statistics, part of the policy
-        return {
-            "obs_normalization": "policy",
-            "epsilon": extractor.normalizer.epsilon,
-            "clip_obs": extractor.normalizer.clip_obs,
-        }
-    if vec_normalize is None or not vec_normalize.norm_obs:
-        return {"obs_normalization": "none"}
-    return {
-        "obs_normalization": "VecNormalize",
-        "epsilon": vec_normalize.epsilon,
-        "clip_obs": vec_normalize.clip_obs,
-        "norm_obs_keys": vec_normalize.norm_obs_keys,
-    }
+    own = extractor.normalizer if isinstance(extractor, NormalizingFlattenExtractor) else None
+    wrapped = vec_normalize is not None and vec_normalize.norm_obs
+    kinds = [name for name, present in (("VecNormalize", wrapped), ("policy", own is not None)) if present]
+    metadata: dict[str, Any] = {"obs_normalization": "+".join(kinds) or "none"}
+    if vec_normalize is not None and wrapped:
+        metadata.update(
+            epsilon=vec_normalize.epsilon, clip_obs=vec_normalize.clip_obs, norm_obs_keys=vec_normalize.norm_obs_keys
+        )
+    if own is not None:
+        metadata.update(policy_epsilon=own.epsilon, policy_clip_obs=own.clip_obs)
+    return metadata
 
 
 def export_onnx(

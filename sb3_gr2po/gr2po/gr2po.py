@@ -415,8 +415,21 @@ class GR2PO(OnPolicyAlgorithm):
             pathlib.Path(tmp_name).unlink(missing_ok=True)
             raise
 
+    def _warn_if_normalised_twice(self) -> None:
+        """At construction, load and learn (a ``set_env`` in between may bring a VecNormalize)."""
+        vec_normalize = None if self.env is None else unwrap_vec_normalize(self.env)
+        normalizing = isinstance(self.policy.features_extractor, NormalizingFlattenExtractor)
+        if normalizing and vec_normalize is not None and vec_normalize.norm_obs:
+            warnings.warn(
+                "the policy normalises its observations (NormalizingFlattenExtractor) and the env is a "
+                "VecNormalize with norm_obs=True: the observations are normalised twice; use one of them",
+                UserWarning,
+                stacklevel=3,
+            )
+
     def _setup_learn(self, total_timesteps: int, callback: MaybeCallback = None, reset_num_timesteps: bool = True,
                      tb_log_name: str = "run", progress_bar: bool = False) -> tuple[int, BaseCallback]:  # fmt: skip
+        self._warn_if_normalised_twice()
         resets_env = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
         if resets_env and getattr(self, "rollout_buffer", None) is not None:
@@ -506,15 +519,7 @@ class GR2PO(OnPolicyAlgorithm):
         )
         self.policy = self.policy.to(self.device)
         self._maybe_recommend_cpu("ActorPolicy")
-        vec_normalize = None if self.env is None else unwrap_vec_normalize(self.env)
-        normalizing = isinstance(self.policy.features_extractor, NormalizingFlattenExtractor)
-        if normalizing and vec_normalize is not None and vec_normalize.norm_obs:
-            warnings.warn(
-                "the policy normalises its observations (NormalizingFlattenExtractor) and the env is a "
-                "VecNormalize with norm_obs=True: the observations are normalised twice; use one of them",
-                UserWarning,
-                stacklevel=2,
-            )
+        self._warn_if_normalised_twice()
         if self.state_baseline:
             if not isinstance(self.observation_space, spaces.Box):
                 raise ValueError(
