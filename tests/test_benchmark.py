@@ -876,17 +876,29 @@ def test_a_suite_s_comparisons_are_tested_per_task(tmp_path):
     # p = 1 - |t| / sqrt(2 + t^2) at t = 30 / sqrt(200) (2 degrees of freedom); no Walker2d row (N-64 runs on Hopper only)
     assert "| Hopper-v5 | gr2po/N-64 | 50.0 ± 14.1 (2) | gr2po/default | 20.0 ± 14.1 (2) | 30.0 | 0.17 |" in page
     assert "| Walker2d-v5 | gr2po/N-64" not in page
-    for number, bad in enumerate([[["gr2po/N-64", "gr2po/N-64"]], [["gr2po/N-64"]], [["gr2po/N-4", "gr2po/default"]], "x"]):
+    two_different = (
+        r"suite 'c': each item of compare must be two different entries of the suite \['gr2po/N-64', 'gr2po/default'\]"
+    )
+    for number, (bad, message) in enumerate([
+        ([["gr2po/N-64", "gr2po/N-64"]], two_different),
+        ([["gr2po/N-64"]], two_different),
+        ([["gr2po/N-4", "gr2po/default"]], two_different),
+        ([["gr2po/default", ["gr2po/N-64"]]], two_different),  # not a name: refused, not a TypeError
+        ("x", r"suite 'c': compare must be a list of \[algo/config, algo/config\] pairs"),
+        ([["gr2po/N-64", "gr2po/default"], ["gr2po/default", "gr2po/N-64"]], "lists gr2po/default and gr2po/N-64 twice"),
+    ]):  # fmt: skip
         folder = tmp_path / f"bad{number}"
         folder.mkdir()
-        with pytest.raises(
-            ValueError, match=r"suite 'c': (each item of compare must be two different|compare must be a list)"
-        ):
+        with pytest.raises(ValueError, match=message):
             load_suites(_suites_file(folder, {"c": {**spec, "compare": bad}}))
+    apart = [{**runs[0], "envs": ["Walker2d-v5"]}, runs[1]]  # default on Walker2d only, N-64 on Hopper only
+    (tmp_path / "apart").mkdir()
+    with pytest.raises(ValueError, match="compare pairs gr2po/N-64 and gr2po/default, which share no env"):
+        load_suites(_suites_file(tmp_path / "apart", {"c": {**spec, "runs": apart}}))
 
 
 def test_the_zoo_check_stands_beside_each_entry_s_claim(tmp_path):
-    """zoo_check.json on the page: each fresh seed beside its entry's validated mean +- std, and whether it is within 2 std."""
+    """zoo_check.json on the page: each fresh seed beside its entry's claim and the claim's 95 % prediction interval."""
     from sb3_gr2po.benchmark.report import ZOO_CHECK, write_report
 
     def row(value: float, comment: str) -> dict:
@@ -894,23 +906,32 @@ def test_the_zoo_check_stands_beside_each_entry_s_claim(tmp_path):
                 "versions": "v", "machine": "m", "entry_comment": comment}  # fmt: skip
 
     claim = "validated at 1M transitions: eval 1114 +- 333 (mean +- sample std over seeds 42-46) as the benchmark's ..."
+    # 5 seeds: mean +- t(4, 0.975) * std * sqrt(1 + 1/5), with t(4, 0.975) = 2.7764 (tables): 1114 +- 1012.7
+    half = 2.776445 * 333 * math.sqrt(1.2)
+    assert 1012 < half < 1013
     results = {
-        "Hopper-v5": {"3001": row(447.0, claim), "3000": row(1781.0, claim)},  # 1114 - 2 * 333 = 448, 1114 + 666 = 1780
+        "Hopper-v5": {"3001": row(100.0, claim), "3000": row(2127.0, claim), "3002": row(102.0, claim)},
         "Pusher-v5": {"3000": row(-40.0, "TUNED: trial 3 of a study at 20k (not validated)")},
-        "Pendulum-v1": {"3000": row(-131.0, "validated at 200k transitions: eval -255 +- 69 (mean +- ...)")},
+        "Pendulum-v1": {
+            "3000": row(-131.0, "validated at 200k transitions: eval -255 +- 69 (mean +- sample std over seeds 42-46)")
+        },
     }
     (tmp_path / ZOO_CHECK).write_text(json.dumps({"protocol": "For each (env, seed): the zoo.", "results": results}))
     page = write_report([], tmp_path, tmp_path / "benchmark.md").read_text()
     assert "For each (env, seed): the zoo." in page
-    assert "| Hopper-v5 | 3000 | 1781 | 1,003,520 | 216 | 1114 ± 333 at 1M transitions | **no** |" in page
-    assert "| Hopper-v5 | 3001 | 447 | 1,003,520 | 216 | 1114 ± 333 at 1M transitions | **no** |" in page
-    assert "| Pendulum-v1 | 3000 | -131 | 1,003,520 | 216 | -255 ± 69.0 at 200k transitions | yes |" in page  # 124 <= 138
-    assert "| Pusher-v5 | 3000 | -40.0 | 1,003,520 | 216 | not validated | – |" in page
+    hopper = "| 1,003,520 | 216 | 1114 ± 333 at 1M transitions | 101 to 2127 |"  # 101.3 to 2126.7
+    assert f"| Hopper-v5 | 3000 | 2127 {hopper} **no** |" in page
+    assert f"| Hopper-v5 | 3001 | 100 {hopper} **no** |" in page
+    assert f"| Hopper-v5 | 3002 | 102 {hopper} yes |" in page
+    assert "| Pendulum-v1 | 3000 | -131 | 1,003,520 | 216 | -255 ± 69 at 200k transitions | -465 to -45.1 | yes |" in page
+    assert "| Pusher-v5 | 3000 | -40.0 | 1,003,520 | 216 | not validated | – | – |" in page
     assert page.index("| Hopper-v5 | 3000") < page.index("| Hopper-v5 | 3001") < page.index("| Pendulum-v1")
     assert "- commits: `abc`" in page
-    results["Hopper-v5"] = {"3000": row(1779.0, claim)}  # just within
+    # a comment that claims a validation in a form the report cannot read is an error, not "not validated"
+    results["Hopper-v5"] = {"3000": row(1000.0, "validated at 1M transitions: eval 1,114 +- 333 (mean ...)")}
     (tmp_path / ZOO_CHECK).write_text(json.dumps({"protocol": "p", "results": results}))
-    assert "| 1114 ± 333 at 1M transitions | yes |" in write_report([], tmp_path, tmp_path / "benchmark.md").read_text()
+    with pytest.raises(ValueError, match="Hopper-v5's comment claims a validation the report cannot read"):
+        write_report([], tmp_path, tmp_path / "benchmark.md")
 
 
 def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
@@ -981,6 +1002,10 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
         (
             {"title": "t", "entries": {"gr2po/N-4": "x"}, "reference": "gr2po/default"},
             r"figure 'bad': reference must be one of its entries \['gr2po/N-4'\], got 'gr2po/default'",
+        ),
+        (
+            {"title": "t", "entries": {"gr2po/N-4": "x"}, "reference": ["gr2po/N-4"]},
+            r"figure 'bad': reference must be one of its entries \['gr2po/N-4'\], got \['gr2po/N-4'\]",
         ),
         ({"title": None, "entries": {"gr2po/N-4": "x"}}, r"figure 'bad': title must be a non-empty string, got None"),
         ({"title": "t", "entries": {}}, r"figure 'bad': entries must be a non-empty mapping"),

@@ -201,11 +201,6 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         ("diagnosis-1m", "gr2po", "T-128@earlier", None): ["Hopper-v5", "Walker2d-v5"],
         ("diagnosis-1m", "gr2po", "T-1024@earlier", None): ["Hopper-v5", "Walker2d-v5"],
         ("candidates-1m", "gr2po", "lookahead-256", None): ["Hopper-v5", "Walker2d-v5"],
-        # point 6: the diagnosis re-run from the default as shipped, seed 1000
-        **{
-            ("diagnosis-1m", "gr2po", f"{config}@current", (1000,)): ["Hopper-v5", "Walker2d-v5"]
-            for config in ("default", "N-256", "N-1024-T-64", "paper-actor", "no-obs-norm", "obs-and-reward-norm")
-        },
         ("candidates-1m", "gr2po", "default", (1000,)): four,
         ("candidates-1m", "gr2po", "default", (1000, 1001, 1002)): four,
         ("candidates-1m", "gr2po", "state-baseline", None): four,
@@ -215,6 +210,20 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         ("candidates-1m", "gr2po", "log-std-1.5", (1000, 1001, 1002)): four,
         ("candidates-1m", "gr2po", "state-baseline-gae-rollout-norm", None): ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"],
     }
+    # point 6: the diagnosis re-run from the default as shipped, seed 1000: each pair where the text gives it
+    point_6 = {
+        "default": "the default reaches Hopper {} and Walker2d {}",
+        "N-256": "N = 256 (T = 256, 65,536 transitions an update, 15 updates in 1M) gives {} and {}",
+        "N-1024-T-64": "N = 1,024 with T = 64 (the same rollout size) {} and {}",
+        "paper-actor": "The paper's 256-256-128 actor gives {} and {}",
+        "no-obs-norm": '`GR2PO("MlpPolicy", "Hopper-v5")`) {} and {}',
+        "obs-and-reward-norm": "reward scaling on top gives {} and {}",
+    }
+    for config, phrase in point_6.items():
+        pair = [
+            shown(evals("diagnosis-1m", "gr2po", f"{config}@current", env, (1000,))[0]) for env in ("Hopper-v5", "Walker2d-v5")
+        ]
+        assert phrase.format(*pair) in section, (config, phrase.format(*pair))
     for (suite, algo, config, seeds), envs in cited.items():
         for env in envs:
             value = shown(statistics.mean(evals(suite, algo, config, env, seeds)))
@@ -368,3 +377,31 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     assert f"its best trial scored {five[0]:.0f} on its tuning seed, its five best {five[-1]:.0f} to {five[0]:.0f}" in text
     assert {float(t["params_n_envs"]) for t in best} == {8.0} and "all with N = 8," in text
     assert sum(float(t["params_advantage_clip"]) == 1.0 for t in best) == 4 and "four with an advantage clip of 1" in text
+
+
+def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
+    """docs/gr2po.md and the HalfCheetah yml comment cite Welch p-values: each is report.welch_p of the committed rows."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    yml = (README.parent / "hyperparams" / "gr2po.yml").read_text()
+    default = {env: _evals("ablations", "gr2po", "default", env) for env in ("Hopper-v5", "Walker2d-v5")}
+    cited = {  # (env, ablation config) -> the p the docs print
+        ("Hopper-v5", "estimator=gae_group"): "0.018",
+        ("Hopper-v5", "estimator=gae_group_index"): "0.019",
+        ("Walker2d-v5", "estimator=gae_group"): "0.52",
+        ("Walker2d-v5", "estimator=gae_group_index"): "0.40",
+        ("Walker2d-v5", "estimator=reward"): "0.32",
+    }
+    for (env, config), printed in cited.items():
+        p = welch_p(_evals("ablations", "gr2po", config, env), default[env])
+        assert p is not None and f"{p:.{len(printed) - 2}f}" == printed, (env, config, p)
+    assert "p = 0.018 and 0.019" in page and "p = 0.52, against `gae_group_index` 0.40, against GRPO 0.32" in page
+    grpo = welch_p(_evals("ablations", "gr2po", "estimator=reward", "Hopper-v5"), default["Hopper-v5"])
+    assert grpo is not None and grpo < 0.001 and "GRPO (3.5×, p < 0.001)" in page
+    cheetah = welch_p(
+        _evals("mujoco-1m", "gr2po", "halfcheetah-1m-trial-35", "HalfCheetah-v5"),
+        _evals("mujoco-1m", "gr2po", "default@current", "HalfCheetah-v5"),
+    )
+    assert cheetah is not None and f"{cheetah:.2f}" == "0.83"
+    assert "(Welch p = 0.83" in page and "(level: Welch p = 0.83)" in yml

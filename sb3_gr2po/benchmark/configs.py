@@ -217,7 +217,7 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
         if isinstance(spec["budget"], dict) and spec.get("wall_clock_s") is not None:
             raise ValueError(f"suite {name!r}: a wall-clock suite (wall_clock_s) takes one budget (a cap), not one per env")
         paper = _paper(name, spec.get("paper"), entries, spec["envs"])
-        comparisons = _comparisons(name, spec.get("compare"), entries)
+        comparisons = _comparisons(name, spec.get("compare"), entries, dict(entry_envs), spec["envs"])
         suites[name] = Suite(
             name=name,
             description=spec.get("description", ""),
@@ -270,7 +270,11 @@ def _paper(suite: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]
 
 
 def _comparisons(
-    suite: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]
+    suite: str,
+    spec: Any,
+    entries: list[tuple[str, str, tuple[int, ...]]],
+    entry_envs: dict[tuple[str, str], tuple[str, ...]],
+    envs: list[str],
 ) -> tuple[tuple[tuple[str, str], tuple[str, str]], ...]:
     """A suite's ``compare:`` key: a list of ``[algo/config, algo/config]`` pairs of its entries."""
     if spec is None:
@@ -278,14 +282,24 @@ def _comparisons(
     listed = {f"{algo}/{config}": (algo, config) for algo, config, _ in entries}
     if not isinstance(spec, list):
         raise ValueError(f"suite {suite!r}: compare must be a list of [algo/config, algo/config] pairs, got {spec!r}")
-    pairs = []
+    pairs: list[tuple[tuple[str, str], tuple[str, str]]] = []
     for pair in spec:
-        if not (isinstance(pair, list) and len(pair) == 2 and all(key in listed for key in pair) and pair[0] != pair[1]):
+        if not (
+            isinstance(pair, list)
+            and len(pair) == 2
+            and all(isinstance(key, str) and key in listed for key in pair)
+            and pair[0] != pair[1]
+        ):
             raise ValueError(
                 f"suite {suite!r}: each item of compare must be two different entries of the suite {sorted(listed)}, "
                 f"got {pair!r}"
             )
-        pairs.append((listed[pair[0]], listed[pair[1]]))
+        first, second = listed[pair[0]], listed[pair[1]]
+        if (first, second) in pairs or (second, first) in pairs:
+            raise ValueError(f"suite {suite!r}: compare lists {pair[0]} and {pair[1]} twice")
+        if not set(entry_envs.get(first, envs)) & set(entry_envs.get(second, envs)):
+            raise ValueError(f"suite {suite!r}: compare pairs {pair[0]} and {pair[1]}, which share no env")
+        pairs.append((first, second))
     return tuple(pairs)
 
 
@@ -338,7 +352,7 @@ def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tupl
         if not isinstance(label, str) or not label.strip() or "|" in label:
             raise ValueError(f"{where}: the label of {key} must be a non-empty string without '|', got {label!r}")
     reference = spec.get("reference")
-    if reference is not None and reference not in spec["entries"]:
+    if reference is not None and not (isinstance(reference, str) and reference in spec["entries"]):
         raise ValueError(f"{where}: reference must be one of its entries {list(spec['entries'])}, got {reference!r}")
     return Figure(
         name,

@@ -65,7 +65,9 @@ def welch_p(a: list[float], b: list[float]) -> float | None:
     a, b = [v for v in a if math.isfinite(v)], [v for v in b if math.isfinite(v)]
     if len(a) < 2 or len(b) < 2 or np.var(a) + np.var(b) == 0:
         return None
-    return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    with warnings.catch_warnings():  # one constant side: scipy's precision warning, not the report's business
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
 
 
 def _p(value: float | None) -> str:
@@ -351,14 +353,17 @@ def comparison_table(results: SuiteResults) -> list[str]:
     """The suite's ``compare:`` pairs per task: both entries' eval return, their difference and Welch's p."""
     suite = results.suite
     lines = [
-        "| env | entry | eval return (runs) | against | its eval return (runs) | difference of means | Welch's p |",
+        "| env | entry | eval return (runs) | against | its eval return (runs) | entry − against | Welch's p |",
         "|---|---|---|---|---|---|---|",
     ]
     for first, second in suite.comparisons:
         for env in suite.envs:
             if env not in suite.envs_of(*first) or env not in suite.envs_of(*second):
                 continue
-            a, b = ([row["eval_return"] for row in results.rows.get((env, *entry), [])] for entry in (first, second))
+            a, b = (
+                [row["eval_return"] for row in results.rows.get((env, *entry), []) if math.isfinite(row["eval_return"])]
+                for entry in (first, second)
+            )
             difference = _fmt(float(np.mean(a) - np.mean(b))) if a and b else "–"
             cells = [env, _label(*first), f"{_mean_std(a)} ({len(a)})", _label(*second), f"{_mean_std(b)} ({len(b)})"]
             lines.append("| " + " | ".join([*cells, difference, _p(welch_p(a, b))]) + " |")
@@ -574,7 +579,20 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
 #: what ``benchmarks/zoo_check.py`` writes into the results folder
 ZOO_CHECK = "zoo_check.json"
 #: an entry comment's claim in ``hyperparams/gr2po.yml``: "validated at 1M transitions: eval 1114 +- 333 ..."
-_VALIDATED = re.compile(r"validated at ([^:]+): eval (-?\d+(?:\.\d+)?) \+- (\d+(?:\.\d+)?)")
+_VALIDATED = re.compile(
+    r"validated at ([^:]+): eval (-?\d+(?:\.\d+)?) \+- (\d+(?:\.\d+)?) \(mean \+- sample std over seeds (\d+)-(\d+)\)"
+)
+
+
+def prediction_interval(mean: float, std: float, n: int, level: float = 0.95) -> tuple[float, float]:
+    """
+    Where one more draw from the distribution that gave ``n`` values of mean ``mean`` and sample std ``std``
+    lands with probability ``level`` (normal values): ``mean ± t(n - 1) · std · sqrt(1 + 1/n)``.
+    """
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * std * math.sqrt(1 + 1 / n)
+    return mean - half, mean + half
 
 
 def zoo_check_section(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
@@ -592,32 +610,30 @@ def zoo_check_section(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
         "## The shipped zoo entries through the zoo",
         "",
         f"`python benchmarks/zoo_check.py` ({path.name}): {data['protocol']} *Claim*: the entry's comment in "
-        "`hyperparams/gr2po.yml` when the run was made (validated mean ± sample std over seeds 42–46); *within*: "
-        "whether the fresh seed's eval return lies within two of those sample stds of the claimed mean.",
+        "`hyperparams/gr2po.yml` when the run was made (validated mean ± sample std over the reported seeds); "
+        "*95 % prediction interval*: where a fresh seed's eval return lands 19 times in 20 if the claim holds "
+        "(mean ± t · std · √(1 + 1/n) over its n seeds, returns taken as normal); *within*: whether it did.",
         "",
-        "| env | seed | eval return | transitions | wall-clock [s] | claim | within |",
-        "|---|---|---|---|---|---|---|",
+        "| env | seed | eval return | transitions | wall-clock [s] | claim | 95 % prediction interval | within |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     rows = []
     for env_id, seeds in sorted(data["results"].items()):
         for seed, row in sorted(seeds.items(), key=lambda item: int(item[0])):
             rows.append(row)
-            claim = _VALIDATED.search(row["entry_comment"])
+            comment = row["entry_comment"]
+            claim = _VALIDATED.match(comment)
+            if claim is None and comment.startswith("validated at"):
+                raise ValueError(f"{path}: {env_id}'s comment claims a validation the report cannot read: {comment[:120]!r}")
             if claim is None:
-                claimed, within = "not validated", "–"
+                claimed, interval, within = "not validated", "–", "–"
             else:
                 budget, mean, std = claim.group(1), float(claim.group(2)), float(claim.group(3))
-                claimed = f"{_fmt(mean)} ± {_fmt(std)} at {budget}"
-                within = "yes" if abs(row["eval_return"] - mean) <= 2 * std else "**no**"
-            cells = [
-                env_id,
-                seed,
-                f"{_fmt(row['eval_return'])}",
-                f"{row['timesteps']:,}",
-                _fmt(row["wall_s"]),
-                claimed,
-                within,
-            ]
+                low, high = prediction_interval(mean, std, int(claim.group(5)) - int(claim.group(4)) + 1)
+                claimed, interval = f"{claim.group(2)} ± {claim.group(3)} at {budget}", f"{_fmt(low)} to {_fmt(high)}"
+                within = "yes" if low <= row["eval_return"] <= high else "**no**"
+            cells = [env_id, seed, _fmt(row["eval_return"]), f"{row['timesteps']:,}", _fmt(row["wall_s"]), claimed]
+            cells += [interval, within]
             lines.append("| " + " | ".join(cells) + " |")
     return [*lines, ""], rows
 
@@ -644,7 +660,8 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
         "<!-- Generated by `python -m sb3_gr2po.benchmark report` from benchmarks/results/*.csv: do not edit. -->",
         "",
         "Every number on this page is computed from the per-seed rows in `benchmarks/results/<suite>.csv` "
-        "(curves in `benchmarks/results/curves/`), which `python -m sb3_gr2po.benchmark run <suite>` writes; "
+        "(curves in `benchmarks/results/curves/`), which `python -m sb3_gr2po.benchmark run <suite>` writes, and "
+        "from `benchmarks/results/zoo_check.json` (`benchmarks/zoo_check.py`); "
         "suites and configurations are defined in `sb3_gr2po/benchmark/suites.yml`.",
         "",
         "Protocol: *eval return* is the mean return of deterministic actions over the suite's evaluation "
