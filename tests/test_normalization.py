@@ -43,9 +43,9 @@ def test_running_statistics_are_those_of_every_observation_seen():
 
 
 def test_the_extractor_refuses_what_it_cannot_normalise():
-    with pytest.raises(ValueError, match=r"flat Box observations.*use VecNormalize"):
+    with pytest.raises(ValueError, match=r"non-image Box observations.*use VecNormalize"):
         NormalizingFlattenExtractor(gym.spaces.Dict({"a": gym.spaces.Box(-1, 1, (2,))}))
-    with pytest.raises(ValueError, match="flat Box observations"):
+    with pytest.raises(ValueError, match="non-image Box observations"):
         NormalizingFlattenExtractor(gym.spaces.Box(0, 255, (32, 32, 3), dtype=np.uint8))
     with pytest.raises(ValueError, match="epsilon and clip_obs must be > 0, got epsilon=1e-08, clip_obs=0"):
         NormalizingFlattenExtractor(gym.spaces.Box(-1, 1, (2,)), clip_obs=0)

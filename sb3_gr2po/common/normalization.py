@@ -132,7 +132,7 @@ class NormalizingFlattenExtractor(BaseFeaturesExtractor):
     says nothing of normalisation; the alternative to ``VecNormalize(norm_obs=True)``, not an addition
     to it.
 
-    :param observation_space: a flat (non-image) Box
+    :param observation_space: a non-image Box (normalised per element, then flattened)
     :param epsilon: added to the variance, as VecNormalize's
     :param clip_obs: the normalised observation's clip, as VecNormalize's
     """
@@ -140,7 +140,7 @@ class NormalizingFlattenExtractor(BaseFeaturesExtractor):
     def __init__(self, observation_space: spaces.Space, epsilon: float = EPSILON, clip_obs: float = CLIP_OBS):
         if not isinstance(observation_space, spaces.Box) or is_image_space(observation_space):
             raise ValueError(
-                "NormalizingFlattenExtractor normalises flat Box observations; got "
+                "NormalizingFlattenExtractor normalises non-image Box observations; got "
                 f"{observation_space} (for images or Dict observations use VecNormalize)"
             )
         if not (epsilon > 0 and clip_obs > 0):
