@@ -176,7 +176,8 @@ HalfCheetah-v5:
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
 # 16 EnvPool envs with observation normalisation. NOT TUNED: the study gr2po-Walker2d-v5-1000000 (40 trials) found
 # nothing better; on fresh seeds 2000-2002 (validation-1m) its five best trials give means of 418, 378, 314, 273 and
-# 211, this setting 590 (840, 484, 446).
+# 211, this setting 590 (840, 484, 446). Through the zoo on the fresh seed 3000 (benchmarks/zoo_check.py): 252,
+# outside the 95 % prediction interval of the first line (274 to 492): seeds spread more than the five above show.
 Walker2d-v5:
   n_envs: 16
   n_timesteps: !!float 1e6
