@@ -149,10 +149,11 @@ class GR2POExperimentManager(ExperimentManager):
             # the zoo's eval of the string, with GR2PO's own extractor among the names it may use
             import rl_zoo3.exp_manager
 
-            from sb3_gr2po import NormalizingFlattenExtractor
+            from sb3_gr2po.common.normalization import POLICY_KWARGS_NAMES
 
-            names = {**vars(rl_zoo3.exp_manager), "NormalizingFlattenExtractor": NormalizingFlattenExtractor}
-            hyperparams["policy_kwargs"] = eval(hyperparams["policy_kwargs"], names)
+            hyperparams["policy_kwargs"] = eval(
+                hyperparams["policy_kwargs"], {**vars(rl_zoo3.exp_manager), **POLICY_KWARGS_NAMES}
+            )
         return super()._preprocess_hyperparams(hyperparams)
 
     def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:

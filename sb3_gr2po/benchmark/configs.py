@@ -550,10 +550,10 @@ def parse_policy_kwargs(text: str | None) -> dict[str, Any] | None:
         return None
     from torch import nn
 
-    from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
+    from sb3_gr2po.common.normalization import POLICY_KWARGS_NAMES
 
-    # the zoo's convention for policy_kwargs in YAML, with the names its strings use (nn.ReLU, ...) and GR2PO's extractor
-    return eval(text, {"nn": nn, "NormalizingFlattenExtractor": NormalizingFlattenExtractor})
+    # the zoo's convention for policy_kwargs in YAML, with the names its strings use (nn.ReLU, ...) and GR2PO's own
+    return eval(text, {"nn": nn, **POLICY_KWARGS_NAMES})
 
 
 def config_hash(resolved: dict[str, Any]) -> str:

@@ -151,3 +151,7 @@ class NormalizingFlattenExtractor(BaseFeaturesExtractor):
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         return self.flatten(self.normalizer(observations))
+
+
+#: the names GR2PO adds to those a zoo yml's ``policy_kwargs`` string may use (the zoo evaluates the string)
+POLICY_KWARGS_NAMES: dict[str, type] = {"NormalizingFlattenExtractor": NormalizingFlattenExtractor}

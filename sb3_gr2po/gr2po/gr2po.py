@@ -772,12 +772,13 @@ class GR2PO(OnPolicyAlgorithm):
                 break
         if not all(bool(th.isfinite(param).all()) for param in self.policy.parameters()):
             self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
+
         buffer = self.rollout_buffer
         if isinstance(self.policy.features_extractor, NormalizingFlattenExtractor):
             # After the update, not before: the rollout was sampled, and its log-probabilities are compared,
             # under the statistics of before it. The next rollout is the first to see it in them. Only the
             # rows trained on: with return_lookahead the last H move to the next rollout (counted there).
-            trained = self.rollout_buffer.observations[: buffer.trained_steps]  # type: ignore[attr-defined]
+            trained = buffer.observations[: buffer.trained_steps]  # type: ignore[attr-defined]
             self.policy.features_extractor.normalizer.update(trained, self.group)
 
         if self.baseline is not None:  # fitted on this rollout, after scoring it (no lookahead: all rows are trained)

@@ -3,10 +3,9 @@ The rollout's action sampling for the common CPU case, in numpy.
 
 A rollout step runs the actor on one small batch (``n_envs`` observations). For an MLP of a
 few thousand weights, PyTorch's per-operator dispatch costs several times the arithmetic, and
-numpy's per-call overhead is far smaller. This module mirrors, for the
-``FlattenExtractor`` (or ``NormalizingFlattenExtractor``) + MLP + diagonal-Gaussian actor only,
-``ActorPolicy.sample_actions``; every
-other policy samples through PyTorch. Only the *sampling* is done here: the log-probabilities
+numpy's per-call overhead is far smaller. This module mirrors, for the ``FlattenExtractor`` (or
+``NormalizingFlattenExtractor``) + MLP + diagonal-Gaussian actor only, ``ActorPolicy.sample_actions``;
+every other policy samples through PyTorch. Only the *sampling* is done here: the log-probabilities
 and all gradients come from the PyTorch policy (on the stored actions), so a rounding
 difference between the two forwards cannot bias the update.
 """
