@@ -29,11 +29,12 @@ default:
 # validated at 50k transitions: eval 492 +- 17 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/cartpole-50k-trial-26 (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md). TUNED: trial 26 of
 # the study gr2po-CartPole-v1-50000 (benchmarks/tuning/, 50k transitions a trial, 40 trials, gymnasium envs), chosen
-# among its five best on fresh seeds 2000-2002 (validation-small: 500 on each; the constructor's defaults 500, 500, 492).
+# among its five best on fresh seeds 2000-2002 (validation-small: 500 on each; its setting, raw observations, 500, 500, 492).
 CartPole-v1:
   n_envs: 8
   n_timesteps: !!float 5e4
   policy: 'MlpPolicy'
+  normalize_observations: false  # as its study ran (raw observations)
   n_steps: 512
   batch_size: 64
   n_epochs: 20
@@ -46,7 +47,8 @@ CartPole-v1:
 
 # validated at 200k transitions: eval -255 +- 69 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/pendulum-200k-trial-37 (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md); RL Zoo's PPO
-# there -209 +- 72, the constructor's defaults without normalisation -1008 +- 57. TUNED: trial 37 of the study
+# there -209 +- 72, the constructor's defaults with raw observations
+# (constructor-raw-obs) -1008 +- 57. TUNED: trial 37 of the study
 # gr2po-Pendulum-v1-200000 (benchmarks/tuning/, 200k transitions a trial, 40 trials, gymnasium envs, observation
 # normalisation), chosen among its five best on fresh seeds 2000-2002 (validation-small: -121, -123, -130).
 Pendulum-v1:
@@ -81,6 +83,7 @@ InvertedDoublePendulum-v5:
   n_envs: 8
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
+  normalize_observations: false  # as its study ran (raw observations)
   n_steps: 256
   batch_size: 1024
   n_epochs: 10
@@ -99,6 +102,7 @@ Reacher-v5:
   n_envs: 64
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
+  normalize_observations: false  # as its study ran (raw observations)
   n_steps: 32
   batch_size: 512
   n_epochs: 10
@@ -117,6 +121,7 @@ Swimmer-v5:
   n_envs: 8
   n_timesteps: !!float 1.5e5
   policy: 'MlpPolicy'
+  normalize_observations: false  # as its study ran (raw observations)
   n_steps: 512
   batch_size: 2048
   n_epochs: 1
@@ -192,6 +197,7 @@ Pusher-v5:
   n_envs: 8
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
+  normalize_observations: false  # as its study ran (raw observations)
   n_steps: 128
   batch_size: 256
   n_epochs: 10

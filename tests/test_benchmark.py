@@ -591,6 +591,22 @@ def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
     assert config_hash(other) != config_hash(resolved)
 
 
+def test_normalize_observations_is_hashed_as_the_run_decides_it():
+    """ "auto" enters the hash as decided: True only where nothing normalises the observations."""
+    default = resolve_config("gr2po", "default", "Hopper-v5")  # EnvPool + VecNormalize(norm_obs=True)
+    assert default["hyperparams"]["normalize_observations"] is False
+    assert config_hash(default) == "b7bf7bf2155b"  # the hash of mujoco-1m's committed gr2po/default rows
+    constructor = resolve_config("gr2po", "constructor-defaults", "Hopper-v5")  # 16 gymnasium envs, no VecNormalize
+    assert constructor["hyperparams"]["normalize_observations"] is True
+    raw = resolve_config("gr2po", "constructor-raw-obs", "Hopper-v5")
+    assert raw["hyperparams"]["normalize_observations"] is False
+    # what constructor-defaults' rows ran before the option: the same settings, the same hash, so they carry its name
+    assert config_hash(raw) == "cc9aa796af92" != config_hash(constructor)
+    own = resolve_config("gr2po", "constructor-policy-obs-norm", "Hopper-v5")  # names the extractor itself
+    assert own["hyperparams"]["normalize_observations"] is False
+    assert resolve_config("gr2po", "constructor-defaults", "CartPole-v1")["hyperparams"]["normalize_observations"] is True
+
+
 def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.report import SuiteResults, time_to_reach_table

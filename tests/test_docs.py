@@ -216,7 +216,7 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         "N-256": "N = 256 (T = 256, 65,536 transitions an update, 15 updates in 1M) gives {} and {}",
         "N-1024-T-64": "N = 1,024 with T = 64 (the same rollout size) {} and {}",
         "paper-actor": "The paper's 256-256-128 actor gives {} and {}",
-        "no-obs-norm": '`GR2PO("MlpPolicy", "Hopper-v5")`) {} and {}',
+        "no-obs-norm": '`GR2PO("MlpPolicy", "Hopper-v5")`, was before `normalize_observations`) {} and {}',
         "obs-and-reward-norm": "reward scaling on top gives {} and {}",
     }
     for config, phrase in point_6.items():
@@ -405,3 +405,18 @@ def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
     )
     assert cheetah is not None and f"{cheetah:.2f}" == "0.83"
     assert "(Welch p = 0.83" in page and "(level: Welch p = 0.83)" in yml
+
+
+def test_the_observation_normalisation_evidence_is_the_committed_rows():
+    """docs/gr2po.md's reason for normalize_observations="auto": means of candidates-1m's rows, seeds 1000-1002."""
+    import statistics
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    section = page[page.index("### Observation normalisation") : page.index("### Implementation notes")]
+    tuning = (1000, 1001, 1002)
+    for env in ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"):
+        normalising, raw = (
+            _shown(statistics.mean(_evals("candidates-1m", "gr2po", f"{config}@current", env, tuning)))
+            for config in ("constructor-policy-obs-norm", "constructor-raw-obs")
+        )
+        assert f"{normalising} against {raw} on {env}" in section, (env, normalising, raw)

@@ -57,7 +57,8 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
     import statistics
     from pathlib import Path
 
-    from sb3_gr2po.benchmark.configs import config_hash, load_suites, parse_policy_kwargs, resolve_config
+    from sb3_gr2po.benchmark.configs import config_hash, load_suites, observation_space, parse_policy_kwargs, resolve_config
+    from sb3_gr2po.common.normalization import policy_adds_normalizer
 
     root = Path(__file__).resolve().parents[1]
     validated = {env: text for env, text in entry_comments().items() if text.startswith("validated at")}
@@ -85,6 +86,15 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
                     value, expected = parse_policy_kwargs(value), parse_policy_kwargs(expected)
                 assert value == expected, (env_id, key)
         for key, value in resolved["hyperparams"].items():  # and nothing the benchmark set is missing
+            if key == "normalize_observations":  # what the zoo's run decides, under the entry's own VecNormalize
+                decided = policy_adds_normalizer(
+                    entry.get(key, "auto"),
+                    observation_space(env_id),
+                    parse_policy_kwargs(entry.get("policy_kwargs")),
+                    env_normalizes=normalize is not None and bool(normalize.get("norm_obs", True)),
+                )
+                assert decided == value, (env_id, key)
+                continue
             assert key in entry or value == resolve_config(algo, "constructor-defaults", env_id)["hyperparams"][key], key
         with open(root / "benchmarks" / "results" / f"{suite}.csv") as handle:
             shipped = config_hash(resolved)

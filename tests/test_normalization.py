@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 
 import gymnasium as gym
 import numpy as np
@@ -10,11 +11,12 @@ import pytest
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_gr2po import GR2PO
 from sb3_gr2po.common.group import LOCAL_GROUP
-from sb3_gr2po.common.normalization import NormalizingFlattenExtractor, RunningObservationNormalizer
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor, RunningObservationNormalizer, policy_adds_normalizer
 from sb3_gr2po.export import export_onnx, ort_session
 from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
 
@@ -169,3 +171,63 @@ def test_the_statistics_update_on_a_cuda_device():
     normalizer.update(batch, LOCAL_GROUP)
     np.testing.assert_allclose(normalizer.running_mean.cpu().numpy(), batch.mean(axis=0), rtol=1e-12)
     assert normalizer.mean.device.type == "cuda"
+
+
+def test_normalize_observations_auto_normalises_only_where_nothing_else_does():
+    """The rule of ``normalize_observations="auto"``, case by case, and what the model then holds."""
+    raw = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16)  # the constructor's env-id path: no VecNormalize
+    assert raw.normalize_observations is True and isinstance(raw.policy.features_extractor, NormalizingFlattenExtractor)
+    assert raw.policy_kwargs["features_extractor_class"] is NormalizingFlattenExtractor  # saved with the model
+    wrapped = GR2PO("MlpPolicy", VecNormalize(make_vec_env("Pendulum-v1", n_envs=2), norm_reward=False), n_steps=16)
+    assert wrapped.normalize_observations is False and type(wrapped.policy.features_extractor).__name__ == "FlattenExtractor"
+    rewards_only = GR2PO("MlpPolicy", VecNormalize(make_vec_env("Pendulum-v1", n_envs=2), norm_obs=False), n_steps=16)
+    assert rewards_only.normalize_observations is True  # VecNormalize that leaves the observations raw
+    discrete = GR2PO("MlpPolicy", "FrozenLake-v1", n_envs=2, n_steps=16)  # one-hot observations: nothing to normalise
+    assert discrete.normalize_observations is False
+    pinned = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, normalize_observations=False)
+    assert type(pinned.policy.features_extractor).__name__ == "FlattenExtractor"
+    own = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, policy_kwargs=NORMALIZING)
+    assert own.normalize_observations is False  # the user's own extractor: not this option's decision
+    forced = GR2PO("MlpPolicy", VecNormalize(make_vec_env("Pendulum-v1", n_envs=2)), n_steps=16, normalize_observations=True)
+    assert isinstance(forced.policy.features_extractor, NormalizingFlattenExtractor)
+
+
+def test_the_rule_refuses_what_true_cannot_do():
+    box, image = gym.spaces.Box(-1, 1, (3,)), gym.spaces.Box(0, 255, (32, 32, 3), dtype=np.uint8)
+    assert policy_adds_normalizer("auto", box, None, env_normalizes=False) is True
+    assert policy_adds_normalizer("auto", image, None, env_normalizes=False) is False
+    assert policy_adds_normalizer("auto", box, None, env_normalizes=False, policy_is_flat=False) is False
+    assert policy_adds_normalizer(True, box, NORMALIZING, env_normalizes=True) is True  # as load() finds it
+    with pytest.raises(ValueError, match=r"normalize_observations=True puts NormalizingFlattenExtractor.*=FlattenExtractor"):
+        policy_adds_normalizer(True, box, {"features_extractor_class": FlattenExtractor}, env_normalizes=False)
+    with pytest.raises(ValueError, match="normalize_observations=True needs MlpPolicy and a non-image Box"):
+        policy_adds_normalizer(True, image, None, env_normalizes=False)
+    for bad in (1, "yes", None):
+        with pytest.raises(ValueError, match=r"normalize_observations must be one of \('auto', True, False\)"):
+            GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, normalize_observations=bad)
+
+
+def test_the_decision_is_saved_and_a_file_from_before_the_option_loads_as_it_was(tmp_path):
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, seed=0)
+    model.learn(32)
+    model.save(tmp_path / "auto.zip")
+    # loaded beside a VecNormalize (where "auto" would decide False): the saved decision and statistics hold
+    loaded = GR2PO.load(tmp_path / "auto.zip", env=VecNormalize(make_vec_env("Pendulum-v1", n_envs=2), training=False))
+    assert loaded.normalize_observations is True and float(loaded.policy.features_extractor.normalizer.count) == 32
+    observations = np.random.default_rng(0).normal(size=(5, 3)).astype(np.float32)
+    np.testing.assert_array_equal(
+        loaded.predict(observations, deterministic=True)[0], model.predict(observations, deterministic=True)[0]
+    )
+    # a file written before normalize_observations existed: no such entry, raw observations
+    raw = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, normalize_observations=False)
+    raw.save(tmp_path / "raw.zip")
+    with zipfile.ZipFile(tmp_path / "raw.zip") as source, zipfile.ZipFile(tmp_path / "old.zip", "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "data":
+                saved = json.loads(data)
+                del saved["normalize_observations"]
+                data = json.dumps(saved).encode()
+            target.writestr(item, data)
+    old = GR2PO.load(tmp_path / "old.zip", env=make_vec_env("Pendulum-v1", n_envs=2))
+    assert old.normalize_observations is False and type(old.policy.features_extractor).__name__ == "FlattenExtractor"

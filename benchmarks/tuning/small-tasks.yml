@@ -5,6 +5,7 @@
 CartPole-v1:
   n_timesteps: !!float 5e4
   policy: 'MlpPolicy'
+  normalize_observations: false  # raw observations, as the study's 40 trials ran (before normalize_observations)
 Pendulum-v1: &continuous
   n_timesteps: !!float 2e5
   policy: 'MlpPolicy'

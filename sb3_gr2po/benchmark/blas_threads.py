@@ -28,8 +28,10 @@ def main() -> None:
     warnings.filterwarnings("ignore")
     th.set_num_threads(1)
     n = args.n_envs
+    # raw observations, as the committed measurement ran (before normalize_observations)
     model = GR2PO("MlpPolicy", make_envpool_vec_env("Hopper-v5", n, seed=0), n_steps=64, batch_size=64 * n // 4,
-                  n_epochs=5, policy_kwargs=dict(net_arch=[64, 64]), device="cpu", seed=0)  # fmt: skip
+                  n_epochs=5, policy_kwargs=dict(net_arch=[64, 64]), normalize_observations=False,
+                  device="cpu", seed=0)  # fmt: skip
     model.learn(64 * n)  # warm-up
     limited_sampler = model._action_sampler
 

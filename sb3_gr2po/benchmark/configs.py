@@ -508,12 +508,37 @@ def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUI
     if isinstance(hyperparams.get("policy_kwargs"), dict):
         raise ValueError('policy_kwargs must be written as the zoo\'s string, e.g. "dict(net_arch=[64, 64])"')
     policy_class = cls.policy_aliases[spec["policy"]] if isinstance(spec["policy"], str) else spec["policy"]
+    if algo in ("gr2po", "grpo"):
+        # "auto" as the run decides it (the runner passes the decision), so the hash names what was trained
+        from sb3_gr2po.common.normalization import policy_adds_normalizer
+        from sb3_gr2po.gr2po.policies import ActorPolicy
+
+        normalize = spec["normalize"]
+        hyperparams["normalize_observations"] = policy_adds_normalizer(
+            hyperparams["normalize_observations"],
+            observation_space(env_id),
+            parse_policy_kwargs(hyperparams.get("policy_kwargs")),
+            env_normalizes=normalize is not None and bool(normalize.get("norm_obs", True)),
+            policy_is_flat=policy_class is ActorPolicy,
+        )
     return {
         "algo": algo,
         **spec,
         "hyperparams": hyperparams,
         "policy_defaults": _signature_defaults(policy_class),
     }
+
+
+@cache
+def observation_space(env_id: str) -> Any:
+    """The task's gymnasium observation space (EnvPool's are the same; tested in ``tests/test_envpool.py``)."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    try:
+        return env.observation_space
+    finally:
+        env.close()
 
 
 def _canonical(value: Any) -> Any:
@@ -531,7 +556,12 @@ def _canonical(value: Any) -> Any:
 
 #: constructor arguments added after benchmark rows were made, with the value that reproduces the code
 #: before them: left out of the hash at that value, so those rows stay current (any other value is hashed)
-NEUTRAL_DEFAULTS: dict[str, Any] = {"group_by": "rollout_index", "return_lookahead": 0, "state_baseline": False}
+NEUTRAL_DEFAULTS: dict[str, Any] = {
+    "group_by": "rollout_index",
+    "return_lookahead": 0,
+    "state_baseline": False,
+    "normalize_observations": False,  # as resolve_config decides "auto" for the run
+}
 
 
 #: GR2PO policy defaults that changed after benchmark rows were made, with their earlier value. A

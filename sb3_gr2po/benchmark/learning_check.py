@@ -32,10 +32,15 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import sb3_gr2po
 from sb3_gr2po import GR2PO
 
-#: task -> (env id, transitions, GR2PO keyword arguments besides the estimator); 16 envs
+#: task -> (env id, transitions, GR2PO keyword arguments besides the estimator); 16 envs. Raw observations
+#: (``normalize_observations=False``), as the committed measurements ran before the option existed.
 TASKS: dict[str, tuple[str, int, dict[str, Any]]] = {
-    "pendulum": ("Pendulum-v1", 300_000, {"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3, "gamma": 0.95}),
-    "cartpole": ("CartPole-v1", 20_480, {"n_steps": 64, "batch_size": 256}),
+    "pendulum": (
+        "Pendulum-v1",
+        300_000,
+        {"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3, "gamma": 0.95, "normalize_observations": False},
+    ),
+    "cartpole": ("CartPole-v1", 20_480, {"n_steps": 64, "batch_size": 256, "normalize_observations": False}),
 }
 
 

@@ -87,9 +87,10 @@ configs:
       like: [gr2po, default]
       hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128])"}
     no-obs-norm:
-      # no observation normalisation (as the constructor's env-id path: GR2PO("MlpPolicy", env_id))
+      # no observation normalisation at all (neither VecNormalize nor the actor's own)
       like: [gr2po, default]
       normalize: null
+      hyperparams: {normalize_observations: false}
     policy-obs-norm:
       # no VecNormalize: the actor normalises its own observations (NormalizingFlattenExtractor, an option
       # beyond the paper), with the statistics updated after each update instead of at every step
@@ -292,11 +293,11 @@ configs:
       normalize: {norm_obs: true, norm_reward: false}
     # CartPole-v1 at 50k (25 complete, 15 pruned): six trials reached the maximum 500 on the tuning seed; the five
     # with the highest mean of their 10 intermediate evaluations, 26, 14, 32, 18 and 28.
-    cartpole-50k-trial-26: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 26}}
-    cartpole-50k-trial-14: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 14}}
-    cartpole-50k-trial-32: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 32}}
-    cartpole-50k-trial-18: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 18}}
-    cartpole-50k-trial-28: {like: [gr2po, constructor-defaults], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 28}}
+    cartpole-50k-trial-26: {like: [gr2po, constructor-raw-obs], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 26}}
+    cartpole-50k-trial-14: {like: [gr2po, constructor-raw-obs], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 14}}
+    cartpole-50k-trial-32: {like: [gr2po, constructor-raw-obs], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 32}}
+    cartpole-50k-trial-18: {like: [gr2po, constructor-raw-obs], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 18}}
+    cartpole-50k-trial-28: {like: [gr2po, constructor-raw-obs], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 28}}
     # InvertedPendulum-v5 at 100k (22 complete, 18 pruned): 14 trials reached the maximum 1,000; the five with the
     # highest mean of their 10 intermediate evaluations, 30, 39, 14, 20 and 38.
     invertedpendulum-100k-trial-30: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-InvertedPendulum-v5-100000-trials.csv, number: 30}}
@@ -313,9 +314,16 @@ configs:
     pendulum-200k-trial-34: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 34}}
     constructor-defaults:
       # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
-      # DummyVecEnv of n_envs=16 gymnasium envs, no normalisation (the bar of issue 9, item 3).
+      # DummyVecEnv of n_envs=16 gymnasium envs, no VecNormalize (the bar of issue 9, item 3). Since
+      # normalize_observations="auto" the actor normalises its observations itself; the rows made before
+      # are listed as made with an earlier configuration (constructor-raw-obs reproduces them).
       sampler: gymnasium
       n_envs: 16
+    constructor-raw-obs:
+      # The constructor's defaults as they were before normalize_observations (raw observations): the CartPole
+      # study's setting, and what constructor-defaults' earlier rows ran (the same configuration hash)
+      like: [gr2po, constructor-defaults]
+      hyperparams: {normalize_observations: false}
     constructor-policy-obs-norm:
       # GR2PO("MlpPolicy", env_id, policy_kwargs=dict(features_extractor_class=NormalizingFlattenExtractor)):
       # the constructor's defaults with the actor's own observation normalisation (a candidate for item 3)
@@ -400,12 +408,15 @@ suites:
     description: >-
       The constructors' defaults as a user first meets them (issue 9, item 3):
       GR2PO("MlpPolicy", env_id).learn(1_000_000) against PPO("MlpPolicy", make_vec_env(env_id,
-      n_envs=16)).learn(1_000_000), both on 16 gymnasium envs without normalisation, 5 seeds.
+      n_envs=16)).learn(1_000_000), both on 16 gymnasium envs without VecNormalize (GR2PO's actor normalises
+      its own observations: normalize_observations="auto"), 5 seeds; for reference, GR2PO's constructor before
+      normalize_observations (raw observations) on the seed it was run on.
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
+      - {algo: gr2po, config: constructor-raw-obs, seeds: [42]}
     compare: [[gr2po/constructor-defaults, ppo/sb3-defaults]]
 
   validation-1m:
@@ -437,12 +448,12 @@ suites:
     description: >-
       The small tasks' studies on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget
       they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); for reference, the
-      setting each study ran under (the constructor's defaults on 16 gymnasium envs; with observation
-      normalisation for the continuous tasks).
+      setting each study ran under (the constructor's defaults on 16 gymnasium envs, with raw observations
+      for CartPole and VecNormalize's observation normalisation for the continuous tasks).
     envs: [CartPole-v1, InvertedPendulum-v5, Pendulum-v1]
     budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000, Pendulum-v1: 200000}
     runs:
-      - {algo: gr2po, config: constructor-defaults, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
+      - {algo: gr2po, config: constructor-raw-obs, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: gymnasium-obs-norm, seeds: [2000, 2001, 2002], envs: [InvertedPendulum-v5, Pendulum-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
       - {algo: gr2po, config: cartpole-50k-trial-14, seeds: [2000, 2001, 2002], envs: [CartPole-v1]}
@@ -463,13 +474,15 @@ suites:
   small-tasks:
     description: >-
       GR2PO's yml entries of the small tasks (each chosen on validation-small's fresh seeds) on the reported
-      seeds 42-46, at its study's budget, against the constructor's defaults and, where RL Zoo publishes
-      one for the task, SB3's PPO with the zoo's settings.
+      seeds 42-46, at its study's budget, against the constructor's defaults (as they ship, and before
+      normalize_observations: raw observations) and, where RL Zoo publishes one for the task, SB3's PPO
+      with the zoo's settings.
     envs: [CartPole-v1, InvertedPendulum-v5, Pendulum-v1]
     budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000, Pendulum-v1: 200000}
     runs:
       - {algo: random, config: uniform, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
+      - {algo: gr2po, config: constructor-raw-obs, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: zoo, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1, Pendulum-v1]}
       # chosen on validation-small: 500 on all three seeds (as trial 32); of the two, the higher training return
       - {algo: gr2po, config: cartpole-50k-trial-26, seeds: [42, 43, 44, 45, 46], envs: [CartPole-v1]}
@@ -573,7 +586,7 @@ suites:
       # the actor's own observation normalisation instead of VecNormalize, on EnvPool and as a user constructs it
       - {algo: gr2po, config: policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-policy-obs-norm, seeds: [1000, 1001, 1002]}
-      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002]}  # what it must beat
+      - {algo: gr2po, config: constructor-raw-obs, seeds: [1000, 1001, 1002]}  # the constructor before normalize_observations
 
   ablations:
     description: >-

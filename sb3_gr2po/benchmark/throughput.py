@@ -73,7 +73,9 @@ def main() -> None:
         seed=0,
     )
     envs = {name: make_vec_env(args.env, n_envs=args.n_envs, seed=0) for name in ("raw", "gr2po", "ppo")}
-    models = {"gr2po": GR2PO("MlpPolicy", envs["gr2po"], **settings), "ppo": PPO("MlpPolicy", envs["ppo"], **settings)}
+    # the same network as PPO's (no observation normaliser of GR2PO's own): only the algorithms differ
+    gr2po = GR2PO("MlpPolicy", envs["gr2po"], normalize_observations=False, **settings)
+    models = {"gr2po": gr2po, "ppo": PPO("MlpPolicy", envs["ppo"], **settings)}
     timesteps = args.rollouts * args.n_steps * args.n_envs
     for model in models.values():  # warm-up: first reset, allocator, lazy imports
         model.learn(args.n_steps * args.n_envs)

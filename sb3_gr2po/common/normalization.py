@@ -153,5 +153,47 @@ class NormalizingFlattenExtractor(BaseFeaturesExtractor):
         return self.flatten(self.normalizer(observations))
 
 
+#: the values of GR2PO's ``normalize_observations``
+NORMALIZE_OBSERVATIONS = ("auto", True, False)
+
+
+def policy_adds_normalizer(
+    setting: bool | str,
+    observation_space: spaces.Space,
+    policy_kwargs: dict | None,
+    env_normalizes: bool,
+    policy_is_flat: bool = True,
+) -> bool:
+    """
+    What GR2PO's ``normalize_observations`` decides: whether it puts :class:`NormalizingFlattenExtractor` in
+    front of the actor (one rule for the algorithm and for the benchmark's configuration hash). An extractor
+    that ``policy_kwargs`` names itself is the user's choice, not this option's: ``"auto"`` then decides ``False``.
+
+    :param setting: ``"auto"``, ``True`` or ``False``
+    :param observation_space: the policy's observation space
+    :param policy_kwargs: the policy's keyword arguments (``features_extractor_class`` is looked at)
+    :param env_normalizes: the env is a ``VecNormalize`` with ``norm_obs=True``
+    :param policy_is_flat: the policy is the flat ``MlpPolicy`` (not ``CnnPolicy``/``MultiInputPolicy``)
+    :raises ValueError: for ``True`` with another extractor, an image or non-Box space, or another policy
+    """
+    named = (policy_kwargs or {}).get("features_extractor_class")
+    flat_box = isinstance(observation_space, spaces.Box) and not is_image_space(observation_space)
+    if setting == "auto":
+        return named is None and flat_box and policy_is_flat and not env_normalizes
+    if setting is not True:
+        return False
+    if named not in (None, NormalizingFlattenExtractor):
+        raise ValueError(
+            "normalize_observations=True puts NormalizingFlattenExtractor in front of the actor, but policy_kwargs "
+            f"names features_extractor_class={getattr(named, '__name__', named)}; use one of them"
+        )
+    if not (flat_box and policy_is_flat):
+        raise ValueError(
+            "normalize_observations=True needs MlpPolicy and a non-image Box observation space, got "
+            f"{observation_space} (for images or Dict observations use VecNormalize)"
+        )
+    return True
+
+
 #: the names GR2PO adds to those a zoo yml's ``policy_kwargs`` string may use (the zoo evaluates the string)
 POLICY_KWARGS_NAMES: dict[str, type] = {"NormalizingFlattenExtractor": NormalizingFlattenExtractor}

@@ -10,7 +10,7 @@ import tempfile
 import warnings
 from collections.abc import Callable, Iterable
 from contextlib import AbstractContextManager, nullcontext
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 import torch as th
@@ -34,7 +34,7 @@ from sb3_gr2po.common.buffers import (
     index_observations,
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
-from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
+from sb3_gr2po.common.normalization import NORMALIZE_OBSERVATIONS, NormalizingFlattenExtractor, policy_adds_normalizer
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
 from sb3_gr2po.gr2po.numpy_actor import NumpyGaussianActor
 from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActorPolicy
@@ -141,6 +141,14 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     checked["max_grad_norm"] = check_float(
         "max_grad_norm", values["max_grad_norm"], 0.0, low_inclusive=False, high_inclusive=True
     )
+    normalize_observations = values.get("normalize_observations", "auto")
+    if not (
+        isinstance(normalize_observations, bool)
+        or (isinstance(normalize_observations, str) and normalize_observations == "auto")
+    ):
+        raise ValueError(
+            f"normalize_observations must be one of {NORMALIZE_OBSERVATIONS}, got {values['normalize_observations']!r}"
+        )
     if values.get("state_baseline", False) not in (True, False):
         raise ValueError(f"state_baseline must be True or False, got {values['state_baseline']!r}")
     if values.get("state_baseline", False) and values["advantage_estimator"] not in STATE_BASELINE_ESTIMATORS:
@@ -273,6 +281,7 @@ class GR2PO(OnPolicyAlgorithm):
         group_by: GroupBy = "rollout_index",
         return_lookahead: int = 0,
         state_baseline: bool = False,
+        normalize_observations: bool | Literal["auto"] = "auto",
         gae_lambda: float = 0.95,
         n_envs: int = 16,
         use_sde: bool = False,
@@ -307,6 +316,7 @@ class GR2PO(OnPolicyAlgorithm):
                 group_by=group_by,
                 return_lookahead=return_lookahead,
                 state_baseline=state_baseline,
+                normalize_observations=normalize_observations,
                 rollout_buffer_kwargs=rollout_buffer_kwargs,
             )
             n_steps, n_epochs, batch_size = checked["n_steps"], checked["n_epochs"], checked["batch_size"]
@@ -364,6 +374,9 @@ class GR2PO(OnPolicyAlgorithm):
         self.group_by = group_by
         self.return_lookahead = return_lookahead
         self.state_baseline = state_baseline
+        # load() (SB3 builds the model with _init_setup_model=False) replaces this with the file's decision; a
+        # file saved before the option existed has none, and its policy was built without it: False
+        self.normalize_observations: bool | Literal["auto"] = normalize_observations if _init_setup_model else False
         self.baseline: StateBaseline | None = None
         self._baseline_inputs: th.Tensor | None = None  # the rollout's regressor inputs, scored and then fitted on
 
@@ -427,6 +440,20 @@ class GR2PO(OnPolicyAlgorithm):
                 stacklevel=3,
             )
 
+    def _add_observation_normalizer(self) -> None:
+        """Decide ``normalize_observations`` (``"auto"`` becomes True or False); name the extractor in ``policy_kwargs``."""
+        vec_normalize = None if self.env is None else unwrap_vec_normalize(self.env)
+        normalizes = policy_adds_normalizer(
+            self.normalize_observations,
+            self.observation_space,
+            self.policy_kwargs,
+            env_normalizes=vec_normalize is not None and bool(vec_normalize.norm_obs),
+            policy_is_flat=self.policy_class is ActorPolicy,
+        )
+        if normalizes:  # saved with the model, so load() builds the same policy whatever env it is given
+            self.policy_kwargs = {**self.policy_kwargs, "features_extractor_class": NormalizingFlattenExtractor}
+        self.normalize_observations = normalizes
+
     def _setup_learn(self, total_timesteps: int, callback: MaybeCallback = None, reset_num_timesteps: bool = True,
                      tb_log_name: str = "run", progress_bar: bool = False) -> tuple[int, BaseCallback]:  # fmt: skip
         self._warn_if_normalised_twice()
@@ -486,6 +513,7 @@ class GR2PO(OnPolicyAlgorithm):
             group_by=self.group_by,
             return_lookahead=self.return_lookahead,
             state_baseline=self.state_baseline,
+            normalize_observations=self.normalize_observations,
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
             loading=True,  # batch_size against the (possibly new) group: checked by learn(), not here
         )
@@ -514,6 +542,7 @@ class GR2PO(OnPolicyAlgorithm):
                     **self.rollout_buffer_kwargs,
                 },
             )
+        self._add_observation_normalizer()
         self.policy = self.policy_class(  # type: ignore[assignment]
             self.observation_space, self.action_space, self.lr_schedule, use_sde=self.use_sde, **self.policy_kwargs
         )
