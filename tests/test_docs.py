@@ -420,3 +420,11 @@ def test_the_observation_normalisation_evidence_is_the_committed_rows():
             for config in ("constructor-policy-obs-norm", "constructor-raw-obs")
         )
         assert f"{normalising} against {raw} on {env}" in section, (env, normalising, raw)
+    import json
+
+    cost = json.loads((README.parent / "benchmarks" / "results" / "before_after_obs_norm.json").read_text())
+    after, before = (cost["medians"][key] for key in ("after", "before"))
+    spread = [*cost["rounds"]["before"], *cost["rounds"]["after"]]
+    assert f"{cost['after_over_before']:.2f}× the transitions/s with the actor's normalisation" in section
+    assert f"({_shown(after)} against {_shown(before)}, medians), inside the rounds' own spread" in section
+    assert f"spread ({_shown(min(spread))} to {_shown(max(spread))})" in section
