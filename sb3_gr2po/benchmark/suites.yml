@@ -316,7 +316,7 @@ configs:
       # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
       # DummyVecEnv of n_envs=16 gymnasium envs, no VecNormalize (the bar of issue 9, item 3). Since
       # normalize_observations="auto" the actor normalises its observations itself; the rows made before
-      # are listed as made with an earlier configuration (constructor-raw-obs reproduces them).
+      # carry the name of the configuration that reproduces them, constructor-raw-obs (benchmarks/relabel_rows.py).
       sampler: gymnasium
       n_envs: 16
     constructor-raw-obs:
