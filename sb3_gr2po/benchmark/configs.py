@@ -382,7 +382,7 @@ def _config_spec(algo: str, config: str, path: str = str(SUITES_FILE), read_tria
         spec["hyperparams"] = {**tuned, **spec.get("hyperparams", {})}
     if "like" in spec:  # inherit everything, then override the hyperparameters named here
         like_algo, like_config = spec.pop("like")
-        base = _config_spec(like_algo, like_config, path)
+        base = _config_spec(like_algo, like_config, path, read_trials)  # a trial met through `like` too
         base["hyperparams"] = {**base.get("hyperparams", {}), **spec.pop("hyperparams", {})}
         base.update(spec)
         spec = base

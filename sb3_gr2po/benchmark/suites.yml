@@ -329,6 +329,18 @@ configs:
       # the constructor's defaults with the actor's own observation normalisation (a candidate for item 3)
       like: [gr2po, constructor-defaults]
       hyperparams: {policy_kwargs: "dict(features_extractor_class=NormalizingFlattenExtractor)"}
+    # Candidate constructor defaults for item 3, as a user would construct them (gymnasium, the actor's own
+    # observation normalisation): the Hopper study's best trial on fresh seeds (38: N = 4, T = 1,024, one
+    # minibatch, 5 epochs, gamma 0.99989, advantage clip 1, ratio clip 0.3), which on EnvPool reached Walker2d 502,
+    # HalfCheetah 1,815 and Ant 777 on seeds 1000-1002 (hopper-1m-trial-38), all above PPO's constructor defaults
+    # there; and the same with the constructor's group of 16 (T = 256: the same 4,096 transitions an update).
+    constructor-hopper-trial-38:
+      like: [gr2po, constructor-defaults]
+      trial: {file: ../../benchmarks/tuning/gr2po-Hopper-v5-1000000-trials.csv, number: 38}
+    constructor-hopper-trial-38-N-16:
+      like: [gr2po, constructor-hopper-trial-38]
+      n_envs: 16
+      hyperparams: {n_steps: 256}
     paper-humanoid:
       # The paper's Humanoid actor (512-512-256-128, its Table II), EnvPool, a large group.
       like: [gr2po, default]
@@ -587,6 +599,8 @@ suites:
       - {algo: gr2po, config: policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [1000, 1001, 1002]}  # the constructor before normalize_observations
+      - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: constructor-hopper-trial-38-N-16, seeds: [1000, 1001, 1002]}
 
   ablations:
     description: >-
