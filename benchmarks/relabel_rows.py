@@ -19,12 +19,12 @@ import io
 from pathlib import Path
 
 from sb3_gr2po.benchmark.configs import config_hash, resolve_config
-from sb3_gr2po.benchmark.results import _locked, write_atomic
+from sb3_gr2po.benchmark.results import locked, write_atomic
 
 
 def relabel(path: Path, algo: str, old: str, new: str) -> int:
     """:return: the rows relabelled in the suite CSV ``path`` (its curves, in ``curves/<suite>/``, moved with them)"""
-    with _locked(path):  # the runner appends under this lock: no row is lost to a concurrent run
+    with locked(path):  # the runner appends under this lock: no row is lost to a concurrent run
         return _relabel(path, algo, old, new)
 
 

@@ -101,7 +101,13 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
 
 
 @contextmanager
-def _locked(path: Path) -> Iterator[None]:
+def locked(path: Path) -> Iterator[None]:
+    """
+    Hold the exclusive lock under which the runner writes a suite's CSV, so that a script rewriting the
+    file (``benchmarks/relabel_rows.py``) never loses a row a concurrent run appends.
+
+    :param path: the suite's CSV (the lock is a hidden file beside it)
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_name(f".{path.name}.lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -139,7 +145,7 @@ def record_run(
     if set(row) != set(FIELDS):
         raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
     path = suite_csv(results_dir, suite)
-    with _locked(path):
+    with locked(path):
         rows = read_rows(path)
         if any(row_key(existing) == row_key(row) for existing in rows):
             return False
