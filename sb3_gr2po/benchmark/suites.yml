@@ -36,6 +36,13 @@ configs:
       like: [gr2po, default]
       n_envs: 64
       hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128])"}
+    paper-std-1:
+      # gr2po/paper with SB3's initial action noise, std 1 (log_std_init=0, the constructor's default before the
+      # relative 0.37 of the action range, which was chosen at 1M transitions). At 20M transitions gr2po/paper stood
+      # at 502 on Walker2d, flat since 4M, its action std down to 0.04-0.05, against the paper's 5,024 at 80M
+      # (issue 9, item 0); the paper gives no initial std.
+      like: [gr2po, paper]
+      hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128], log_std_init=0.0)"}
     # Diagnosis (issue 9): one change each from gr2po/default, named for what it changes. Not the
     # paper's method unless said; run on tuning seeds (suite diagnosis-1m), never on the reported ones.
     ppo-like-update:
@@ -523,10 +530,12 @@ suites:
     checkpoints: 80
     runs:
       - {algo: gr2po, config: paper, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: paper-std-1, seeds: [42, 43, 44]}
     paper:
       source: "its Table I: 80M transitions, mean ± sample std over 5 seeds"
       results:
         - {env: Walker2d-v5, algo: gr2po, config: paper, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
+        - {env: Walker2d-v5, algo: gr2po, config: paper-std-1, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
 
   diagnosis-1m:
     description: >-
