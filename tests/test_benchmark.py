@@ -136,6 +136,17 @@ def test_the_validation_configurations_are_their_trials():
         resolve_config("gr2po", "hopper-1m-trial-38", "Hopper-v5", copy_path)
 
 
+def test_a_curve_resumed_from_before_action_std_was_recorded_reads_nan_there(tmp_path):
+    from sb3_gr2po.benchmark.results import read_curve, write_curve
+
+    older = {"timesteps": 0, "wall_s": 0.0, "train_return": 1.0, "eval_return": 2.0, "eval_std": 0.5}  # no action_std
+    newer = {**older, "timesteps": 10, "action_std": 0.25}
+    write_curve(tmp_path / "c.csv", [older, newer])
+    first, second = read_curve(tmp_path / "c.csv")
+    assert math.isnan(first["action_std"]) and second["action_std"] == 0.25
+    assert (first["eval_return"], second["timesteps"]) == (2.0, 10.0)
+
+
 def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp_path):
     from sb3_gr2po.benchmark.results import curve_csv, read_curve, stale_curve_csv
 
@@ -233,6 +244,10 @@ def test_smoke_suite_end_to_end(tmp_path):
         assert int(curve[0]["timesteps"]) == 0 and int(curve[-1]["timesteps"]) >= suite.budget
         # the row's eval return is the curve's final evaluation
         assert float(curve[-1]["eval_return"]) == pytest.approx(row["eval_return"], abs=1e-3)
+        # the untrained policy's action std: GR2PO's 0.37 of Pendulum's half-range of 2, SB3's PPO exp(0)
+        initial_std = 2 * math.exp(-1) if row["algo"] == "gr2po" else 1.0
+        assert float(curve[0]["action_std"]) == pytest.approx(initial_std, rel=1e-4)
+        assert float(curve[-1]["action_std"]) != pytest.approx(initial_std, rel=1e-4)  # training moved it
         assert not list((work / "smoke" / run_id).glob("checkpoint-*"))  # cleaned once the row is in
 
     again = _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)

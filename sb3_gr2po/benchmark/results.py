@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import fcntl
 import io
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -36,7 +37,9 @@ FIELDS = (
     "versions",
     "machine",
 )
-CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std")
+#: a curve point; ``action_std`` is the policy's mean action std at that point (its exploration noise; empty
+#: where the policy has no state-independent std, e.g. SAC, and in the points of runs made before it was recorded)
+CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std", "action_std")
 _INTS = {"seed", "timesteps"}
 _FLOATS = {"train_return", "eval_return", "eval_std", "wall_s", "fps"}
 
@@ -186,7 +189,7 @@ def _append(path: Path, row: dict[str, Any]) -> None:
 
 def write_curve(path: Path, curve: list[dict[str, Any]]) -> None:
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=CURVE_FIELDS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=CURVE_FIELDS, lineterminator="\n", restval="")  # older points lack fields
     writer.writeheader()
     writer.writerows(curve)
     write_atomic(path, buffer.getvalue().encode())
@@ -194,4 +197,5 @@ def write_curve(path: Path, curve: list[dict[str, Any]]) -> None:
 
 def read_curve(path: Path) -> list[dict[str, float]]:
     with open(path, newline="") as file:
-        return [{key: float(value) for key, value in row.items()} for row in csv.DictReader(file)]
+        # an empty field (a point made before the field was recorded, or a policy without it) reads as NaN
+        return [{key: float(value) if value != "" else math.nan for key, value in row.items()} for row in csv.DictReader(file)]

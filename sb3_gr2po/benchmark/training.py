@@ -231,6 +231,14 @@ class RunTrainer:
         mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=episodes, deterministic=True)
         return float(mean), float(std)  # type: ignore[arg-type]
 
+    def _action_std(self) -> float | str:
+        """The policy's action std averaged over the action's dimensions: how much it still explores."""
+        assert self.model is not None
+        log_std = getattr(self.model.policy, "log_std", None)
+        if not isinstance(log_std, th.Tensor) or self.model.use_sde:  # SAC: state-dependent; gSDE: not an action std
+            return ""
+        return round(float(th.exp(log_std.detach()).mean()), 5)
+
     def _append_curve(self, timesteps: int, wall_s: float, evaluation: tuple[float, float]) -> None:
         row = {
             "timesteps": int(timesteps),
@@ -238,6 +246,7 @@ class RunTrainer:
             "train_return": self._train_return(),
             "eval_return": evaluation[0],
             "eval_std": evaluation[1],
+            "action_std": self._action_std(),
         }
         assert set(row) == set(CURVE_FIELDS)
         self.curve.append(row)
@@ -306,6 +315,7 @@ class RunTrainer:
                 "train_return": evaluation[0],
                 "eval_return": evaluation[0],
                 "eval_std": evaluation[1],
+                "action_std": "",
             }
         ]
         return self._row(evaluation[0], evaluation, 0.0, 0)
