@@ -428,3 +428,38 @@ def test_the_observation_normalisation_evidence_is_the_committed_rows():
     assert f"{cost['after_over_before']:.2f}× the transitions/s with the actor's normalisation" in section
     assert f"({_shown(after)} against {_shown(before)}, medians), inside the rounds' own spread" in section
     assert f"spread ({_shown(min(spread))} to {_shown(max(spread))})" in section
+
+
+def test_the_paper_budget_numbers_are_the_committed_run():
+    """docs/gr2po.md's "paper at its own budget": the in-flight run's committed curve and the action_std JSON."""
+    import json
+
+    root = README.parent
+    page = (root / "docs" / "gr2po.md").read_text()
+    section = " ".join(page[page.index("## The paper at its own budget") : page.index("## Why GR2PO lags PPO")].split())
+    run = root / "benchmarks" / "in-flight" / "paper-walker2d" / "Walker2d-v5__gr2po__paper__seed42__80000000"
+    # the points up to 20M (a resumed run keeps them)
+    points = json.loads((run / "state.json").read_text())["curve"]
+    curve = {int(p["timesteps"]): p["eval_return"] for p in points if p["timesteps"] <= 20_000_000}
+    assert max(curve) == 20_000_000
+    assert f"eval return {_shown(curve[2_000_000])} at 2M, {_shown(curve[4_000_000])} at 4M" in section
+    later = [value for timesteps, value in curve.items() if 4_000_000 < timesteps < 20_000_000]
+    assert f"between {_shown(min(later))} and {_shown(max(later))} to {_shown(curve[20_000_000])} at 20M" in section
+
+    stds = json.loads((root / "benchmarks" / "results" / "action_std.json").read_text())["runs"]
+    paper = stds[run.name]
+    assert paper["timesteps"] == 20_000_000
+    low, high = min(paper["action_std"]), max(paper["action_std"])
+    assert f"std is {paper['action_std_mean']:.3f} on average ({low:.3f} to {high:.3f} over the six joints)" in section
+
+    def spread(env: str, algo: str, config: str, seeds: range) -> str:
+        means = [stds[f"{env}-v5__{algo}__{config}__seed{seed}__1000000"]["action_std_mean"] for seed in seeds]
+        low, high = f"{min(means):.2f}", f"{max(means):.2f}"
+        return low if low == high else f"{low} to {high}"
+
+    gr2po = f"{spread('Walker2d', 'gr2po', 'constructor-defaults', range(42, 44))} on Walker2d (seeds 42-43) and "
+    gr2po += f"{spread('Hopper', 'gr2po', 'constructor-defaults', range(42, 45))} on Hopper (seeds 42-44)"
+    assert gr2po in section
+    walker2d, hopper = (spread(env, "ppo", "sb3-defaults", range(43, 46)) for env in ("Walker2d", "Hopper"))
+    ppo = f"{walker2d} and {hopper}"
+    assert f"are at {ppo} there (seeds 43-45)" in section

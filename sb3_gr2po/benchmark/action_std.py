@@ -1,0 +1,89 @@
+"""
+How much a trained policy still explores: the action std of benchmark runs' saved models (issue 9's
+diagnosis). A Gaussian policy's state-independent ``log_std`` is its exploration noise; GR2PO's
+per-index z-score gives the advantages unit variance whatever their signal, so without an entropy
+bonus nothing holds that noise up, and a run whose return has stopped improving may be one whose noise
+has collapsed.
+
+For each run folder of the runner's work directory (``<work-dir>/<suite>/<run id>``) this loads the
+model that folder holds, the last checkpoint of a run in flight (its ``state.json`` names it) or the
+finished run's ``final.zip``, and records the std per action dimension, with the model's transition count.
+Results are merged into ``--out`` by run id, so the file can gather runs measured at different times.
+
+    python -m sb3_gr2po.benchmark.action_std \\
+        benchmarks/in-flight/paper-walker2d/Walker2d-v5__gr2po__paper__seed42__80000000 \\
+        --out benchmarks/results/action_std.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch as th
+
+from sb3_gr2po.benchmark.configs import ALGOS, algorithm_class
+from sb3_gr2po.benchmark.results import write_atomic
+from sb3_gr2po.benchmark.training import git_sha, machine, versions
+
+
+def saved_model(run_dir: Path) -> Path:
+    """
+    :param run_dir: a run's folder in the runner's work directory
+    :return: its last checkpoint's model (a run in flight) or its final model (a finished run)
+    :raises FileNotFoundError: when the folder holds neither
+    """
+    state = run_dir / "state.json"
+    if state.exists():
+        folder = json.loads(state.read_text()).get("folder")
+        if folder is not None and (run_dir / folder / "model.zip").exists():
+            return run_dir / folder / "model.zip"
+    if (run_dir / "final.zip").exists():
+        return run_dir / "final.zip"
+    raise FileNotFoundError(f"{run_dir} holds no checkpoint named by a state.json and no final.zip")
+
+
+def measure(run_dir: Path) -> dict[str, Any]:
+    """
+    :param run_dir: a run's folder, named ``<env>__<algo>__<config>__seed<seed>__<budget>`` by the runner
+    :return: the saved model's transition count and its action std, per dimension and averaged
+    :raises ValueError: when the folder's name does not name a runner's algorithm, or the policy has no
+        state-independent std (SAC's is state-dependent)
+    """
+    parts = run_dir.name.split("__")
+    if len(parts) != 5 or parts[1] not in ALGOS:
+        raise ValueError(f"{run_dir.name!r} is not a run folder's name (<env>__<algo>__<config>__seed<seed>__<budget>)")
+    path = saved_model(run_dir)
+    model = algorithm_class(parts[1]).load(path, device="cpu")
+    log_std = getattr(model.policy, "log_std", None)
+    if not isinstance(log_std, th.Tensor) or getattr(model, "use_sde", False):
+        raise ValueError(f"{run_dir.name}: the policy has no state-independent action std")
+    std = th.exp(log_std.detach()).reshape(-1).tolist()
+    return {
+        "model": str(path),
+        "timesteps": int(model.num_timesteps),
+        "action_std": [round(value, 5) for value in std],
+        "action_std_mean": round(sum(std) / len(std), 5),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dirs", nargs="+", type=Path, help="run folders of the runner's work directory")
+    parser.add_argument("--out", type=Path, required=True, help="JSON file the results are merged into, by run id")
+    args = parser.parse_args(argv)
+    merged: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {"runs": {}}
+    for run_dir in args.run_dirs:
+        result = measure(run_dir)
+        result.update(git_sha=git_sha(), versions=versions(), machine=machine(1))
+        merged["runs"][run_dir.name] = result
+        print(f"{run_dir.name}: {result['timesteps']:,} transitions, action std {result['action_std_mean']:.3f}", flush=True)
+    merged["command"] = "python -m sb3_gr2po.benchmark.action_std RUN_DIR... --out " + str(args.out)
+    write_atomic(args.out, (json.dumps(merged, indent=1, sort_keys=True) + "\n").encode())
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,49 @@
+"""The action-std diagnostic reads the std of the model a run folder holds, checkpoint first."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_gr2po import GR2PO
+from sb3_gr2po.benchmark.action_std import main, measure
+
+
+def _model(log_std: list[float]) -> GR2PO:
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, seed=0, device="cpu")
+    with th.no_grad():
+        model.policy.log_std.copy_(th.tensor(log_std))
+    return model
+
+
+def test_the_std_of_a_finished_run_and_of_a_run_in_flight(tmp_path):
+    finished = tmp_path / "Pendulum-v1__gr2po__default__seed1__1000"
+    finished.mkdir()
+    _model([np.log(0.25)]).save(finished / "final.zip")
+    assert measure(finished)["action_std"] == [0.25]
+
+    in_flight = tmp_path / "Pendulum-v1__gr2po__default__seed2__1000"
+    (in_flight / "checkpoint-16").mkdir(parents=True)
+    _model([np.log(0.5)]).save(in_flight / "checkpoint-16" / "model.zip")
+    _model([np.log(0.9)]).save(in_flight / "final.zip")  # an older file: the state's checkpoint wins
+    (in_flight / "state.json").write_text(json.dumps({"folder": "checkpoint-16", "timesteps": 16}))
+    result = measure(in_flight)
+    assert result["action_std"] == [0.5] and result["model"].endswith("checkpoint-16/model.zip")
+
+    out = tmp_path / "out.json"
+    main([str(finished), "--out", str(out)])
+    main([str(in_flight), "--out", str(out)])  # merged, not replaced
+    runs = json.loads(out.read_text())["runs"]
+    assert {name: run["action_std_mean"] for name, run in runs.items()} == {finished.name: 0.25, in_flight.name: 0.5}
+
+
+def test_a_folder_that_is_not_a_run_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="is not a run folder's name"):
+        measure(tmp_path / "final")
+    empty = tmp_path / "Pendulum-v1__gr2po__default__seed1__1000"
+    empty.mkdir()
+    with pytest.raises(FileNotFoundError, match=r"no final\.zip"):
+        measure(empty)
