@@ -31,7 +31,7 @@ def test_the_std_of_a_finished_run_and_of_a_run_in_flight(tmp_path):
     _model([np.log(0.9)]).save(in_flight / "final.zip")  # an older file: the state's checkpoint wins
     (in_flight / "state.json").write_text(json.dumps({"folder": "checkpoint-16", "timesteps": 16}))
     result = measure(in_flight)
-    assert result["action_std"] == [0.5] and result["model"].endswith("checkpoint-16/model.zip")
+    assert result["action_std"] == [0.5] and result["model"] == f"{in_flight.name}/checkpoint-16/model.zip"
 
     out = tmp_path / "out.json"
     main([str(finished), "--out", str(out)])

@@ -21,7 +21,7 @@ import yaml
 
 from sb3_gr2po.benchmark.configs import SUITES_FILE, config_hash, load_suites, resolve_config
 from sb3_gr2po.benchmark.report import aggregate_table
-from sb3_gr2po.benchmark.results import FIELDS, read_rows, record_run
+from sb3_gr2po.benchmark.results import FIELDS, curve_csv, read_curve, read_rows, record_run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -128,6 +128,20 @@ def test_the_validation_configurations_are_their_trials():
         resolved = resolve_config(algo, name, "Hopper-v5")
         assert resolved["n_envs"] == entry.pop("n_envs")
         assert {key: resolved["hyperparams"][key] for key in entry} == entry, name
+    # a configuration like a trial's inherits the trial, then overrides it
+    trial, larger = (
+        resolve_config("gr2po", name, "Hopper-v5")
+        for name in ("constructor-hopper-trial-38", "constructor-hopper-trial-38-N-16")
+    )
+    assert (trial["n_envs"], trial["hyperparams"]["n_steps"], larger["n_envs"], larger["hyperparams"]["n_steps"]) == (
+        4,
+        1024,
+        16,
+        256,
+    )
+    assert {k: v for k, v in larger["hyperparams"].items() if k != "n_steps"} == {
+        k: v for k, v in trial["hyperparams"].items() if k != "n_steps"
+    }
     # a suites file read away from the repository's tuning CSVs still loads (trials are read when resolved)
     copy_path = Path(tempfile.mkdtemp()) / "suites.yml"
     copy_path.write_text(SUITES_FILE.read_text())
@@ -136,8 +150,8 @@ def test_the_validation_configurations_are_their_trials():
         resolve_config("gr2po", "hopper-1m-trial-38", "Hopper-v5", copy_path)
 
 
-def test_a_curve_resumed_from_before_action_std_was_recorded_reads_nan_there(tmp_path):
-    from sb3_gr2po.benchmark.results import read_curve, write_curve
+def test_curve_points_without_action_std_are_written_empty_and_read_as_nan(tmp_path):
+    from sb3_gr2po.benchmark.results import write_curve
 
     older = {"timesteps": 0, "wall_s": 0.0, "train_return": 1.0, "eval_return": 2.0, "eval_std": 0.5}  # no action_std
     newer = {**older, "timesteps": 10, "action_std": 0.25}
@@ -324,8 +338,12 @@ def test_killed_runner_resumes_from_the_last_checkpoint(tmp_path):
         time.sleep(0.2)
     os.kill(runner.pid, signal.SIGKILL)  # the runner only: its child must die with it
     runner.wait()
-    checkpointed = json.loads(state_path.read_text())["timesteps"]
+    state = json.loads(state_path.read_text())
+    checkpointed = state["timesteps"]
     assert not read_rows(results / "resume.csv")
+    for point in state["curve"]:  # as an older runner checkpointed them, before curves recorded the action std
+        del point["action_std"]
+    state_path.write_text(json.dumps(state))
 
     resumed = _benchmark(*args, cwd=tmp_path)
     assert "0 of 1 runs already finished" in resumed.stdout
@@ -333,6 +351,12 @@ def test_killed_runner_resumes_from_the_last_checkpoint(tmp_path):
     resumed_at = int(log.split("from its checkpoint at ")[1].split()[0])
     assert resumed_at >= checkpointed  # lost at most one checkpoint interval
     assert read_rows(results / "resume.csv")[0]["timesteps"] == 163840
+    # the older points read as NaN, the resumed run's own carry the std
+    curve = read_curve(curve_csv(results, "resume", state_path.parent.name))
+    older = [point["action_std"] for point in curve if point["timesteps"] <= checkpointed]
+    newer = [point["action_std"] for point in curve if point["timesteps"] > checkpointed]
+    assert older and all(math.isnan(value) for value in older)
+    assert newer and all(0.0 < value < 2.0 for value in newer)
     with open(results / "curves" / "resume" / "Pendulum-v1__gr2po__default__seed7__163840.csv") as file:
         timesteps = [int(point["timesteps"]) for point in csv.DictReader(file)]
     assert timesteps == sorted(set(timesteps)) and timesteps[0] == 0 and timesteps[-1] >= 163840

@@ -462,4 +462,4 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     assert gr2po in section
     walker2d, hopper = (spread(env, "ppo", "sb3-defaults", range(43, 46)) for env in ("Walker2d", "Hopper"))
     ppo = f"{walker2d} and {hopper}"
-    assert f"are at {ppo} there (seeds 43-45)" in section
+    assert f"are at {ppo} there (seeds 43-45," in section

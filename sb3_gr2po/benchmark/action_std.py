@@ -63,7 +63,7 @@ def measure(run_dir: Path) -> dict[str, Any]:
         raise ValueError(f"{run_dir.name}: the policy has no state-independent action std")
     std = th.exp(log_std.detach()).reshape(-1).tolist()
     return {
-        "model": str(path),
+        "model": str(path.relative_to(run_dir.parent)),  # the run folder and the file in it
         "timesteps": int(model.num_timesteps),
         "action_std": [round(value, 5) for value in std],
         "action_std_mean": round(sum(std) / len(std), 5),
@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("run_dirs", nargs="+", type=Path, help="run folders of the runner's work directory")
     parser.add_argument("--out", type=Path, required=True, help="JSON file the results are merged into, by run id")
     args = parser.parse_args(argv)
-    merged: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {"runs": {}}
+    merged: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {}
+    merged.setdefault("runs", {})
     for run_dir in args.run_dirs:
         result = measure(run_dir)
         result.update(git_sha=git_sha(), versions=versions(), machine=machine(1))

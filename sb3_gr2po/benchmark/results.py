@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import fcntl
 import io
-import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -37,8 +36,8 @@ FIELDS = (
     "versions",
     "machine",
 )
-#: a curve point; ``action_std`` is the policy's mean action std at that point (its exploration noise; empty
-#: where the policy has no state-independent std, e.g. SAC, and in the points of runs made before it was recorded)
+#: a curve point; ``action_std`` is the policy's mean action std at that point (its exploration noise; empty,
+#: read as NaN, where the policy has no state-independent std, e.g. SAC, and in points made before it was recorded)
 CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std", "action_std")
 _INTS = {"seed", "timesteps"}
 _FLOATS = {"train_return", "eval_return", "eval_std", "wall_s", "fps"}
@@ -197,5 +196,11 @@ def write_curve(path: Path, curve: list[dict[str, Any]]) -> None:
 
 def read_curve(path: Path) -> list[dict[str, float]]:
     with open(path, newline="") as file:
-        # an empty field (a point made before the field was recorded, or a policy without it) reads as NaN
-        return [{key: float(value) if value != "" else math.nan for key, value in row.items()} for row in csv.DictReader(file)]
+        return [_curve_point(row) for row in csv.DictReader(file)]
+
+
+def _curve_point(row: dict[str, str]) -> dict[str, float]:
+    """A curve CSV's row as numbers; ``action_std`` is NaN where it is empty or its column is missing (older files)."""
+    point = {key: float(row[key]) for key in CURVE_FIELDS if key != "action_std"}
+    point["action_std"] = float(row.get("action_std") or "nan")
+    return point

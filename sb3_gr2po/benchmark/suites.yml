@@ -38,7 +38,7 @@ configs:
       hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128])"}
     paper-std-1:
       # gr2po/paper with SB3's initial action noise, std 1 (log_std_init=0, the constructor's default before the
-      # relative 0.37 of the action range, which was chosen at 1M transitions). At 20M transitions gr2po/paper stood
+      # relative 0.37 of each dimension's half-range, chosen at 1M transitions). At 20M transitions gr2po/paper stood
       # at 502 on Walker2d, flat since 4M, its action std down to 0.04-0.05, against the paper's 5,024 at 80M
       # (issue 9, item 0); the paper gives no initial std.
       like: [gr2po, paper]
@@ -338,7 +338,8 @@ configs:
       hyperparams: {policy_kwargs: "dict(features_extractor_class=NormalizingFlattenExtractor)"}
     # Candidate constructor defaults for item 3, as a user would construct them (gymnasium, the actor's own
     # observation normalisation): the Hopper study's best trial on fresh seeds (38: N = 4, T = 1,024, one
-    # minibatch, 5 epochs, gamma 0.99989, advantage clip 1, ratio clip 0.3), which on EnvPool reached Walker2d 502,
+    # minibatch, 5 epochs, lr 5e-4, gamma 0.99989, advantage clip 1, ratio clip 0.3, target_kl 0.1, an entropy
+    # bonus of 0.0065, initial std 0.50, a 64-64 tanh actor), which on EnvPool reached Walker2d 502,
     # HalfCheetah 1,815 and Ant 777 on seeds 1000-1002 (hopper-1m-trial-38), all above PPO's constructor defaults
     # there; and the same with the constructor's group of 16 (T = 256: the same 4,096 transitions an update).
     constructor-hopper-trial-38:
@@ -436,7 +437,10 @@ suites:
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [42]}
-    compare: [[gr2po/constructor-defaults, ppo/sb3-defaults]]
+      # the candidate default of candidates-1m (the Hopper study's trial 38 as a constructor), once its tuning
+      # seeds 1000-1002 are in: the reported seeds decide nothing, they report
+      - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [42, 43, 44, 45, 46]}
+    compare: [[gr2po/constructor-defaults, ppo/sb3-defaults], [gr2po/constructor-hopper-trial-38, ppo/sb3-defaults]]
 
   validation-1m:
     description: >-
@@ -609,7 +613,8 @@ suites:
       - {algo: gr2po, config: constructor-policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [1000, 1001, 1002]}  # the constructor before normalize_observations
       - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002]}
-      - {algo: gr2po, config: constructor-hopper-trial-38-N-16, seeds: [1000, 1001, 1002]}
+      # seed 1000 only: it lost Hopper there (656 against N = 4's 2,795), so seeds 1001-1002 went to N = 4
+      - {algo: gr2po, config: constructor-hopper-trial-38-N-16, seeds: [1000]}
 
   ablations:
     description: >-

@@ -231,12 +231,12 @@ class RunTrainer:
         mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=episodes, deterministic=True)
         return float(mean), float(std)  # type: ignore[arg-type]
 
-    def _action_std(self) -> float | str:
+    def _action_std(self) -> float | None:
         """The policy's action std averaged over the action's dimensions: how much it still explores."""
         assert self.model is not None
         log_std = getattr(self.model.policy, "log_std", None)
         if not isinstance(log_std, th.Tensor) or self.model.use_sde:  # SAC: state-dependent; gSDE: not an action std
-            return ""
+            return None  # written as an empty field
         return round(float(th.exp(log_std.detach()).mean()), 5)
 
     def _append_curve(self, timesteps: int, wall_s: float, evaluation: tuple[float, float]) -> None:
@@ -315,7 +315,7 @@ class RunTrainer:
                 "train_return": evaluation[0],
                 "eval_return": evaluation[0],
                 "eval_std": evaluation[1],
-                "action_std": "",
+                "action_std": None,
             }
         ]
         return self._row(evaluation[0], evaluation, 0.0, 0)
