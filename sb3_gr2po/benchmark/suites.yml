@@ -349,6 +349,12 @@ configs:
       like: [gr2po, constructor-hopper-trial-38]
       n_envs: 16
       hyperparams: {n_steps: 256}
+    # N = 16 with trial 38's T = 1,024: with gamma 0.99989 the zero tail of eq. (3) caps the return's horizon at
+    # the rollout's end, so T = 256 (above) may be what lost Hopper, not N. Minibatches of 4,096 (4 an update, 61
+    # updates in 1M) keep trial 38's optimizer steps per transition (N = 4: one minibatch, 244 updates).
+    constructor-hopper-trial-38-N-16-T-1024:
+      like: [gr2po, constructor-hopper-trial-38]
+      n_envs: 16
     paper-humanoid:
       # The paper's Humanoid actor (512-512-256-128, its Table II), EnvPool, a large group.
       like: [gr2po, default]
@@ -615,6 +621,7 @@ suites:
       - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002]}
       # seed 1000 only: it lost Hopper there (656 against N = 4's 2,795), so seeds 1001-1002 went to N = 4
       - {algo: gr2po, config: constructor-hopper-trial-38-N-16, seeds: [1000]}
+      - {algo: gr2po, config: constructor-hopper-trial-38-N-16-T-1024, seeds: [1000, 1001, 1002]}
 
   ablations:
     description: >-
