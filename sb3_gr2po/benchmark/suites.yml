@@ -43,6 +43,12 @@ configs:
       # (issue 9, item 0); the paper gives no initial std.
       like: [gr2po, paper]
       hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128], log_std_init=0.0)"}
+    paper-ent-0.01:
+      # gr2po/paper with an entropy bonus (eq. (8)'s beta, for which the paper gives no value): with std 1 instead of
+      # 0.37 the noise still collapsed (0.066 at 19M) and the return stayed flat (443 at 18M), so the next question is
+      # whether a bonus that holds the noise up lets the policy keep improving (issue 9, item 0)
+      like: [gr2po, paper]
+      hyperparams: {ent_coef: 0.01}
     # Diagnosis (issue 9): one change each from gr2po/default, named for what it changes. Not the
     # paper's method unless said; run on tuning seeds (suite diagnosis-1m), never on the reported ones.
     ppo-like-update:
@@ -541,11 +547,13 @@ suites:
     runs:
       - {algo: gr2po, config: paper, seeds: [42, 43, 44]}
       - {algo: gr2po, config: paper-std-1, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: paper-ent-0.01, seeds: [42, 43, 44]}
     paper:
       source: "its Table I: 80M transitions, mean ± sample std over 5 seeds"
       results:
         - {env: Walker2d-v5, algo: gr2po, config: paper, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
         - {env: Walker2d-v5, algo: gr2po, config: paper-std-1, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
+        - {env: Walker2d-v5, algo: gr2po, config: paper-ent-0.01, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
 
   diagnosis-1m:
     description: >-
