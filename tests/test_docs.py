@@ -452,6 +452,15 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     low, high = min(paper["action_std"]), max(paper["action_std"])
     assert f"std is {paper['action_std_mean']:.3f} on average ({low:.3f} to {high:.3f} over the six joints)" in section
 
+    std_1 = run.with_name("Walker2d-v5__gr2po__paper-std-1__seed42__80000000")
+    probe = {int(p["timesteps"]): p["eval_return"] for p in json.loads((std_1 / "state.json").read_text())["curve"]}
+    probe = {timesteps: value for timesteps, value in probe.items() if timesteps <= 18_000_000}
+    rest = [value for timesteps, value in probe.items() if timesteps > 2_000_000]
+    assert f"eval return {_shown(probe[2_000_000])} at 2M, then between {_shown(min(rest))} and {_shown(max(rest))}" in section
+    assert f"up to 18M ({_shown(probe[18_000_000])} at 18M)" in section
+    assert stds[std_1.name]["timesteps"] == 19_000_000
+    assert f"from 1 to {stds[std_1.name]['action_std_mean']:.3f} at 19M" in section
+
     def spread(env: str, algo: str, config: str, seeds: range) -> str:
         means = [stds[f"{env}-v5__{algo}__{config}__seed{seed}__1000000"]["action_std_mean"] for seed in seeds]
         low, high = f"{min(means):.2f}", f"{max(means):.2f}"
@@ -463,3 +472,44 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     walker2d, hopper = (spread(env, "ppo", "sb3-defaults", range(43, 46)) for env in ("Walker2d", "Hopper"))
     ppo = f"{walker2d} and {hopper}"
     assert f"are at {ppo} there (seeds 43-45," in section
+
+
+def test_the_constructor_comparison_numbers_are_the_committed_rows():
+    """Diagnosis point 7 (item 3): defaults-1m's and candidates-1m's means, per task, with the seeds named."""
+    import statistics
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    section = page[page.index("7. **The constructor against PPO's") : page.index("**What ships.**")]
+
+    def mean(suite: str, algo: str, config: str, env: str, seeds: range) -> float:
+        return statistics.mean(_evals(suite, algo, config, f"{env}-v5", tuple(seeds)))
+
+    gr2po_seeds = {"Hopper": range(42, 45), "Walker2d": range(42, 44), "HalfCheetah": range(42, 44), "Ant": range(42, 44)}
+    ppo_seeds = {"Hopper": range(42, 46), "Walker2d": range(42, 46), "HalfCheetah": range(42, 45), "Ant": range(42, 45)}
+    for env in gr2po_seeds:
+        gr2po = mean("defaults-1m", "gr2po", "constructor-defaults@current", env, gr2po_seeds[env])
+        ppo = mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
+        ratio = f"{gr2po / ppo:.0%}".replace("%", " %") if gr2po < ppo else f"{gr2po / ppo:.2g}×"
+        named = [f"{seeds[0]}-{seeds[-1]}" for seeds in (gr2po_seeds[env], ppo_seeds[env])]
+        row = f"| {env} | {_shown(gr2po)} | {named[0]} | {_shown(ppo)} | {named[1]} | {ratio} |"
+        assert row in section, row
+
+    tuning = range(1000, 1003)
+    four = ("Hopper", "Walker2d", "HalfCheetah", "Ant")
+    means = [mean("candidates-1m", "gr2po", "constructor-hopper-trial-38", env, tuning) for env in four]
+    shown = [_shown(value) for value in means]
+    assert f"Hopper {shown[0]}, Walker2d {shown[1]}, HalfCheetah {shown[2]} and Ant {shown[3]}" in section
+    for env, value in zip(four, means, strict=True):  # "above PPO's defaults on all four tasks"
+        assert value > mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env]), env
+    seed = (1000,)
+    hopper = [
+        _evals("candidates-1m", "gr2po", config, "Hopper-v5", seed)[0]
+        for config in (
+            "constructor-hopper-trial-38",
+            "constructor-hopper-trial-38-N-16",
+            "constructor-hopper-trial-38-N-16-T-1024",
+        )
+    ]
+    assert f"T = 1,024) gives Hopper {_shown(hopper[0])}" in section
+    assert f"transitions an update) gives {_shown(hopper[1])}" in section
+    assert f"optimizer steps per transition) gives {_shown(hopper[2])}" in section
