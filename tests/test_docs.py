@@ -501,6 +501,10 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     assert f"Hopper {shown[0]}, Walker2d {shown[1]}, HalfCheetah {shown[2]} and Ant {shown[3]}" in section
     for env, value in zip(four, means, strict=True):  # "above PPO's defaults on all four tasks"
         assert value > mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env]), env
+    current = [mean("candidates-1m", "gr2po", "constructor-policy-obs-norm", env, tuning) for env in ("HalfCheetah", "Ant")]
+    ratios = [f"{value / default:.0%}".replace("%", " %") for value, default in zip(means[2:], current, strict=True)]
+    assert f"it reaches {ratios[0]} and {ratios[1]} of what the current default reaches" in section
+    assert f"on the same seeds ({_shown(current[0])} and {_shown(current[1])};" in section
     seed = (1000,)
     hopper = [
         _evals("candidates-1m", "gr2po", config, "Hopper-v5", seed)[0]
