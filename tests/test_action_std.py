@@ -20,12 +20,13 @@ def _model(log_std: list[float]) -> GR2PO:
 
 
 def test_the_std_of_a_finished_run_and_of_a_run_in_flight(tmp_path):
-    finished = tmp_path / "Pendulum-v1__gr2po__default__seed1__1000"
-    finished.mkdir()
+    work = tmp_path / "smoke"  # a suite's folder in the runner's work directory
+    finished = work / "Pendulum-v1__gr2po__default__seed1__20000"
+    finished.mkdir(parents=True)
     _model([np.log(0.25)]).save(finished / "final.zip")
     assert measure(finished)["action_std"] == [0.25]
 
-    in_flight = tmp_path / "Pendulum-v1__gr2po__default__seed2__1000"
+    in_flight = work / "Pendulum-v1__gr2po__default__seed2__20000"
     (in_flight / "checkpoint-16").mkdir(parents=True)
     _model([np.log(0.5)]).save(in_flight / "checkpoint-16" / "model.zip")
     _model([np.log(0.9)]).save(in_flight / "final.zip")  # an older file: the state's checkpoint wins
@@ -41,9 +42,11 @@ def test_the_std_of_a_finished_run_and_of_a_run_in_flight(tmp_path):
 
 
 def test_a_folder_that_is_not_a_run_is_refused(tmp_path):
-    with pytest.raises(ValueError, match="is not a run folder's name"):
-        measure(tmp_path / "final")
-    empty = tmp_path / "Pendulum-v1__gr2po__default__seed1__1000"
-    empty.mkdir()
+    with pytest.raises(ValueError, match="is not a run folder of a suite"):
+        measure(tmp_path / "smoke" / "final")
+    with pytest.raises(ValueError, match="is not a run folder of a suite"):  # no such suite
+        measure(tmp_path / "Pendulum-v1__gr2po__default__seed1__20000")
+    empty = tmp_path / "smoke" / "Pendulum-v1__gr2po__default__seed1__20000"
+    empty.mkdir(parents=True)
     with pytest.raises(FileNotFoundError, match=r"no final\.zip"):
         measure(empty)

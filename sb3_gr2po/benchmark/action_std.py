@@ -23,11 +23,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import torch as th
-
-from sb3_gr2po.benchmark.configs import ALGOS, algorithm_class
+from sb3_gr2po.benchmark.configs import algorithm_class, load_suites
 from sb3_gr2po.benchmark.results import write_atomic
-from sb3_gr2po.benchmark.training import git_sha, machine, versions
+from sb3_gr2po.benchmark.training import action_std, git_sha, machine, versions
 
 
 def saved_model(run_dir: Path) -> Path:
@@ -48,20 +46,20 @@ def saved_model(run_dir: Path) -> Path:
 
 def measure(run_dir: Path) -> dict[str, Any]:
     """
-    :param run_dir: a run's folder, named ``<env>__<algo>__<config>__seed<seed>__<budget>`` by the runner
+    :param run_dir: a run's folder, ``<work-dir>/<suite>/<run id>`` as the runner names it
     :return: the saved model's transition count and its action std, per dimension and averaged
-    :raises ValueError: when the folder's name does not name a runner's algorithm, or the policy has no
+    :raises ValueError: when the folder is not one of a suite's runs, or the policy has no
         state-independent std (SAC's is state-dependent)
     """
-    parts = run_dir.name.split("__")
-    if len(parts) != 5 or parts[1] not in ALGOS:
-        raise ValueError(f"{run_dir.name!r} is not a run folder's name (<env>__<algo>__<config>__seed<seed>__<budget>)")
+    suite = load_suites().get(run_dir.parent.name)
+    run = None if suite is None else suite.run_of(run_dir.name)
+    if run is None:
+        raise ValueError(f"{run_dir} is not a run folder of a suite (<work-dir>/<suite>/<run id>)")
     path = saved_model(run_dir)
-    model = algorithm_class(parts[1]).load(path, device="cpu")
-    log_std = getattr(model.policy, "log_std", None)
-    if not isinstance(log_std, th.Tensor) or getattr(model, "use_sde", False):
+    model = algorithm_class(run.algo).load(path, device="cpu")
+    std = action_std(model)
+    if std is None:
         raise ValueError(f"{run_dir.name}: the policy has no state-independent action std")
-    std = th.exp(log_std.detach()).reshape(-1).tolist()
     return {
         "model": str(path.relative_to(run_dir.parent)),  # the run folder and the file in it
         "timesteps": int(model.num_timesteps),

@@ -231,14 +231,6 @@ class RunTrainer:
         mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=episodes, deterministic=True)
         return float(mean), float(std)  # type: ignore[arg-type]
 
-    def _action_std(self) -> float | None:
-        """The policy's action std averaged over the action's dimensions: how much it still explores."""
-        assert self.model is not None
-        log_std = getattr(self.model.policy, "log_std", None)
-        if not isinstance(log_std, th.Tensor) or self.model.use_sde:  # SAC: state-dependent; gSDE: not an action std
-            return None  # written as an empty field
-        return round(float(th.exp(log_std.detach()).mean()), 5)
-
     def _append_curve(self, timesteps: int, wall_s: float, evaluation: tuple[float, float]) -> None:
         row = {
             "timesteps": int(timesteps),
@@ -246,7 +238,7 @@ class RunTrainer:
             "train_return": self._train_return(),
             "eval_return": evaluation[0],
             "eval_std": evaluation[1],
-            "action_std": self._action_std(),
+            "action_std": None if (std := action_std(self.model)) is None else round(sum(std) / len(std), 5),
         }
         assert set(row) == set(CURVE_FIELDS)
         self.curve.append(row)
@@ -338,6 +330,19 @@ class RunTrainer:
             "versions": versions(),
             "machine": machine(self.threads),
         }
+
+
+def action_std(model: BaseAlgorithm | None) -> list[float] | None:
+    """
+    :param model: a trained (or untrained) algorithm
+    :return: its policy's action std per action dimension, its exploration noise; ``None`` where the policy has
+        no state-independent std (SAC's is state-dependent; with gSDE ``log_std`` is not an action std)
+    """
+    assert model is not None
+    log_std = getattr(model.policy, "log_std", None)
+    if not isinstance(log_std, th.Tensor) or getattr(model, "use_sde", False):
+        return None
+    return th.exp(log_std.detach()).reshape(-1).tolist()
 
 
 def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
