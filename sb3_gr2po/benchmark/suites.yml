@@ -49,6 +49,14 @@ configs:
       # whether a bonus that holds the noise up lets the policy keep improving (issue 9, item 0)
       like: [gr2po, paper]
       hyperparams: {ent_coef: 0.01}
+    issue-walker2d:
+      # Issue 9's own Walker2d setting as the issue states it: EnvPool, N = 64, T = 512, minibatch 4,096, a 256-256
+      # actor, observation normalisation, lr 3e-4, 10 epochs and SB3's initial std 1 (the constructor's default then).
+      # The issue reports eval 4,691 +- 184 at 10M (training return 1,767) from a run that is not committed; the
+      # paper settings above stay near 500 to 20M. This re-runs the claim from a committed command (issue 9, item 0).
+      like: [gr2po, default]
+      n_envs: 64
+      hyperparams: {n_steps: 512, batch_size: 4096, policy_kwargs: "dict(net_arch=[256, 256], log_std_init=0.0)"}
     # Diagnosis (issue 9): one change each from gr2po/default, named for what it changes. Not the
     # paper's method unless said; run on tuning seeds (suite diagnosis-1m), never on the reported ones.
     ppo-like-update:
@@ -554,6 +562,18 @@ suites:
         - {env: Walker2d-v5, algo: gr2po, config: paper, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
         - {env: Walker2d-v5, algo: gr2po, config: paper-std-1, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
         - {env: Walker2d-v5, algo: gr2po, config: paper-ent-0.01, train: [4399.31, 1038.48], eval: [5023.95, 737.66]}
+
+  issue-walker2d:
+    description: >-
+      Issue 9's Walker2d claim re-run from a committed command: its stated setting (gr2po/issue-walker2d) at its
+      budget, 10M transitions, where it reports eval 4,691 +- 184 while gr2po/paper stays near 500. About 70 minutes
+      a run here; checkpoints every 1M transitions, so it resumes.
+    envs: [Walker2d-v5]
+    budget: 10000000
+    evaluations: 20
+    checkpoints: 10
+    runs:
+      - {algo: gr2po, config: issue-walker2d, seeds: [42, 43, 44]}
 
   diagnosis-1m:
     description: >-
