@@ -34,6 +34,12 @@ def test_the_std_of_a_finished_run_and_of_a_run_in_flight(tmp_path):
     result = measure(in_flight)
     assert result["action_std"] == [0.5] and result["model"] == f"{in_flight.name}/checkpoint-16/model.zip"
 
+    older = work / "Pendulum-v1__gr2po__default__seed3__20000"  # an older runner's loose checkpoint, no folder
+    older.mkdir()
+    _model([np.log(0.75)]).save(older / "checkpoint.zip")
+    (older / "state.json").write_text(json.dumps({"timesteps": 8}))
+    assert measure(older)["action_std"] == pytest.approx([0.75])
+
     out = tmp_path / "out.json"
     main([str(finished), "--out", str(out)])
     main([str(in_flight), "--out", str(out)])  # merged, not replaced

@@ -100,7 +100,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     """Internal: one run, in its own process (the runner starts it)."""
-    from sb3_gr2po.benchmark.training import RunTrainer
+    from sb3_gr2po.benchmark.training import FINAL_MODEL, RunTrainer
 
     suite = load_suites(args.suites_file)[args.suite]
     run = suite.run_of(args.run_id)
@@ -110,7 +110,7 @@ def _train(args: argparse.Namespace) -> int:
     trainer = RunTrainer(suite, run, run_dir, threads=args.threads)
     row = trainer.train()
     if trainer.model is not None:
-        trainer.model.save(run_dir / "final.zip")
+        trainer.model.save(run_dir / FINAL_MODEL)
         env = trainer.model.get_env()
         if hasattr(env, "obs_rms"):
             env.save(str(run_dir / "final_vecnormalize.pkl"))  # type: ignore[union-attr]

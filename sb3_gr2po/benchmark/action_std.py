@@ -25,7 +25,7 @@ from typing import Any
 
 from sb3_gr2po.benchmark.configs import algorithm_class, load_suites
 from sb3_gr2po.benchmark.results import write_atomic
-from sb3_gr2po.benchmark.training import action_std, git_sha, machine, versions
+from sb3_gr2po.benchmark.training import FINAL_MODEL, action_std, checkpointed_model, git_sha, machine, versions
 
 
 def saved_model(run_dir: Path) -> Path:
@@ -36,12 +36,12 @@ def saved_model(run_dir: Path) -> Path:
     """
     state = run_dir / "state.json"
     if state.exists():
-        folder = json.loads(state.read_text()).get("folder")
-        if folder is not None and (run_dir / folder / "model.zip").exists():
-            return run_dir / folder / "model.zip"
-    if (run_dir / "final.zip").exists():
-        return run_dir / "final.zip"
-    raise FileNotFoundError(f"{run_dir} holds no checkpoint named by a state.json and no final.zip")
+        model = checkpointed_model(run_dir, json.loads(state.read_text()))
+        if model.exists():
+            return model
+    if (run_dir / FINAL_MODEL).exists():
+        return run_dir / FINAL_MODEL
+    raise FileNotFoundError(f"{run_dir} holds no checkpoint named by a state.json and no {FINAL_MODEL}")
 
 
 def measure(run_dir: Path) -> dict[str, Any]:

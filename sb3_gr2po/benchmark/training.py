@@ -35,6 +35,19 @@ from sb3_gr2po.benchmark.results import CURVE_FIELDS, write_atomic
 EVAL_ENVS = 5
 EVAL_SEED_OFFSET = 10_000
 SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")  # the zoo writes these as "lin_<value>"
+FINAL_MODEL = "final.zip"  # a finished run's model, in its run folder
+
+
+def checkpointed_model(run_dir: Path, state: dict[str, Any]) -> Path:
+    """
+    :param run_dir: a run's folder
+    :param state: its ``state.json``
+    :return: the model file the state names: ``<folder>/model.zip``, or an older runner's ``checkpoint.zip`` in the
+        run folder itself (a state without ``folder``); it may not exist
+    """
+    if "folder" in state:
+        return run_dir / state["folder"] / "model.zip"
+    return run_dir / "checkpoint.zip"
 
 
 def make_train_env(resolved: dict[str, Any], env_id: str, seed: int, threads: int) -> VecEnv:
@@ -159,7 +172,7 @@ class RunTrainer:
         if not self.state_path.exists():
             return None
         state = json.loads(self.state_path.read_text())
-        model = self.checkpoint_folder(state) / ("model.zip" if "folder" in state else "checkpoint.zip")
+        model = checkpointed_model(self.run_dir, state)
         if state.get("config_hash") != self.config_hash or not model.exists():
             return None
         state["model"] = str(model)
