@@ -57,6 +57,13 @@ configs:
       like: [gr2po, default]
       n_envs: 64
       hyperparams: {n_steps: 512, batch_size: 4096, policy_kwargs: "dict(net_arch=[256, 256], log_std_init=0.0)"}
+    paper-T-512-minibatch-4096:
+      # gr2po/paper with the issue's update: T = 512 and minibatches of 4,096 (8 an update of 32,768 transitions, 80
+      # optimizer steps with 10 epochs) instead of T = 256 and the constructor's 1,024 (16 of 16,384, 160 steps): a
+      # quarter of the optimizer steps per transition. Under the issue's setting the action std stays near 0.9 over
+      # the first 2M transitions; under gr2po/paper-std-1 it fell from 1 to 0.066 (issue 9, item 0).
+      like: [gr2po, paper]
+      hyperparams: {n_steps: 512, batch_size: 4096}
     # Diagnosis (issue 9): one change each from gr2po/default, named for what it changes. Not the
     # paper's method unless said; run on tuning seeds (suite diagnosis-1m), never on the reported ones.
     ppo-like-update:
@@ -566,14 +573,16 @@ suites:
   issue-walker2d:
     description: >-
       Issue 9's Walker2d claim re-run from a committed command: its stated setting (gr2po/issue-walker2d) at its
-      budget, 10M transitions, where it reports eval 4,691 +- 184 while gr2po/paper stays near 500. About 70 minutes
-      a run here; checkpoints every 1M transitions, so it resumes.
+      budget, 10M transitions, where it reports eval 4,691 +- 184 while gr2po/paper stays near 500; and gr2po/paper
+      with the issue's update size, to tell which difference matters. About 50 minutes a run here; checkpoints every
+      1M transitions, so it resumes.
     envs: [Walker2d-v5]
     budget: 10000000
     evaluations: 20
     checkpoints: 10
     runs:
       - {algo: gr2po, config: issue-walker2d, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: paper-T-512-minibatch-4096, seeds: [42, 43, 44]}
 
   diagnosis-1m:
     description: >-
