@@ -474,6 +474,50 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     assert f"are at {ppo} there (seeds 43-45," in section
 
 
+def test_the_issue_setting_numbers_are_the_committed_run():
+    """docs/gr2po.md's "paper at its own budget": the entropy probe's curve, the issue's setting at 10M (row, curve)."""
+    import json
+
+    from sb3_gr2po.benchmark.results import read_curve
+
+    root = README.parent
+    page = (root / "docs" / "gr2po.md").read_text()
+    section = " ".join(page[page.index("## The paper at its own budget") : page.index("## Why GR2PO lags PPO")].split())
+    probe = root / "benchmarks" / "in-flight" / "paper-walker2d" / "Walker2d-v5__gr2po__paper-ent-0.01__seed42__80000000"
+    points = {
+        int(p["timesteps"]): p for p in json.loads((probe / "state.json").read_text())["curve"] if p["timesteps"] <= 6_000_000
+    }
+    assert max(points) == 6_000_000 and points[0]["action_std"] == pytest.approx(0.36788)
+    stds = ", ".join(f"{points[t]['action_std']:.3f} at {t // 1_000_000}M" for t in (2_000_000, 4_000_000))
+    assert f"to {stds} and {points[6_000_000]['action_std']:.3f} at 6M" in section
+    evals = [_shown(points[t]["eval_return"]) for t in (2_000_000, 4_000_000, 6_000_000)]
+    assert f"the eval return was {evals[0]}, {evals[1]} and {evals[2]} there" in section
+
+    (row,) = [r for r in _rows("issue-walker2d") if (r["config"], r["seed"]) == ("issue-walker2d", "42")]
+    assert int(row["timesteps"]) == 10_000_000
+    final = f"{_shown(float(row['eval_return']))} ± {_shown(float(row['eval_std']))} at 10M"
+    final += f" (training {_shown(float(row['train_return']))})"
+    assert f"It reaches an eval return of {final}" in section
+    curve = read_curve(
+        root
+        / "benchmarks"
+        / "results"
+        / "curves"
+        / "issue-walker2d"
+        / "Walker2d-v5__gr2po__issue-walker2d__seed42__10000000.csv"
+    )
+    at = {int(p["timesteps"]): p for p in curve}
+    shown = [_shown(at[t]["eval_return"]) for t in (1_000_000, 4_000_000, 6_000_000, 7_000_000)]
+    assert f"{shown[0]} at 1M, {shown[1]} at 4M, {shown[2]} at 6M and {shown[3]} at 7M" in section
+    late = [p["eval_return"] for t, p in at.items() if t > 7_000_000]
+    assert f"then {_shown(min(late))} to {_shown(max(late))} up to 10M" in section
+    last = curve[-1]["action_std"]
+    assert (
+        f"from 1 to {at[1_000_000]['action_std']:.3f} at 1M, {at[5_000_000]['action_std']:.3f} at 5M and {last:.3f} at 10M"
+        in section
+    )
+
+
 def test_the_constructor_comparison_numbers_are_the_committed_rows():
     """Diagnosis point 7 (item 3): defaults-1m's and candidates-1m's means, per task, with the seeds named."""
     import statistics
