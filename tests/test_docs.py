@@ -522,6 +522,8 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     """Diagnosis point 7 (item 3): defaults-1m's and candidates-1m's means, per task, with the seeds named."""
     import statistics
 
+    from sb3_gr2po.benchmark.results import read_curve
+
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     section = page[page.index("7. **The constructor against PPO's") : page.index("**What ships.**")]
 
@@ -529,7 +531,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         return statistics.mean(_evals(suite, algo, config, f"{env}-v5", tuple(seeds)))
 
     gr2po_seeds = {"Hopper": range(42, 45), "Walker2d": range(42, 44), "HalfCheetah": range(42, 44), "Ant": range(42, 44)}
-    ppo_seeds = {"Hopper": range(42, 46), "Walker2d": range(42, 46), "HalfCheetah": range(42, 45), "Ant": range(42, 45)}
+    ppo_seeds = {"Hopper": range(42, 46), "Walker2d": range(42, 46), "HalfCheetah": range(42, 46), "Ant": range(42, 45)}
     for env in gr2po_seeds:
         gr2po = mean("defaults-1m", "gr2po", "constructor-defaults@current", env, gr2po_seeds[env])
         ppo = mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
@@ -561,3 +563,37 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     assert f"T = 1,024) gives Hopper {_shown(hopper[0])}" in section
     assert f"transitions an update) gives {_shown(hopper[1])}" in section
     assert f"optimizer steps per transition) gives {_shown(hopper[2])}" in section
+
+    # the candidate on the reported seeds, against PPO's defaults on the seeds in so far
+    reported = range(42, 47)
+    for env in four:
+        values = _evals("defaults-1m", "gr2po", "constructor-hopper-trial-38@current", f"{env}-v5", tuple(reported))
+        candidate, ppo = statistics.mean(values), mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
+        assert candidate > ppo, env  # "it meets item 3's bar on all four tasks"
+        ratio = f"{candidate / ppo:.2g}×"
+        named = f"{ppo_seeds[env][0]}-{ppo_seeds[env][-1]}"
+        row = f"| {env} | {_shown(candidate)} ± {_shown(statistics.stdev(values))} | {_shown(ppo)} | {named} | {ratio} |"
+        assert row in section, row
+    hopper_rows = {
+        int(r["seed"]): r
+        for r in _rows("defaults-1m")
+        if (r["env"], r["config"]) == ("Hopper-v5", "constructor-hopper-trial-38")
+    }
+    first = hopper_rows[42]
+    ends = f"seed 42 ends at {_shown(float(first['eval_return']))} although its training return is "
+    assert ends + f"{_shown(float(first['train_return']))}, because" in section
+    others = [float(hopper_rows[seed]["eval_return"]) for seed in range(43, 47)]
+    assert f"The other four Hopper seeds end between {_shown(min(others))} and {_shown(max(others))}." in section
+    curve = README.parent / "benchmarks" / "results" / "curves" / "defaults-1m"
+    points = {
+        int(p["timesteps"]): p["eval_return"]
+        for p in read_curve(curve / "Hopper-v5__gr2po__constructor-hopper-trial-38__seed42__1000000.csv")
+    }
+    swing = (
+        f"from {_shown(points[600_000])} at 600k to {_shown(points[750_000])} at 750k and {_shown(points[1_000_000])} at 1M"
+    )
+    assert swing in section
+    shown = [
+        _shown(statistics.mean(_evals("defaults-1m", "gr2po", "constructor-hopper-trial-38", f"{env}-v5"))) for env in four[2:]
+    ]
+    assert f"({shown[0]} and {shown[1]} here," in section
