@@ -52,3 +52,13 @@ def test_the_grpo_signal_on_pendulum_is_not_degenerate():
 
     assert grpo_advantages("Pendulum-v1").mean() > 0.5
     assert grpo_advantages("CartPole-v1").max() == 0.0  # why the CartPole comparison meant nothing
+
+
+def test_the_checks_pin_every_update_setting():
+    """The thresholds were measured with these settings: none may come from the constructor's defaults, which can move."""
+    from sb3_gr2po.benchmark.learning_check import TASKS
+
+    pinned = {"n_steps", "batch_size", "n_epochs", "learning_rate", "gamma", "clip_range", "advantage_clip", "ent_coef"}
+    pinned |= {"target_kl", "normalize_observations"}
+    for task, (_, _, settings) in TASKS.items():
+        assert pinned <= set(settings), (task, pinned - set(settings))

@@ -32,15 +32,22 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import sb3_gr2po
 from sb3_gr2po import GR2PO
 
+#: The constructor's update settings when the committed measurements ran, pinned so that the check measures the method
+#: and keeps its thresholds whatever the constructor's defaults become.
+UPDATE = {"n_epochs": 10, "clip_range": 0.2, "advantage_clip": 3.0, "ent_coef": 0.0, "target_kl": None}
 #: task -> (env id, transitions, GR2PO keyword arguments besides the estimator); 16 envs. Raw observations
 #: (``normalize_observations=False``), as the committed measurements ran before the option existed.
 TASKS: dict[str, tuple[str, int, dict[str, Any]]] = {
     "pendulum": (
         "Pendulum-v1",
         300_000,
-        {"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3, "gamma": 0.95, "normalize_observations": False},
+        {"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3, "gamma": 0.95, "normalize_observations": False, **UPDATE},
     ),
-    "cartpole": ("CartPole-v1", 20_480, {"n_steps": 64, "batch_size": 256, "normalize_observations": False}),
+    "cartpole": (
+        "CartPole-v1",
+        20_480,
+        {"n_steps": 64, "batch_size": 256, "learning_rate": 3e-4, "gamma": 0.99, "normalize_observations": False, **UPDATE},
+    ),
 }
 
 
