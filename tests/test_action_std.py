@@ -38,7 +38,8 @@ def test_the_std_of_a_finished_run_and_of_a_run_in_flight(tmp_path):
     older.mkdir()
     _model([np.log(0.75)]).save(older / "checkpoint.zip")
     (older / "state.json").write_text(json.dumps({"timesteps": 8}))
-    assert measure(older)["action_std"] == pytest.approx([0.75])
+    result = measure(older)
+    assert result["action_std"] == pytest.approx([0.75]) and result["model"] == f"{older.name}/checkpoint.zip"
 
     out = tmp_path / "out.json"
     main([str(finished), "--out", str(out)])

@@ -478,25 +478,27 @@ def test_the_issue_setting_numbers_are_the_committed_run():
     """docs/gr2po.md's "paper at its own budget": the entropy probe's curve, the issue's setting at 10M (row, curve)."""
     import json
 
+    from sb3_gr2po import GR2PO
+    from sb3_gr2po.benchmark.configs import resolve_config
     from sb3_gr2po.benchmark.results import read_curve
 
     root = README.parent
     page = (root / "docs" / "gr2po.md").read_text()
     section = " ".join(page[page.index("## The paper at its own budget") : page.index("## Why GR2PO lags PPO")].split())
     probe = root / "benchmarks" / "in-flight" / "paper-walker2d" / "Walker2d-v5__gr2po__paper-ent-0.01__seed42__80000000"
-    points = {
-        int(p["timesteps"]): p for p in json.loads((probe / "state.json").read_text())["curve"] if p["timesteps"] <= 6_000_000
-    }
-    assert max(points) == 6_000_000 and points[0]["action_std"] == pytest.approx(0.36788)
+    state = json.loads((probe / "state.json").read_text())
+    assert state["timesteps"] == 6_000_000 and "It stopped at its 6M checkpoint" in section  # not resumed since
+    points = {int(p["timesteps"]): p for p in state["curve"]}
     stds = ", ".join(f"{points[t]['action_std']:.3f} at {t // 1_000_000}M" for t in (2_000_000, 4_000_000))
-    assert f"to {stds} and {points[6_000_000]['action_std']:.3f} at 6M" in section
+    initial = f"{points[0]['action_std']:.2f}"
+    assert f"the std still fell: from {initial} to {stds} and {points[6_000_000]['action_std']:.3f} at 6M" in section
     evals = [_shown(points[t]["eval_return"]) for t in (2_000_000, 4_000_000, 6_000_000)]
     assert f"the eval return was {evals[0]}, {evals[1]} and {evals[2]} there" in section
 
     (row,) = [r for r in _rows("issue-walker2d") if (r["config"], r["seed"]) == ("issue-walker2d", "42")]
     assert int(row["timesteps"]) == 10_000_000
     final = f"{_shown(float(row['eval_return']))} ± {_shown(float(row['eval_std']))} at 10M"
-    final += f" (training {_shown(float(row['train_return']))})"
+    final += f" (training {_shown(float(row['train_return']))}; the ± is the spread over the 10 evaluation episodes"
     assert f"It reaches an eval return of {final}" in section
     curve = read_curve(
         root
@@ -511,17 +513,40 @@ def test_the_issue_setting_numbers_are_the_committed_run():
     assert f"{shown[0]} at 1M, {shown[1]} at 4M, {shown[2]} at 6M and {shown[3]} at 7M" in section
     late = [p["eval_return"] for t, p in at.items() if t > 7_000_000]
     assert f"then {_shown(min(late))} to {_shown(max(late))} up to 10M" in section
-    last = curve[-1]["action_std"]
+    first, last = f"{curve[0]['action_std']:g}", curve[-1]["action_std"]
     assert (
-        f"from 1 to {at[1_000_000]['action_std']:.3f} at 1M, {at[5_000_000]['action_std']:.3f} at 5M and {last:.3f} at 10M"
-        in section
+        f"the std went from {first} to {at[1_000_000]['action_std']:.3f} at 1M, {at[5_000_000]['action_std']:.3f} at 5M and"
+        f" {last:.3f} at 10M" in section
     )
+    std_1 = json.loads((root / "benchmarks" / "results" / "action_std.json").read_text())["runs"][
+        "Walker2d-v5__gr2po__paper-std-1__seed42__80000000"
+    ]
+    assert f"fell from the same 1 to {std_1['action_std_mean']:.3f} at {std_1['timesteps'] // 1_000_000}M" in section
+
+    # the optimizer steps of an update, and per transition, of the issue's setting and of gr2po/paper
+    def steps(config: str) -> tuple[int, int]:
+        resolved = resolve_config("gr2po", config, "Walker2d-v5")
+        rollout = resolved["n_envs"] * resolved["hyperparams"]["n_steps"]
+        batch = resolved["hyperparams"]["batch_size"] or GR2PO.default_batch_size(rollout)
+        return rollout, rollout // batch * resolved["hyperparams"]["n_epochs"]
+
+    (issue_rollout, issue_steps), (paper_rollout, paper_steps) = steps("issue-walker2d"), steps("paper")
+    assert f"give {issue_steps} optimizer steps per update of {issue_rollout:,} transitions, one" in section
+    assert f"step per {round(issue_rollout / issue_steps)} transitions" in section
+    assert f"takes {paper_steps} per {paper_rollout:,}, one per {round(paper_rollout / paper_steps)}: four times" in section
+    assert (issue_rollout / issue_steps) / (paper_rollout / paper_steps) == 4
+    assert steps("paper-T-512-minibatch-4096") == steps("issue-walker2d")
+    minibatch_only = steps("paper-minibatch-4096")
+    assert minibatch_only[0] == paper_rollout and minibatch_only[0] / minibatch_only[1] == issue_rollout / issue_steps
 
 
 def test_the_constructor_comparison_numbers_are_the_committed_rows():
     """Diagnosis point 7 (item 3): defaults-1m's and candidates-1m's means, per task, with the seeds named."""
+    import math
     import statistics
 
+    from sb3_gr2po.benchmark.configs import config_hash, parse_policy_kwargs, resolve_config
+    from sb3_gr2po.benchmark.report import welch_p
     from sb3_gr2po.benchmark.results import read_curve
 
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
@@ -531,7 +556,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         return statistics.mean(_evals(suite, algo, config, f"{env}-v5", tuple(seeds)))
 
     gr2po_seeds = {"Hopper": range(42, 45), "Walker2d": range(42, 44), "HalfCheetah": range(42, 44), "Ant": range(42, 44)}
-    ppo_seeds = {"Hopper": range(42, 46), "Walker2d": range(42, 46), "HalfCheetah": range(42, 46), "Ant": range(42, 45)}
+    ppo_seeds = {env: range(42, 46) for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant")}
     for env in gr2po_seeds:
         gr2po = mean("defaults-1m", "gr2po", "constructor-defaults@current", env, gr2po_seeds[env])
         ppo = mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
@@ -566,18 +591,26 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
 
     # the candidate on the reported seeds, against PPO's defaults on the seeds in so far
     reported = range(42, 47)
+    below = {}
     for env in four:
         values = _evals("defaults-1m", "gr2po", "constructor-hopper-trial-38@current", f"{env}-v5", tuple(reported))
-        candidate, ppo = statistics.mean(values), mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
-        assert candidate > ppo, env  # "it meets item 3's bar on all four tasks"
-        ratio = f"{candidate / ppo:.2g}×"
+        baseline = _evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", tuple(ppo_seeds[env]))
+        candidate, ppo = statistics.mean(values), statistics.mean(baseline)
+        assert candidate > ppo, env  # "its mean is above PPO's on all four tasks"
+        p = welch_p(values, baseline)
+        assert p is not None
+        shown_p = f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
         named = f"{ppo_seeds[env][0]}-{ppo_seeds[env][-1]}"
-        row = f"| {env} | {_shown(candidate)} ± {_shown(statistics.stdev(values))} | {_shown(ppo)} | {named} | {ratio} |"
-        assert row in section, row
+        row = f"| {env} | {_shown(candidate)} ± {_shown(statistics.stdev(values))} | {_shown(ppo)} | {named} | "
+        assert row + f"{candidate / ppo:.2g}× | {shown_p} |" in section, row
+        below[env] = sum(value < ppo for value in values)
+        assert (p < 0.01) == (env == "Ant"), env  # "only Ant's difference is clear"
+    assert below["Walker2d"] == 3 and "on Walker2d three of the five seeds end below PPO's mean" in section
+    shipped = config_hash(resolve_config("gr2po", "constructor-hopper-trial-38", "Hopper-v5"))
     hopper_rows = {
         int(r["seed"]): r
         for r in _rows("defaults-1m")
-        if (r["env"], r["config"]) == ("Hopper-v5", "constructor-hopper-trial-38")
+        if (r["env"], r["config"], r["config_hash"]) == ("Hopper-v5", "constructor-hopper-trial-38", shipped)
     }
     first = hopper_rows[42]
     ends = f"seed 42 ends at {_shown(float(first['eval_return']))} although its training return is "
@@ -593,6 +626,12 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         f"from {_shown(points[600_000])} at 600k to {_shown(points[750_000])} at 750k and {_shown(points[1_000_000])} at 1M"
     )
     assert swing in section
+    stds = [read_curve(curve / f"Hopper-v5__gr2po__constructor-hopper-trial-38__seed{seed}__1000000.csv")[-1]["action_std"]
+            for seed in reported]  # fmt: skip
+    assert f"initial 0.50 ({min(stds):.3f} to {max(stds):.3f} on the five Hopper seeds at 1M)" in section
+    policy = resolve_config("gr2po", "constructor-hopper-trial-38", "Hopper-v5")["hyperparams"]
+    assert f"{math.exp(parse_policy_kwargs(policy['policy_kwargs'])['log_std_init']):.2f}" == "0.50"
+    assert f"It has an entropy bonus of {policy['ent_coef']:.2g}," in section
     shown = [
         _shown(statistics.mean(_evals("defaults-1m", "gr2po", "constructor-hopper-trial-38", f"{env}-v5"))) for env in four[2:]
     ]

@@ -54,11 +54,25 @@ def test_the_grpo_signal_on_pendulum_is_not_degenerate():
     assert grpo_advantages("CartPole-v1").max() == 0.0  # why the CartPole comparison meant nothing
 
 
-def test_the_checks_pin_every_update_setting():
-    """The thresholds were measured with these settings: none may come from the constructor's defaults, which can move."""
+def test_the_checks_pin_every_learning_setting():
+    """The thresholds were measured with these settings: none may come from the constructor's defaults, which can move
+    (a new constructor argument fails this until the checks pin it)."""
+    import inspect
+
+    from sb3_gr2po import GR2PO
     from sb3_gr2po.benchmark.learning_check import TASKS
 
-    pinned = {"n_steps", "batch_size", "n_epochs", "learning_rate", "gamma", "clip_range", "advantage_clip", "ent_coef"}
-    pinned |= {"target_kl", "normalize_observations"}
+    not_learning = {"self", "policy", "env", "n_envs", "advantage_estimator", "seed", "verbose", "device", "tensorboard_log"}
+    not_learning |= {
+        "stats_window_size",
+        "_init_setup_model",
+        "rollout_buffer_class",
+        "rollout_buffer_kwargs",
+        "sde_sample_freq",
+    }
+    arguments = set(inspect.signature(GR2PO.__init__).parameters) - not_learning
     for task, (_, _, settings) in TASKS.items():
-        assert pinned <= set(settings), (task, pinned - set(settings))
+        assert arguments <= set(settings), (task, arguments - set(settings))
+        assert "net_arch" in settings["policy_kwargs"], task
+    # Pendulum's initial std as the constructor's log_std_init=None gave it when the thresholds were measured
+    assert np.exp(TASKS["pendulum"][2]["policy_kwargs"]["log_std_init"]) == pytest.approx(2 * np.exp(-1))

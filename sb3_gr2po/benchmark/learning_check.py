@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import time
 import warnings
@@ -32,21 +33,51 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import sb3_gr2po
 from sb3_gr2po import GR2PO
 
-#: The constructor's update settings when the committed measurements ran, pinned so that the check measures the method
-#: and keeps its thresholds whatever the constructor's defaults become.
-UPDATE = {"n_epochs": 10, "clip_range": 0.2, "advantage_clip": 3.0, "ent_coef": 0.0, "target_kl": None}
+#: The constructor's settings when the committed measurements ran, pinned so that the check measures the method and
+#: keeps its thresholds whatever the constructor's defaults become.
+UPDATE: dict[str, Any] = {
+    "n_epochs": 10,
+    "clip_range": 0.2,
+    "advantage_clip": 3.0,
+    "normalize_eps": 1e-8,
+    "ent_coef": 0.0,
+    "target_kl": None,
+    "max_grad_norm": 0.5,
+    "group_by": "rollout_index",
+    "return_lookahead": 0,
+    "state_baseline": False,
+    "gae_lambda": 0.95,
+    "use_sde": False,
+}
 #: task -> (env id, transitions, GR2PO keyword arguments besides the estimator); 16 envs. Raw observations
-#: (``normalize_observations=False``), as the committed measurements ran before the option existed.
+#: (``normalize_observations=False``), as the committed measurements ran before the option existed. Pendulum's initial
+#: std is 0.37 of its torque's half-range of 2 (``log_std_init = ln 2 - 1``, the constructor's ``None`` then).
 TASKS: dict[str, tuple[str, int, dict[str, Any]]] = {
     "pendulum": (
         "Pendulum-v1",
         300_000,
-        {"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3, "gamma": 0.95, "normalize_observations": False, **UPDATE},
+        {
+            "n_steps": 128,
+            "batch_size": 512,
+            "learning_rate": 1e-3,
+            "gamma": 0.95,
+            "normalize_observations": False,
+            "policy_kwargs": {"net_arch": [64, 64], "log_std_init": math.log(2) - 1},
+            **UPDATE,
+        },
     ),
     "cartpole": (
         "CartPole-v1",
         20_480,
-        {"n_steps": 64, "batch_size": 256, "learning_rate": 3e-4, "gamma": 0.99, "normalize_observations": False, **UPDATE},
+        {
+            "n_steps": 64,
+            "batch_size": 256,
+            "learning_rate": 3e-4,
+            "gamma": 0.99,
+            "normalize_observations": False,
+            "policy_kwargs": {"net_arch": [64, 64]},
+            **UPDATE,
+        },
     ),
 }
 

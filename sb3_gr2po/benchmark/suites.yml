@@ -58,12 +58,18 @@ configs:
       n_envs: 64
       hyperparams: {n_steps: 512, batch_size: 4096, policy_kwargs: "dict(net_arch=[256, 256], log_std_init=0.0)"}
     paper-T-512-minibatch-4096:
-      # gr2po/paper with the issue's update: T = 512 and minibatches of 4,096 (8 an update of 32,768 transitions, 80
-      # optimizer steps with 10 epochs) instead of T = 256 and the constructor's 1,024 (16 of 16,384, 160 steps): a
-      # quarter of the optimizer steps per transition. Under the issue's setting the action std stays near 0.9 over
-      # the first 2M transitions; under gr2po/paper-std-1 it fell from 1 to 0.066 (issue 9, item 0).
+      # gr2po/paper with the issue's update size: T = 512 and minibatches of 4,096 (8 an update of 32,768 transitions,
+      # 80 optimizer steps with 10 epochs: one per 410 transitions) instead of T = 256 and the constructor's 1,024 (16
+      # of 16,384, 160 steps: one per 102). Everything else is gr2po/paper's, whose action std fell from 0.37 to 0.046
+      # at 20M, while the issue's setting kept it at 0.78 to 10M (issue 9, item 0).
       like: [gr2po, paper]
       hyperparams: {n_steps: 512, batch_size: 4096}
+    paper-minibatch-4096:
+      # gr2po/paper with minibatches of 4,096 and its own T = 256 (4 an update, 40 optimizer steps per 16,384
+      # transitions): the issue's rate of optimizer steps per transition without its longer rollout, whose zero tail
+      # (eq. (3)) cuts a smaller share of the returns; with paper-T-512-minibatch-4096 it separates the two.
+      like: [gr2po, paper]
+      hyperparams: {batch_size: 4096}
     # Diagnosis (issue 9): one change each from gr2po/default, named for what it changes. Not the
     # paper's method unless said; run on tuning seeds (suite diagnosis-1m), never on the reported ones.
     ppo-like-update:
@@ -583,6 +589,7 @@ suites:
     runs:
       - {algo: gr2po, config: issue-walker2d, seeds: [42, 43, 44]}
       - {algo: gr2po, config: paper-T-512-minibatch-4096, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: paper-minibatch-4096, seeds: [42, 43, 44]}
 
   diagnosis-1m:
     description: >-

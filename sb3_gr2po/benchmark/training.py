@@ -38,16 +38,23 @@ SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")  # the zoo writes t
 FINAL_MODEL = "final.zip"  # a finished run's model, in its run folder
 
 
+CHECKPOINT_MODEL = "model.zip"  # a checkpoint folder's model
+OLDER_CHECKPOINT_MODEL = "checkpoint.zip"  # an older runner's model, loose in the run folder
+
+
+def checkpoint_folder(run_dir: Path, state: dict[str, Any]) -> Path:
+    """The folder a run's ``state.json`` names (``.``: an older runner's files in the run folder itself)."""
+    return run_dir / state.get("folder", ".")
+
+
 def checkpointed_model(run_dir: Path, state: dict[str, Any]) -> Path:
     """
     :param run_dir: a run's folder
     :param state: its ``state.json``
-    :return: the model file the state names: ``<folder>/model.zip``, or an older runner's ``checkpoint.zip`` in the
-        run folder itself (a state without ``folder``); it may not exist
+    :return: the model file the state names: its checkpoint folder's ``model.zip``, or an older runner's
+        ``checkpoint.zip`` in the run folder itself (a state without ``folder``); it may not exist
     """
-    if "folder" in state:
-        return run_dir / state["folder"] / "model.zip"
-    return run_dir / "checkpoint.zip"
+    return checkpoint_folder(run_dir, state) / (CHECKPOINT_MODEL if "folder" in state else OLDER_CHECKPOINT_MODEL)
 
 
 def make_train_env(resolved: dict[str, Any], env_id: str, seed: int, threads: int) -> VecEnv:
@@ -153,10 +160,6 @@ class RunTrainer:
         self.eval_env: VecEnv | None = None
 
     # -- files ---------------------------------------------------------------------------------
-    def checkpoint_folder(self, state: dict[str, Any]) -> Path:
-        """The folder a state names (``.``: an older runner's files in the run folder itself)."""
-        return self.run_dir / state.get("folder", ".")
-
     @property
     def state_path(self) -> Path:
         return self.run_dir / "state.json"
@@ -197,7 +200,7 @@ class RunTrainer:
                 env = VecNormalize(env, **resolved["normalize"])
             model = build_model(resolved, env, run.seed)
         else:
-            folder = self.checkpoint_folder(state)
+            folder = checkpoint_folder(self.run_dir, state)
             if resolved["normalize"] is not None:
                 env = VecNormalize.load(str(folder / "vecnormalize.pkl"), env)
             model = cls.load(state["model"], env=env, device="cpu")
@@ -295,7 +298,7 @@ class RunTrainer:
         folder = self.run_dir / f"checkpoint-{timesteps}"
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir()
-        model.save(folder / "model.zip")
+        model.save(folder / CHECKPOINT_MODEL)
         env = model.get_env()
         if isinstance(env, VecNormalize):
             env.save(str(folder / "vecnormalize.pkl"))
@@ -363,7 +366,7 @@ def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
     for folder in run_dir.glob("checkpoint-*"):
         if folder.name != keep:
             shutil.rmtree(folder, ignore_errors=True)
-    for name in ("checkpoint.zip", "vecnormalize.pkl", "replay_buffer.pkl"):
+    for name in (OLDER_CHECKPOINT_MODEL, "vecnormalize.pkl", "replay_buffer.pkl"):
         (run_dir / name).unlink(missing_ok=True)
 
 
