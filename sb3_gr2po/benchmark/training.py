@@ -36,8 +36,6 @@ EVAL_ENVS = 5
 EVAL_SEED_OFFSET = 10_000
 SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")  # the zoo writes these as "lin_<value>"
 FINAL_MODEL = "final.zip"  # a finished run's model, in its run folder
-
-
 CHECKPOINT_MODEL = "model.zip"  # a checkpoint folder's model
 OLDER_CHECKPOINT_MODEL = "checkpoint.zip"  # an older runner's model, loose in the run folder
 
