@@ -64,6 +64,11 @@ configs:
       # at 20M, while the issue's setting kept it at 0.78 to 10M (issue 9, item 0).
       like: [gr2po, paper]
       hyperparams: {n_steps: 512, batch_size: 4096}
+    paper-T-512-minibatch-4096-std-1:
+      # paper-T-512-minibatch-4096 with SB3's initial std 1: it differs from gr2po/issue-walker2d only in the actor's
+      # third layer (the paper's 128 units), so with it the three runs tell apart update size, initial noise and actor.
+      like: [gr2po, paper-T-512-minibatch-4096]
+      hyperparams: {policy_kwargs: "dict(net_arch=[256, 256, 128], log_std_init=0.0)"}
     paper-minibatch-4096:
       # gr2po/paper with minibatches of 4,096 and its own T = 256 (4 an update, 40 optimizer steps per 16,384
       # transitions): the issue's rate of optimizer steps per transition without its longer rollout, whose zero tail
@@ -590,6 +595,7 @@ suites:
       - {algo: gr2po, config: issue-walker2d, seeds: [42, 43, 44]}
       - {algo: gr2po, config: paper-T-512-minibatch-4096, seeds: [42, 43, 44]}
       - {algo: gr2po, config: paper-minibatch-4096, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: paper-T-512-minibatch-4096-std-1, seeds: [42, 43, 44]}
 
   diagnosis-1m:
     description: >-
