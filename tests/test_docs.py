@@ -477,6 +477,7 @@ def test_the_paper_budget_numbers_are_the_committed_run():
 def test_the_issue_setting_numbers_are_the_committed_run():
     """docs/gr2po.md's "paper at its own budget": the entropy probe's curve, the issue's setting at 10M (row, curve)."""
     import json
+    import math
 
     from sb3_gr2po import GR2PO
     from sb3_gr2po.benchmark.configs import resolve_config
@@ -500,14 +501,8 @@ def test_the_issue_setting_numbers_are_the_committed_run():
     final = f"{_shown(float(row['eval_return']))} ± {_shown(float(row['eval_std']))} at 10M"
     final += f" (training {_shown(float(row['train_return']))}; the ± is the spread over the 10 evaluation episodes"
     assert f"It reaches an eval return of {final}" in section
-    curve = read_curve(
-        root
-        / "benchmarks"
-        / "results"
-        / "curves"
-        / "issue-walker2d"
-        / "Walker2d-v5__gr2po__issue-walker2d__seed42__10000000.csv"
-    )
+    curve_dir = root / "benchmarks" / "results" / "curves" / "issue-walker2d"
+    curve = read_curve(curve_dir / "Walker2d-v5__gr2po__issue-walker2d__seed42__10000000.csv")
     at = {int(p["timesteps"]): p for p in curve}
     shown = [_shown(at[t]["eval_return"]) for t in (1_000_000, 4_000_000, 6_000_000, 7_000_000)]
     assert f"{shown[0]} at 1M, {shown[1]} at 4M, {shown[2]} at 6M and {shown[3]} at 7M" in section
@@ -536,6 +531,27 @@ def test_the_issue_setting_numbers_are_the_committed_run():
     assert f"takes {paper_steps} per {paper_rollout:,}, one per {round(paper_rollout / paper_steps)}: four times" in section
     assert (issue_rollout / issue_steps) / (paper_rollout / paper_steps) == 4
     assert steps("paper-T-512-minibatch-4096") == steps("issue-walker2d")
+    # the update size alone (gr2po/paper with the issue's T and minibatch), at 10M
+    issue = row
+    (row,) = [r for r in _rows("issue-walker2d") if (r["config"], r["seed"]) == ("paper-T-512-minibatch-4096", "42")]
+    assert int(row["timesteps"]) == 10_000_000
+    final = f"{_shown(float(row['eval_return']))} ± {_shown(float(row['eval_std']))} at 10M"
+    assert f"It reaches an eval return of {final} (training {_shown(float(row['train_return']))}), against" in section
+    paper = {
+        int(p["timesteps"]): p
+        for p in json.loads((probe.with_name(probe.name.replace("paper-ent-0.01", "paper")) / "state.json").read_text())[
+            "curve"
+        ]
+    }
+    assert f"against `gr2po/paper`'s {_shown(paper[10_000_000]['eval_return'])} at 10M and the issue setting's" in section
+    assert all(math.isnan(p.get("action_std", math.nan)) for p in paper.values())  # "gr2po/paper's curve has no std"
+    size = read_curve(curve_dir / "Walker2d-v5__gr2po__paper-T-512-minibatch-4096__seed42__10000000.csv")
+    by = {int(p["timesteps"]): p for p in size}
+    assert f"from {by[0]['action_std']:.2f} to {size[-1]['action_std']:.3f} at 10M" in section
+    rising = [_shown(by[t]["eval_return"]) for t in (3_000_000, 6_000_000, 9_500_032)]
+    assert f"{rising[0]} at 3M, {rising[1]} at 6M and {rising[2]} at 9.5M" in section
+    assert f"from {_shown(float(row['eval_return']))} to {_shown(float(issue['eval_return']))}, lies" in section
+
     minibatch_only = steps("paper-minibatch-4096")
     assert minibatch_only[0] == paper_rollout and minibatch_only[0] / minibatch_only[1] == issue_rollout / issue_steps
 
