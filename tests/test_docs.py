@@ -572,7 +572,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         return statistics.mean(_evals(suite, algo, config, f"{env}-v5", tuple(seeds)))
 
     gr2po_seeds = {"Hopper": range(42, 45), "Walker2d": range(42, 44), "HalfCheetah": range(42, 44), "Ant": range(42, 44)}
-    ppo_seeds = {"Hopper": range(42, 47), "Walker2d": range(42, 47), "HalfCheetah": range(42, 47), "Ant": range(42, 46)}
+    ppo_seeds = {env: range(42, 47) for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant")}
     for env in gr2po_seeds:
         gr2po = mean("defaults-1m", "gr2po", "constructor-defaults@current", env, gr2po_seeds[env])
         ppo = mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
