@@ -585,8 +585,8 @@ suites:
     description: >-
       Issue 9's Walker2d claim re-run from a committed command: its stated setting (gr2po/issue-walker2d) at its
       budget, 10M transitions, where it reports eval 4,691 +- 184 while gr2po/paper stays near 500; and gr2po/paper
-      with the issue's update size, to tell which difference matters. About 50 minutes a run here; checkpoints every
-      1M transitions, so it resumes.
+      with one or two of its differences (update size, minibatch alone, update size with std 1), to tell which
+      matters. About 50 minutes a run here; checkpoints every 1M transitions, so it resumes.
     envs: [Walker2d-v5]
     budget: 10000000
     evaluations: 20

@@ -246,13 +246,15 @@ class RunTrainer:
         return float(mean), float(std)  # type: ignore[arg-type]
 
     def _append_curve(self, timesteps: int, wall_s: float, evaluation: tuple[float, float]) -> None:
+        assert self.model is not None
+        std = action_std(self.model)
         row = {
             "timesteps": int(timesteps),
             "wall_s": round(wall_s, 2),
             "train_return": self._train_return(),
             "eval_return": evaluation[0],
             "eval_std": evaluation[1],
-            "action_std": None if (std := action_std(self.model)) is None else round(sum(std) / len(std), 5),
+            "action_std": None if std is None else round(sum(std) / len(std), 5),  # an empty field
         }
         assert set(row) == set(CURVE_FIELDS)
         self.curve.append(row)
@@ -346,13 +348,12 @@ class RunTrainer:
         }
 
 
-def action_std(model: BaseAlgorithm | None) -> list[float] | None:
+def action_std(model: BaseAlgorithm) -> list[float] | None:
     """
     :param model: a trained (or untrained) algorithm
     :return: its policy's action std per action dimension, its exploration noise; ``None`` where the policy has
         no state-independent std (SAC's is state-dependent; with gSDE ``log_std`` is not an action std)
     """
-    assert model is not None
     log_std = getattr(model.policy, "log_std", None)
     if not isinstance(log_std, th.Tensor) or getattr(model, "use_sde", False):
         return None
