@@ -22,12 +22,32 @@
 configs:
   gr2po:
     default:
-      # The headline configuration as shipped: GR2PO's constructor defaults, on the paper's sampler,
-      # with running observation normalisation (frozen for evaluation). No reward normalisation:
-      # the per-index z-score (eq. 5) makes the advantages invariant to the reward scale.
+      # The diagnosis's reference (issue 9): the constructor's defaults of 0.1.0, before trial 38 replaced them
+      # (`shipped` below is the constructor's defaults now), on the paper's sampler with running observation
+      # normalisation (frozen for evaluation). No reward normalisation: the per-index z-score (eq. 5) makes the
+      # advantages invariant to the reward scale. Its values are written out (the anchor `defaults-0-1`), so
+      # it, the configurations built on it and their rows keep their meaning (and hash) when the constructor's
+      # defaults change; batch_size 1024 is what batch_size=None gave its 256 x 16 rollout.
       sampler: envpool
       n_envs: 16
       normalize: {norm_obs: true, norm_reward: false}
+      hyperparams: &defaults-0-1
+        learning_rate: 3.0e-4
+        n_steps: 256
+        batch_size: 1024
+        n_epochs: 10
+        gamma: 0.99
+        clip_range: 0.2
+        advantage_clip: 3.0
+        ent_coef: 0.0
+        target_kl: null
+    shipped:
+      # The constructor's defaults as they ship (hyperparams: {} follows them) on the paper's sampler, with
+      # the group the constructor builds from an env id (n_envs=4) and the actor's own observation
+      # normalisation (normalize_observations="auto", no VecNormalize): GR2PO("MlpPolicy", "Hopper-v5")
+      # stepped by EnvPool.
+      sampler: envpool
+      n_envs: 4
       hyperparams: {}
     paper:
       # The paper's setting as far as the paper states it: EnvPool and the 256-256-128 actor of its
@@ -325,11 +345,12 @@ configs:
     # Small tasks (40-trial studies with benchmarks/tuning/small-tasks.yml: gymnasium envs, as their yml entries
     # ship; observation normalisation for the continuous tasks), run by validation-small on fresh seeds.
     gymnasium-obs-norm:
-      # the constructor's defaults on 16 gymnasium envs with running observation normalisation: the continuous
+      # 0.1.0's constructor defaults on 16 gymnasium envs with running observation normalisation: the continuous
       # small tasks' studies' setting, under the trials' hyperparameters
       sampler: gymnasium
       n_envs: 16
       normalize: {norm_obs: true, norm_reward: false}
+      hyperparams: *defaults-0-1  # the studies ran under 0.1.0's defaults
     # CartPole-v1 at 50k (25 complete, 15 pruned): six trials reached the maximum 500 on the tuning seed; the five
     # with the highest mean of their 10 intermediate evaluations, 26, 14, 32, 18 and 28.
     cartpole-50k-trial-26: {like: [gr2po, constructor-raw-obs], trial: {file: ../../benchmarks/tuning/gr2po-CartPole-v1-50000-trials.csv, number: 26}}
@@ -352,21 +373,29 @@ configs:
     pendulum-200k-trial-37: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 37}}
     pendulum-200k-trial-34: {like: [gr2po, gymnasium-obs-norm], trial: {file: ../../benchmarks/tuning/gr2po-Pendulum-v1-200000-trials.csv, number: 34}}
     constructor-defaults:
-      # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults, its own
-      # DummyVecEnv of n_envs=16 gymnasium envs, no VecNormalize (the bar of issue 9, item 3). Since
-      # normalize_observations="auto" the actor normalises its observations itself; the rows made before
-      # carry the name of the configuration that reproduces them, constructor-raw-obs (benchmarks/relabel_rows.py).
+      # What a user gets from GR2PO("MlpPolicy", "Hopper-v5"): the constructor's defaults (hyperparams: {}
+      # follows them), its own DummyVecEnv of n_envs=4 gymnasium envs, no VecNormalize (the bar of issue 9,
+      # item 3); the actor normalises its observations itself (normalize_observations="auto"). Its rows made
+      # under 0.1.0's defaults carry the name of the configuration that reproduces them, constructor-0.1
+      # (benchmarks/relabel_rows.py).
+      sampler: gymnasium
+      n_envs: 4
+      hyperparams: {}
+    constructor-0.1:
+      # GR2PO("MlpPolicy", env_id) under 0.1.0's defaults (the anchor defaults-0-1 of gr2po/default), n_envs=16,
+      # with the actor's own observation normalisation
       sampler: gymnasium
       n_envs: 16
+      hyperparams: *defaults-0-1
     constructor-raw-obs:
-      # The constructor's defaults as they were before normalize_observations (raw observations): the CartPole
-      # study's setting, and what constructor-defaults' earlier rows ran (the same configuration hash)
-      like: [gr2po, constructor-defaults]
+      # 0.1.0's constructor defaults before normalize_observations (raw observations): the CartPole study's
+      # setting, and what constructor-defaults' earliest rows ran (the same configuration hash)
+      like: [gr2po, constructor-0.1]
       hyperparams: {normalize_observations: false}
     constructor-policy-obs-norm:
       # GR2PO("MlpPolicy", env_id, policy_kwargs=dict(features_extractor_class=NormalizingFlattenExtractor)):
-      # the constructor's defaults with the actor's own observation normalisation (a candidate for item 3)
-      like: [gr2po, constructor-defaults]
+      # 0.1.0's constructor defaults with the actor's own observation normalisation (a candidate for item 3)
+      like: [gr2po, constructor-0.1]
       hyperparams: {policy_kwargs: "dict(features_extractor_class=NormalizingFlattenExtractor)"}
     # Candidate constructor defaults for item 3, as a user would construct them (gymnasium, the actor's own
     # observation normalisation): the Hopper study's best trial on fresh seeds (38: N = 4, T = 1,024, one
@@ -404,9 +433,12 @@ configs:
       hyperparams: {advantage_estimator: reward, policy_kwargs: "dict(net_arch=[256, 256, 128])"}
   ppo:
     same-sampler:
-      # SB3's PPO on GR2PO's sampler, group size, network and normalisation; PPO's usual rollout
-      # size (n_steps * n_envs = 2048, SB3's default) and minibatch (64, SB3's default).
-      like: [gr2po, default]
+      # SB3's PPO on gr2po/default's sampler, group size, network and normalisation (written out, as PPO takes none
+      # of GR2PO's hyperparameters); PPO's usual rollout size (n_steps * n_envs = 2048, SB3's default) and
+      # minibatch (64, SB3's default).
+      sampler: envpool
+      n_envs: 16
+      normalize: {norm_obs: true, norm_reward: false}
       hyperparams:
         n_steps: 128
         batch_size: 64
@@ -465,20 +497,25 @@ suites:
   defaults-1m:
     description: >-
       The constructors' defaults as a user first meets them (issue 9, item 3):
-      GR2PO("MlpPolicy", env_id).learn(1_000_000) against PPO("MlpPolicy", make_vec_env(env_id,
-      n_envs=16)).learn(1_000_000), both on 16 gymnasium envs without VecNormalize (GR2PO's actor normalises
-      its own observations: normalize_observations="auto"), 5 seeds; for reference, GR2PO's constructor before
-      normalize_observations (raw observations) on the seed it was run on.
+      GR2PO("MlpPolicy", env_id).learn(1_000_000) (its own 4 gymnasium envs) against PPO("MlpPolicy",
+      make_vec_env(env_id, n_envs=16)).learn(1_000_000), neither with VecNormalize (GR2PO's actor normalises
+      its own observations: normalize_observations="auto"), 5 seeds. For reference: the Hopper study's trial 38
+      as a constructor (the candidate the defaults were rounded from, its initial std 0.50 where the defaults
+      keep 0.37), 0.1.0's constructor defaults (16 envs) on the seeds they were run on, and those before
+      normalize_observations (raw observations) on seed 42.
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
       - {algo: gr2po, config: constructor-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
-      - {algo: gr2po, config: constructor-raw-obs, seeds: [42]}
-      # the candidate default of candidates-1m (the Hopper study's trial 38 as a constructor), once its tuning
-      # seeds 1000-1002 are in: the reported seeds decide nothing, they report
       - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [42, 43, 44, 45, 46]}
-    compare: [[gr2po/constructor-defaults, ppo/sb3-defaults], [gr2po/constructor-hopper-trial-38, ppo/sb3-defaults]]
+      - {algo: gr2po, config: constructor-0.1, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: constructor-raw-obs, seeds: [42]}
+    compare:
+      - [gr2po/constructor-defaults, ppo/sb3-defaults]
+      - [gr2po/constructor-hopper-trial-38, ppo/sb3-defaults]
+      - [gr2po/constructor-0.1, ppo/sb3-defaults]
+      - [gr2po/constructor-defaults, gr2po/constructor-hopper-trial-38]
 
   validation-1m:
     description: >-
@@ -658,6 +695,9 @@ suites:
       - {algo: gr2po, config: state-baseline-minibatch-256, seeds: [1000]}
       - {algo: gr2po, config: state-baseline-ppo-like-update, seeds: [1000]}
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [1000, 1001, 1002], envs: [Walker2d-v5, HalfCheetah-v5, Ant-v5]}
+      # the constructor's defaults rounded from trial 38 with the constructor's initial std 0.37 (trial 38: 0.50),
+      # on the tuning seeds before the reported ones
+      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: study-consensus, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: gamma-0.9995, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: N-4, seeds: [1000, 1001, 1002]}

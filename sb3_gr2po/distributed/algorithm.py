@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from typing import Any
 
@@ -14,6 +15,8 @@ from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
 from sb3_gr2po.distributed.group import TorchDistributedGroup, running_stats_of, snapshot
 from sb3_gr2po.gr2po import GR2PO
 
+#: GR2PO's own default rollout length: a rank's share of the default minibatch follows the constructor
+_DEFAULT_N_STEPS: int = inspect.signature(GR2PO.__init__).parameters["n_steps"].default
 _NO_STATE_BASELINE = (
     "state_baseline=True is not supported across processes yet (each rank would fit its own regressor): "
     "train it on one process, or leave state_baseline=False"
@@ -60,7 +63,8 @@ class DistributedGR2PO(GR2PO):
         env = kwargs.get("env", args[1] if len(args) > 1 else None)
         if kwargs.get("batch_size") is None and isinstance(env, VecEnv):
             # Each rank's share is GR2PO's default for its own rollout, so the group's is a multiple of the world size.
-            kwargs["batch_size"] = self.group.world_size * self.default_batch_size(kwargs.get("n_steps", 256) * env.num_envs)
+            n_steps = kwargs.get("n_steps", args[3] if len(args) > 3 else _DEFAULT_N_STEPS)
+            kwargs["batch_size"] = self.group.world_size * self.default_batch_size(n_steps * env.num_envs)
         super().__init__(*args, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:

@@ -41,7 +41,7 @@ from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActo
 
 SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
 #: ``batch_size=None`` takes the largest divisor of the rollout size up to this.
-DEFAULT_MAX_BATCH_SIZE = 1024
+DEFAULT_MAX_BATCH_SIZE = 4096
 #: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
 BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "group_by", "return_lookahead")
 
@@ -180,7 +180,10 @@ class GR2PO(OnPolicyAlgorithm):
 
     Paper: P. Wang, Q. Zhang, S. Shen and J. Ma, "GR2PO: Group Relative Return Policy Optimization
     for Continuous Robot Control" (HKUST); equation numbers are the paper's ("Methodology").
-    Defaults and the choices the paper leaves open are discussed in ``docs/gr2po.md``.
+    Defaults and the choices the paper leaves open are discussed in ``docs/gr2po.md``. The defaults are
+    one configuration for every task, as the paper uses one: the Hopper-v5 study's best trial at 1M
+    transitions (rounded; ``docs/gr2po.md``, "What ships"), measured against PPO's defaults on four
+    MuJoCo tasks; the initial noise is the policy's (:func:`~sb3_gr2po.gr2po.policies.initial_log_std`).
 
     :param policy: the policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: the environment to learn from: a VecEnv with at least 2 envs (the group), or a
@@ -188,8 +191,8 @@ class GR2PO(OnPolicyAlgorithm):
     :param learning_rate: learning rate, a constant or a schedule of the progress remaining (1 to 0)
     :param n_steps: rollout length ``T`` per env (a rollout holds ``n_steps * n_envs`` transitions)
     :param batch_size: minibatch size, in ``[1, n_steps * n_envs]``; ``None`` (default) adapts it to
-        the rollout: the largest divisor of ``n_steps * n_envs`` that is at most 1024 (1024 for the
-        default 256 x 16 rollout, the whole rollout when it holds fewer than 1024 transitions; see
+        the rollout: the largest divisor of ``n_steps * n_envs`` that is at most 4096 (the whole
+        default 1024 x 4 rollout, one minibatch per epoch; 4096 for a 1024 x 16 one; see
         :meth:`default_batch_size` for rollouts without a good divisor). A
         ``batch_size`` that does not divide the rollout is allowed, with a warning (as PPO): the
         last minibatch of each epoch is then smaller.
@@ -266,16 +269,16 @@ class GR2PO(OnPolicyAlgorithm):
         self,
         policy: str | type[ActorPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = 3e-4,
-        n_steps: int = 256,
+        learning_rate: float | Schedule = 5e-4,
+        n_steps: int = 1024,
         batch_size: int | None = None,
-        n_epochs: int = 10,
-        gamma: float = 0.99,
-        clip_range: float | Schedule | None = 0.2,
-        advantage_clip: float | None = 3.0,
+        n_epochs: int = 5,
+        gamma: float = 0.9999,
+        clip_range: float | Schedule | None = 0.3,
+        advantage_clip: float | None = 1.0,
         normalize_eps: float = 1e-8,
-        ent_coef: float = 0.0,
-        target_kl: float | None = None,
+        ent_coef: float = 0.0065,
+        target_kl: float | None = 0.1,
         max_grad_norm: float = 0.5,
         advantage_estimator: AdvantageEstimator = "return",
         group_by: GroupBy = "rollout_index",
@@ -283,7 +286,7 @@ class GR2PO(OnPolicyAlgorithm):
         state_baseline: bool = False,
         normalize_observations: bool | Literal["auto"] = "auto",
         gae_lambda: float = 0.95,
-        n_envs: int = 16,
+        n_envs: int = 4,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         rollout_buffer_class: type[RolloutBuffer] | None = None,
@@ -388,8 +391,8 @@ class GR2PO(OnPolicyAlgorithm):
         """
         The minibatch size of ``batch_size=None``: the largest divisor of the rollout that is at most
         :data:`DEFAULT_MAX_BATCH_SIZE`, so every minibatch of an epoch has the same size; when that
-        divisor is below a quarter of ``min(rollout_size, 1024)`` (a rollout with no good divisor, e.g.
-        2 x 1031), ``min(rollout_size, 1024)`` itself, with a shorter last minibatch.
+        divisor is below a quarter of ``min(rollout_size, 4096)`` (a rollout with no good divisor, e.g.
+        2 x 4099), ``min(rollout_size, 4096)`` itself, with a shorter last minibatch.
 
         :param rollout_size: ``n_steps * n_envs``
         """
