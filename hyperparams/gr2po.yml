@@ -17,14 +17,13 @@
 # converter) next to them. NOT TUNED entries say what they were derived from.
 # Every other entry is NOT VALIDATED and says so on the line above its name.
 
-# NOT VALIDATED: the zoo's fallback for an env without an entry; not tuned: GR2PO's constructor defaults but
-# for shorter rollouts (n_steps 64 instead of 256) and minibatches of 256 (instead of 1,024).
+# NOT VALIDATED: the zoo's fallback for an env without an entry: GR2PO's constructor defaults, on the constructor's
+# own group of 4 envs (rounded from the Hopper-v5 study's trial 38 and measured on four MuJoCo tasks at 1M
+# transitions: docs/gr2po.md, the diagnosis's point 7; not on other tasks).
 default:
-  n_envs: 16
-  n_timesteps: !!float 1e5
+  n_envs: 4
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  n_steps: 64
-  batch_size: 256
 
 # validated at 50k transitions: eval 492 +- 17 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/cartpole-50k-trial-26 (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md). TUNED: trial 26 of
@@ -44,6 +43,7 @@ CartPole-v1:
   ent_coef: 0.0007037111625323954
   gamma: 0.9735698122163658
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.3712124872894322)"
+  target_kl: null  # 0.1.0's default, which its study ran under
 
 # validated at 200k transitions: eval -255 +- 69 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/pendulum-200k-trial-37 (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md); RL Zoo's PPO
@@ -65,9 +65,10 @@ Pendulum-v1:
   ent_coef: 4.6625714076713336e-05
   gamma: 0.9995651708015184
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=0.28058563328305386)"
+  target_kl: null  # 0.1.0's default, which its study ran under
 
 # validated at 100k transitions: eval 1000 +- 0 (mean +- sample std over seeds 42-46) as the benchmark's
-# gr2po/gymnasium-obs-norm (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md): the constructor's
+# gr2po/gymnasium-obs-norm (small-tasks: benchmarks/results/small-tasks.csv, docs/benchmark.md): 0.1.0's constructor
 # defaults on 16 gymnasium envs with observation normalisation, the setting of the study gr2po-InvertedPendulum-v5-100000
 # (benchmarks/tuning/, 40 trials), none of whose five best beat it on fresh seeds 2000-2002 (validation-small). NOT TUNED.
 InvertedPendulum-v5:
@@ -75,6 +76,16 @@ InvertedPendulum-v5:
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
+  # 0.1.0's constructor defaults, written out (they are no longer the constructor's)
+  learning_rate: 3.0e-4
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  clip_range: 0.2
+  advantage_clip: 3.0
+  ent_coef: 0.0
+  target_kl: null
 
 # tuned at 100k transitions, 12 trials (8 complete, 4 pruned); best trial 9: eval 6669.5
 # NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
@@ -178,7 +189,7 @@ HalfCheetah-v5:
   policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.Tanh, log_std_init=-1.650562374833181)"
 
 # validated at 1M transitions: eval 383 +- 36 (mean +- sample std over seeds 42-46) as the benchmark's
-# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
+# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): 0.1.0's constructor defaults on
 # 16 EnvPool envs with observation normalisation. NOT TUNED: the study gr2po-Walker2d-v5-1000000 (40 trials) found
 # nothing better; on fresh seeds 2000-2002 (validation-1m) its five best trials give means of 418, 378, 314, 273 and
 # 211, this setting 590 (840, 484, 446). Through the zoo on the fresh seed 3000 (benchmarks/zoo_check.py): 252,
@@ -189,6 +200,16 @@ Walker2d-v5:
   policy: 'MlpPolicy'
   envpool: true
   normalize: "{'norm_obs': True, 'norm_reward': False}"
+  # 0.1.0's constructor defaults, written out (they are no longer the constructor's)
+  learning_rate: 3.0e-4
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  clip_range: 0.2
+  advantage_clip: 3.0
+  ent_coef: 0.0
+  target_kl: null
 
 # tuned at 100k transitions, 8 trials (7 complete, 1 pruned); best trial 7: eval -37.4
 # NOT VALIDATED on fresh seeds: the winner of a small study whose first trials were TPE's seed-0 start-up
@@ -210,7 +231,7 @@ Pusher-v5:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.159)"
 
 # validated at 1M transitions: eval 1381 +- 152 (mean +- sample std over seeds 42-46) as the benchmark's
-# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): the constructor's defaults on
+# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): 0.1.0's constructor defaults on
 # 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
 Ant-v5:
   n_envs: 16
@@ -218,12 +239,32 @@ Ant-v5:
   policy: 'MlpPolicy'
   envpool: true
   normalize: "{'norm_obs': True, 'norm_reward': False}"
+  # 0.1.0's constructor defaults, written out (they are no longer the constructor's)
+  learning_rate: 3.0e-4
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  clip_range: 0.2
+  advantage_clip: 3.0
+  ent_coef: 0.0
+  target_kl: null
 
-# NOT TUNED, NOT VALIDATED (too slow to measure on 2 cores): the locomotion entries' configuration (the
-# constructor's defaults on 16 EnvPool envs with observation normalisation) at the zoo's usual 10M budget.
+# NOT TUNED, NOT VALIDATED (too slow to measure on 2 cores): the Walker2d-v5 and Ant-v5 entries' configuration
+# (0.1.0's constructor defaults on 16 EnvPool envs with observation normalisation) at the zoo's usual 10M budget.
 Humanoid-v5:
   n_envs: 16
   n_timesteps: !!float 1e7
   policy: 'MlpPolicy'
   envpool: true
   normalize: "{'norm_obs': True, 'norm_reward': False}"
+  # 0.1.0's constructor defaults, written out (they are no longer the constructor's)
+  learning_rate: 3.0e-4
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  clip_range: 0.2
+  advantage_clip: 3.0
+  ent_coef: 0.0
+  target_kl: null

@@ -170,7 +170,11 @@ def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is
     summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
     assert summary["world_size"] == 1 and summary["group_size"] == 2
     minibatch_steps = summary["n_epochs"] * summary["n_steps"] * summary["group_size"] // summary["batch_size"]
-    expected = bytes_per_update(summary["n_steps"], minibatch_steps, summary["parameters"], normalized_observation_size=3)
+    # the default target_kl (0.1) all-reduces the KL at every minibatch; one epoch of 2 minibatches never reaches its stop
+    assert summary["target_kl"] == 0.1
+    expected = bytes_per_update(
+        summary["n_steps"], minibatch_steps, summary["parameters"], normalized_observation_size=3, target_kl=True
+    )
     assert summary["bytes_reduced_per_update"] == expected
 
 

@@ -364,7 +364,7 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
         transfer.append(statistics.mean(_evals("candidates-1m", "gr2po", "hopper-1m-trial-38@current", env, tuning)))
         shipped.append(statistics.mean(_evals("candidates-1m", "gr2po", "log-std-1@current", env, tuning)))
     assert f"Walker2d {_shown(transfer[0])}, HalfCheetah {_shown(transfer[1])} and Ant {_shown(transfer[2])}" in text
-    assert f"against the shipped default's {', '.join(_shown(v) for v in shipped[:2])} and {_shown(shipped[2])}" in text
+    assert f"against 0.1.0's default's {', '.join(_shown(v) for v in shipped[:2])} and {_shown(shipped[2])}" in text
     below = [f"{100 * (1 - t / d):.0f} %" for t, d in zip(transfer[1:], shipped[1:], strict=True)]
     assert f"{below[0]} and {below[1]} below the default on HalfCheetah and Ant" in text
     assert abs(transfer[0] / shipped[0] - 1) < 0.15 and "level on Walker2d" in text
@@ -552,6 +552,26 @@ def test_the_issue_setting_numbers_are_the_committed_run():
     assert f"{rising[0]} at 3M, {rising[1]} at 6M and {rising[2]} at 9.5M" in section
     assert f"from {_shown(float(row['eval_return']))} to {_shown(float(issue['eval_return']))}, lies" in section
 
+    # the issue's setting but for the third layer (the paper's actor): row, noise and curve at 10M
+    (third,) = [r for r in _rows("issue-walker2d") if (r["config"], r["seed"]) == ("paper-T-512-minibatch-4096-std-1", "42")]
+    assert int(third["timesteps"]) == 10_000_000
+    final = f"{_shown(float(third['eval_return']))} ± {_shown(float(third['eval_std']))} at 10M"
+    assert f"It reaches an eval return of {final} (training {_shown(float(third['train_return']))})." in section
+    layer = read_curve(curve_dir / "Walker2d-v5__gr2po__paper-T-512-minibatch-4096-std-1__seed42__10000000.csv")
+    by = {int(p["timesteps"]): p for p in layer}
+    assert f"from {by[0]['action_std']:g} to {by[10_000_000]['action_std']:.3f} at 10M" in section
+    climb = [_shown(by[t]["eval_return"]) for t in (1_000_000, 4_000_000, 6_000_000, 10_000_000)]
+    assert f"{climb[0]} at 1M, {climb[1]} at 4M, {climb[2]} at 6M and {climb[3]} at 10M" in section
+    assert (
+        f"the issue setting had {_shown(at[4_000_000]['eval_return'])} at 4M and {_shown(at[6_000_000]['eval_return'])}"
+        in section
+    )
+    assert (
+        f"std 1 does worse than std 0.37 ({_shown(float(third['eval_return']))} against {_shown(float(row['eval_return']))})"
+        in section
+    )
+    assert float(third["eval_return"]) < float(row["eval_return"]) < float(issue["eval_return"])
+
     minibatch_only = steps("paper-minibatch-4096")
     assert minibatch_only[0] == paper_rollout and minibatch_only[0] / minibatch_only[1] == issue_rollout / issue_steps
 
@@ -566,7 +586,11 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     from sb3_gr2po.benchmark.results import read_curve
 
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
-    section = page[page.index("7. **The constructor against PPO's") : page.index("**What ships.**")]
+    section = page[
+        page.index("7. **The constructor against PPO's") : page.index(
+            "**The initial noise, and 0.1.0's default on the reported seeds.**"
+        )
+    ]
 
     def mean(suite: str, algo: str, config: str, env: str, seeds: range) -> float:
         return statistics.mean(_evals(suite, algo, config, f"{env}-v5", tuple(seeds)))
@@ -574,7 +598,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     gr2po_seeds = {"Hopper": range(42, 45), "Walker2d": range(42, 44), "HalfCheetah": range(42, 44), "Ant": range(42, 44)}
     ppo_seeds = {env: range(42, 47) for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant")}
     for env in gr2po_seeds:
-        gr2po = mean("defaults-1m", "gr2po", "constructor-defaults@current", env, gr2po_seeds[env])
+        gr2po = mean("defaults-1m", "gr2po", "constructor-0.1@current", env, gr2po_seeds[env])
         ppo = mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
         ratio = f"{gr2po / ppo:.0%}".replace("%", " %") if gr2po < ppo else f"{gr2po / ppo:.2g}×"
         named = [f"{seeds[0]}-{seeds[-1]}" for seeds in (gr2po_seeds[env], ppo_seeds[env])]
@@ -590,7 +614,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         assert value > mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env]), env
     current = [mean("candidates-1m", "gr2po", "constructor-policy-obs-norm", env, tuning) for env in ("HalfCheetah", "Ant")]
     ratios = [f"{value / default:.0%}".replace("%", " %") for value, default in zip(means[2:], current, strict=True)]
-    assert f"it reaches {ratios[0]} and {ratios[1]} of what the current default reaches" in section
+    assert f"it reaches {ratios[0]} and {ratios[1]} of what 0.1.0's default reaches" in section
     assert f"on the same seeds ({_shown(current[0])} and {_shown(current[1])};" in section
     seed = (1000,)
     hopper = [

@@ -27,7 +27,8 @@ from stable_baselines3.common.env_util import make_vec_env
 import sb3_gr2po
 from sb3_gr2po import GR2PO
 env = make_vec_env({env!r}, n_envs={n_envs}, seed=0)
-model = GR2PO("MlpPolicy", env, n_steps={n_steps}, batch_size={batch_size}, n_epochs={n_epochs}, seed=0)
+# target_kl=None: every epoch runs on both sides, whatever either revision's default (0.1 since the defaults after 0.1.0)
+model = GR2PO("MlpPolicy", env, n_steps={n_steps}, batch_size={batch_size}, n_epochs={n_epochs}, target_kl=None, seed=0)
 model.learn({n_steps} * {n_envs})  # warm-up rollout and update
 start = time.perf_counter()
 model.learn({timesteps}, reset_num_timesteps=False)

@@ -675,8 +675,9 @@ suites:
       fitted state baseline (alone, with GAE, with more optimizer steps, with less initial noise).
       The critic-free candidates for a new default (the initial noise) are confirmed on 1001-1002.
       Then what the Hopper study at 1M points to: its best trial on fresh seeds (38) on the other three
-      tasks, its best trials' shared settings (study-consensus), one change each from the shipped
-      default toward them (gamma, group size, advantage clip), and study-consensus with N = 8 and 16.
+      tasks, its best trials' shared settings (study-consensus), one change each from 0.1.0's default
+      toward them (gamma, group size, advantage clip), and study-consensus with N = 8 and 16; trial 38 as
+      the constructor builds it, and the constructor's defaults rounded from it (constructor-defaults).
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:

@@ -223,6 +223,7 @@ def _write_summary(args: argparse.Namespace, model: DistributedGR2PO, world: int
         "n_steps": model.n_steps,
         "batch_size": model.batch_size,
         "n_epochs": model.n_epochs,
+        "target_kl": model.target_kl,
         "parameters": sum(param.numel() for param in model.policy.parameters()),
         "timesteps": model.num_timesteps,
         "wall_s": round(wall_s, 3),
