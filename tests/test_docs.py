@@ -140,7 +140,7 @@ def test_the_distributed_projection_is_computed():
     assert parameters == 104_076
     total = bytes_per_update(n_steps=256, minibatch_steps=40, parameters=parameters, normalized_observation_size=17)
     gradients, statistics = 40 * parameters * 4, 40 * 256
-    assert total == gradients + statistics + (1 + 2 * 17) * 8
+    assert total == gradients + statistics + (1 + 2 * 17) * 8 + 8  # + the update's finite-policy vote
     page = (README.parent / "docs" / "distributed.md").read_text()
     assert f"P = {parameters:,}" in page
     assert (

@@ -24,11 +24,13 @@ from sb3_gr2po.gr2po import policies
 
 def test_setting_only_n_steps_gives_a_working_model():
     model = GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=2), n_steps=16)
-    assert model.batch_size == 32  # the whole rollout: it holds fewer than 1024 transitions
+    assert model.batch_size == 32  # the whole rollout: it holds fewer than 4096 transitions
     model.learn(64)
-    assert GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=16)).batch_size == 1024  # 256 * 16 / 4
-    assert GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=17)).batch_size == 544  # divides 4352
-    assert GR2PO.default_batch_size(1018) == 1018 and GR2PO.default_batch_size(2 * 2048) == 1024
+    assert GR2PO("MlpPolicy", "CartPole-v1").batch_size == 4096  # the whole default rollout, 1024 * 4: one minibatch
+    assert GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=16)).batch_size == 4096  # 1024 * 16 / 4
+    assert GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=17)).batch_size == 2176  # 17 * 128 divides 17 * 1024
+    assert GR2PO.default_batch_size(1018) == 1018 and GR2PO.default_batch_size(2 * 8192) == 4096
+    assert GR2PO.default_batch_size(2 * 4099) == 4096  # 4099 is prime: no divisor near the cap, a shorter last minibatch
 
 
 def test_a_batch_size_the_user_passed_is_checked_and_warned_about():
@@ -129,8 +131,9 @@ def test_rollouts_and_predict_in_eval_mode_updates_in_train_mode():
     start = batch_norm.num_batches_tracked.item()
     model.learn(32, callback=Probe())
     assert modes and not any(modes)  # every rollout step in eval mode
-    # batch-norm statistics move only in train(): 2 minibatches x 10 epochs per rollout (plus the log-prob pass: none)
-    assert batch_norm.num_batches_tracked.item() - start == 2 * 10 * 1
+    # batch-norm statistics move only in train()'s steps: 2 minibatches x n_epochs per rollout (the log-prob pass and
+    # the update's final scoring of its rows run in eval mode: none)
+    assert model.n_epochs == 5 and batch_norm.num_batches_tracked.item() - start == 2 * 5 * 1
     obs = np.random.default_rng(0).normal(size=(4, 3)).astype(np.float32)
     first, _ = model.predict(obs, deterministic=True)
     second, _ = model.predict(obs, deterministic=True)

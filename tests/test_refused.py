@@ -185,8 +185,12 @@ ROWS = [
         lambda model, _: (setattr(model, "clip_range", lambda _: -0.1), model.learn(64, reset_num_timesteps=False)),
         ValueError, "clip_range (schedule value at progress_remaining="),
     # updates that would not be finite
-    Row("diverging-update", lambda _: _model(), lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e30), model.learn(32, reset_num_timesteps=False)),
-        ValueError, "the update was undone"),
+    Row("diverging-update", lambda _: _model(target_kl=None, ent_coef=0.0), lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e30), model.learn(32, reset_num_timesteps=False)),
+        ValueError, "non-finite gradient (loss"),
+    # the defaults' KL stop ends that update after one finite step, the entropy bonus keeps the weights finite: the
+    # log-std is 1e28, the std infinite, and only the updated policy's own samples show it
+    Row("diverging-update-kept-finite", lambda _: _model(), lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e30), model.learn(32, reset_num_timesteps=False)),
+        ValueError, "a policy with non-finite actions or log-probabilities after the update"),
     # env outputs, refused on the step that returns them
     Row("nan-observation", lambda _: _model(_pendulum(at=17, what="observation", value=float("nan"))),
         lambda model, _: model.learn(64, reset_num_timesteps=False), ValueError, "non-finite observation from env index 1"),

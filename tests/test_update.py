@@ -33,7 +33,8 @@ def _one_update(**kwargs):
         max_grad_norm=1e9,  # no gradient clipping
         policy_kwargs=dict(net_arch=[8], optimizer_class=th.optim.SGD, optimizer_kwargs={}),
         seed=0,
-        **kwargs,
+        # the reference's settings unless a test names its own (the constructor's are 0.0065 and 0.1)
+        **{"ent_coef": 0.0, "target_kl": None, **kwargs},
     )
     initial = copy.deepcopy(model.policy)
     model.learn(N_ENVS * N_STEPS)

@@ -37,9 +37,10 @@ class LocalGroup:
         """
         return array
 
-    def mean(self, value: th.Tensor) -> th.Tensor:
+    def mean(self, value: th.Tensor, what: str = "the KL divergence") -> th.Tensor:
         """
         :param value: a scalar tensor computed on this process's share of a minibatch
+        :param what: what it is, for the error of a group that lost a process
         :return: its mean over all processes (every process gets the same value)
         """
         return value

@@ -3,7 +3,8 @@ One GR2PO group spread over the processes of a ``torch.distributed`` process gro
 
 Each process (rank) steps its own share of the group's envs. What GR2PO needs from the others is small:
 per rollout index a count, a sum and a sum of squared deviations (eqs. 4-5) and the flat-group test; per
-minibatch the gradient and, with ``target_kl``, the KL; per rollout the VecNormalize statistics. Every
+minibatch the gradient and, with ``target_kl``, the KL; per update the vote that the updated policy is finite;
+per rollout the VecNormalize statistics. Every
 exchange is one ``all_reduce`` (gloo on CPU, NCCL on GPU), which raises :class:`GroupLostError` when a
 rank died or did not answer within the process group's timeout, rather than waiting for ever.
 """
@@ -74,9 +75,9 @@ class TorchDistributedGroup(LocalGroup):
         tensor = th.as_tensor(np.ascontiguousarray(array, dtype=np.float64), device=self.device).clone()
         return self._all_reduce(tensor, dist.ReduceOp.MAX, "the group extremes").cpu().numpy()
 
-    def mean(self, value: th.Tensor) -> th.Tensor:
+    def mean(self, value: th.Tensor, what: str = "the KL divergence") -> th.Tensor:
         tensor = value.detach().reshape(1).to(device=self.device, dtype=th.float64).clone()
-        return self._all_reduce(tensor, dist.ReduceOp.SUM, "the KL divergence")[0] / self.world_size
+        return self._all_reduce(tensor, dist.ReduceOp.SUM, what)[0] / self.world_size
 
     def average_gradients(self, parameters: Iterable[th.nn.Parameter]) -> None:
         """One all-reduce of every gradient, flattened, then divided by the world size (DDP's average)."""
@@ -189,4 +190,5 @@ def bytes_per_update(
     normalization = (1 + 2 * normalized_observation_size) * 8 if normalized_observation_size else 0
     normalization += 3 * 8 if normalized_reward else 0
     per_minibatch = parameters * 4 + (8 if target_kl else 0)
-    return statistics + normalization + minibatch_steps * per_minibatch
+    finite_policy_vote = 8  # GR2PO.train: whether any rank's updated policy is non-finite
+    return statistics + normalization + minibatch_steps * per_minibatch + finite_policy_vote

@@ -42,6 +42,8 @@ from sb3_gr2po.gr2po.policies import ActorPolicy, CnnActorPolicy, MultiInputActo
 SelfGR2PO = TypeVar("SelfGR2PO", bound="GR2PO")
 #: ``batch_size=None`` takes the largest divisor of the rollout size up to this.
 DEFAULT_MAX_BATCH_SIZE = 4096
+#: rows of the last minibatch on which the updated policy must still be finite (actions, log-probabilities): ``train``
+_SCORED_ROWS = 256
 #: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
 BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "group_by", "return_lookahead")
 
@@ -804,6 +806,23 @@ class GR2PO(OnPolicyAlgorithm):
                 break
         if not all(bool(th.isfinite(param).all()) for param in self.policy.parameters()):
             self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
+        # Finite weights can still make a broken policy: one huge step (learning_rate=1e30) that the KL stop ends
+        # after it, or that the entropy bonus's gradient keeps finite, leaves an infinite std (exp of a finite
+        # log-std). On a few rows of the last minibatch the updated policy must still sample finite actions and give
+        # finite log-probabilities to the ones it was trained on (in eval mode, so that no batch-norm statistic
+        # moves; every process agrees, so all undo or none).
+        self.policy.set_training_mode(False)
+        with th.no_grad():
+            rows = slice(0, _SCORED_ROWS)
+            distribution = self.policy.get_distribution(index_observations(rollout_data.observations, rows))
+            sampled, scored = distribution.get_actions(), distribution.log_prob(rollout_data.actions[rows])
+            finite = th.isfinite(sampled).all() & th.isfinite(scored).all()
+            broken = self.group.mean((~finite).float(), "the vote that the updated policy is finite")
+        self.policy.set_training_mode(True)
+        if broken.item() > 0:
+            self._undo_update(
+                before, "a policy with non-finite actions or log-probabilities after the update (learning rate too large?)"
+            )
 
         buffer = self.rollout_buffer
         if isinstance(self.policy.features_extractor, NormalizingFlattenExtractor):
