@@ -189,6 +189,10 @@ ROWS = [
         ValueError, "non-finite gradient (loss"),
     # the defaults' KL stop ends that update after one finite step, the entropy bonus keeps the weights finite: the
     # log-std is 1e28, the std infinite, and only the updated policy's own samples show it
+    # a Categorical of NaN logits: torch's own check raises inside the update, which is undone all the same
+    Row("diverging-update-torch-refuses", lambda _: _model(make_vec_env("CartPole-v1", n_envs=2), n_epochs=5),
+        lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e38), model.learn(32, reset_num_timesteps=False)),
+        ValueError, "a policy that torch refuses (Expected parameter logits"),
     Row("diverging-update-kept-finite", lambda _: _model(), lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e30), model.learn(32, reset_num_timesteps=False)),
         ValueError, "a policy with non-finite actions or log-probabilities after the update"),
     # env outputs, refused on the step that returns them

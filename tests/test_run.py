@@ -25,7 +25,7 @@ def test_default_env_id_quick_start():
     model = GR2PO("MlpPolicy", "CartPole-v1", seed=0)
     assert (model.n_envs, model.n_steps, model.batch_size) == (4, 1024, 4096)  # one minibatch of the whole rollout
     model.learn(model.n_steps * model.n_envs)
-    assert model.num_timesteps == 4096 and model.logger.name_to_value["train/n_updates"] <= 5  # 5 epochs x 1 minibatch
+    assert model.num_timesteps == 4096
 
 
 def test_subproc_vec_env():

@@ -88,3 +88,12 @@ def test_kl_early_stop_skips_the_step_of_the_epoch_that_crosses():
     for name, param in model.policy.named_parameters():
         th.testing.assert_close(param.detach(), expected[name], atol=2e-5, rtol=1e-4, msg=name)
     assert model._n_updates == 2
+
+
+def test_the_update_leaves_torchs_random_stream_as_it_was():
+    """train()'s check that the updated policy samples finite actions must not draw from torch's generator
+    (it would shift gSDE's and dropout's noise, and every run's reproducibility, by one check per update)."""
+    model, _ = _one_update(n_epochs=2, clip_range=0.2)
+    state = th.get_rng_state()
+    model.train()  # the update itself draws nothing from torch (minibatches are numpy's, Adam is deterministic)
+    assert th.equal(state, th.get_rng_state())

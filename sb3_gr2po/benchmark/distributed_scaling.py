@@ -42,7 +42,7 @@ def run_once(world: int, args: argparse.Namespace, out: Path) -> dict:
         "-m", "sb3_gr2po.distributed", "--env", args.env, "--n-envs", str(args.group // world), "--normalize",
         "-n", str(args.rollouts * args.n_steps * args.group), "--out", str(out), "--hyperparams",
         f"n_steps={args.n_steps}", f"batch_size={args.batch_size}", f"n_epochs={args.n_epochs}",
-        "policy_kwargs=dict(net_arch=[64, 64])",
+        "policy_kwargs=dict(net_arch=[64, 64])", "target_kl=None",  # every minibatch steps, as bytes_per_update counts
     ]  # fmt: skip
     if args.envpool:
         command.append("--envpool")

@@ -546,7 +546,7 @@ suites:
     description: >-
       The small tasks' studies on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget
       they were tuned at, before a trial may ship as the task's yml entry (issue 9, item 4); for reference, the
-      setting each study ran under (the constructor's defaults on 16 gymnasium envs, with raw observations
+      setting each study ran under (0.1.0's constructor defaults on 16 gymnasium envs, with raw observations
       for CartPole and VecNormalize's observation normalisation for the continuous tasks).
     envs: [CartPole-v1, InvertedPendulum-v5, Pendulum-v1]
     budget: {CartPole-v1: 50000, InvertedPendulum-v5: 100000, Pendulum-v1: 200000}

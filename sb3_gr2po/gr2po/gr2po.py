@@ -761,7 +761,10 @@ class GR2PO(OnPolicyAlgorithm):
         for epoch in range(self.n_epochs):
             approx_kl_divs: list[th.Tensor] = []  # per epoch, as SB3's PPO: the logged KL is the last epoch's
             for rollout_data in self.rollout_buffer.get(minibatch_size):
-                log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, rollout_data.actions)
+                try:
+                    log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, rollout_data.actions)
+                except ValueError as error:  # torch's own argument checks (a Categorical of NaN logits, gSDE's Normal)
+                    self._undo_update(before, f"a policy that torch refuses ({str(error).splitlines()[0]})")
                 advantages = rollout_data.advantages  # the truncated group advantage, eq. (7)
 
                 log_ratio = log_prob - rollout_data.old_log_prob
@@ -812,13 +815,18 @@ class GR2PO(OnPolicyAlgorithm):
         # finite log-probabilities to the ones it was trained on (in eval mode, so that no batch-norm statistic
         # moves; every process agrees, so all undo or none).
         self.policy.set_training_mode(False)
-        with th.no_grad():
-            rows = slice(0, _SCORED_ROWS)
-            distribution = self.policy.get_distribution(index_observations(rollout_data.observations, rows))
-            sampled, scored = distribution.get_actions(), distribution.log_prob(rollout_data.actions[rows])
-            finite = th.isfinite(sampled).all() & th.isfinite(scored).all()
-            broken = self.group.mean((~finite).float(), "the vote that the updated policy is finite")
-        self.policy.set_training_mode(True)
+        # fork_rng: the check's samples leave the random streams of training (gSDE, dropout, torch sampling) as they were
+        try:
+            with th.no_grad(), th.random.fork_rng(devices=[self.device] if self.device.type == "cuda" else []):
+                rows = slice(0, _SCORED_ROWS)
+                distribution = self.policy.get_distribution(index_observations(rollout_data.observations, rows))
+                sampled, scored = distribution.get_actions(), distribution.log_prob(rollout_data.actions[rows])
+                finite = th.isfinite(sampled).all() & th.isfinite(scored).all()
+        except (ValueError, RuntimeError):  # torch refuses the distribution's parameters: as broken as a NaN
+            finite = th.tensor(False)
+        finally:
+            self.policy.set_training_mode(True)
+        broken = self.group.mean((~finite).float(), "the vote that the updated policy is finite")  # every rank votes
         if broken.item() > 0:
             self._undo_update(
                 before, "a policy with non-finite actions or log-probabilities after the update (learning rate too large?)"
