@@ -2,10 +2,12 @@
 Train GR2PO from the command line on an embedded default (CartPole-v1, 50k transitions):
 
     python -m sb3_gr2po
-    python -m sb3_gr2po --env Pendulum-v1 --timesteps 200000 --n-envs 32 --save pendulum.zip
+    python -m sb3_gr2po --seed 1 --save cartpole.zip
 
 A progress bar while it trains, then a short summary; ``--verbose`` prints SB3's logger tables.
-For tuned hyperparameters, logging folders and Optuna use RL Zoo (``docs/zoo.md``).
+The command line's N, T and minibatch are CartPole's (it reaches 500 at 50k); they do not learn every task
+(Pendulum-v1 at 200k: about -1,000; Acrobot-v1 at 100k: -500). For tuned hyperparameters, logging folders and Optuna use RL Zoo
+(``docs/zoo.md``): ``python -m rl_zoo3.train --algo gr2po --env Pendulum-v1`` runs its validated entry.
 """
 
 from __future__ import annotations
@@ -65,8 +67,7 @@ def main(argv: list[str] | None = None) -> None:
         f"{args.env}: {model.num_timesteps:,} transitions in {seconds:.1f} s ({model.num_timesteps / seconds:,.0f}/s)\n"
         f"deterministic evaluation over {args.eval_episodes} episodes: {mean:.1f} ± {std:.1f}\n"
         f"model saved to {path}\n"
-        f"next: python -m sb3_gr2po --env Pendulum-v1 --timesteps 200000, "
-        f"or RL Zoo: python -m rl_zoo3.train --algo gr2po --env {args.env}"
+        f"next: RL Zoo's tuned entries, python -m rl_zoo3.train --algo gr2po --env {args.env} (docs/zoo.md)"
     )
 
 

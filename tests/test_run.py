@@ -219,3 +219,17 @@ def test_linear_schedules_survive_a_last_rollout_past_the_budget():
     )
     model.learn(40)  # two rollouts of 32: the second ends at progress 1 - 64/40 < 0
     assert model.policy.optimizer.param_groups[0]["lr"] == 0.0 and model._current_progress_remaining == 0.0
+
+
+def test_the_command_line_trains_saves_and_points_to_the_zoo(tmp_path, capsys):
+    """`python -m sb3_gr2po`: trains, evaluates on its own env, saves where asked, names the next step."""
+    from sb3_gr2po.__main__ import main
+
+    main(["--timesteps", "256", "--n-envs", "2", "--n-steps", "64", "--batch-size", "64", "--eval-episodes", "2",
+          "--save", str(tmp_path / "m.zip"), "--verbose"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert "CartPole-v1: 256 transitions in" in out and "deterministic evaluation over 2 episodes:" in out
+    assert f"model saved to {tmp_path / 'm.zip'}" in out
+    assert "python -m rl_zoo3.train --algo gr2po --env CartPole-v1" in out
+    loaded = GR2PO.load(tmp_path / "m.zip")
+    assert (loaded.num_timesteps, loaded.n_steps, loaded.batch_size) == (256, 64, 64)
