@@ -513,6 +513,17 @@ def test_the_issue_setting_numbers_are_the_committed_run():
         f"the std went from {first} to {at[1_000_000]['action_std']:.3f} at 1M, {at[5_000_000]['action_std']:.3f} at 5M and"
         f" {last:.3f} at 10M" in section
     )
+    (second,) = [r for r in _rows("issue-walker2d") if (r["config"], r["seed"]) == ("issue-walker2d", "43")]
+    late_seed = read_curve(curve_dir / "Walker2d-v5__gr2po__issue-walker2d__seed43__10000000.csv")
+    by43 = {int(p["timesteps"]): p for p in late_seed}
+    seed_43 = (
+        f"Seed 43 reaches {_shown(float(second['eval_return']))} ± {_shown(float(second['eval_std']))} at 10M (training "
+        f"{_shown(float(second['train_return']))}) after a later take-off: {_shown(by43[7_000_000]['eval_return'])} at 7M, "
+        f"{_shown(by43[8_000_000]['eval_return'])} at 8M and {_shown(by43[9_000_000]['eval_return'])} at 9M, its std "
+        f"{by43[10_000_000]['action_std']:.3f} at 10M"
+    )
+    assert seed_43 in section, seed_43
+    assert f"the issue setting's own seed 43 was at {_shown(by43[8_000_000]['eval_return'])} at 8M" in section
     std_1 = json.loads((root / "benchmarks" / "results" / "action_std.json").read_text())["runs"][
         "Walker2d-v5__gr2po__paper-std-1__seed42__80000000"
     ]
