@@ -109,6 +109,36 @@ def run(rank: int, world: int, target_kl: float | None, learning_rate: float, gr
     return results
 
 
+def one_rank_finds_its_policy_broken(rank: int, world: int, group) -> dict[str, np.ndarray]:
+    """Rank 1's updated policy samples NaN actions (its own rows only): every rank must undo the update."""
+    import torch as th
+
+    from sb3_gr2po.distributed import DistributedGR2PO
+
+    env = DummyVecEnv([lambda: gym.make("Pendulum-v1")] * (GROUP // world))
+    model = DistributedGR2PO("MlpPolicy", env, group=group, n_steps=STEPS, batch_size=BATCH, n_epochs=EPOCHS, seed=0)
+    model.set_logger(configure(None, [""]))
+    model.learn(STEPS * GROUP)  # a first update, so the optimizer has state to restore
+    if rank == 1:
+        real = model.policy.get_distribution
+
+        def broken(obs):  # training's log-probabilities are untouched, only the check's samples are NaN
+            distribution = real(obs)
+            distribution.get_actions = lambda deterministic=False: th.full((1,), float("nan"))
+            return distribution
+
+        model.policy.get_distribution = broken
+    before = np.concatenate([p.detach().cpu().numpy().ravel() for p in model.policy.parameters()])
+    try:
+        model.learn(STEPS * GROUP, reset_num_timesteps=False)
+        message = ""
+    except ValueError as error:
+        message = str(error)
+    after = np.concatenate([p.detach().cpu().numpy().ravel() for p in model.policy.parameters()])
+    undone = "a policy with non-finite actions or log-probabilities after the update" in message
+    return {"undone": np.array(undone), "restored": np.array(bool(np.array_equal(before, after)))}
+
+
 def merged_running_stats(rank: int, world: int, group) -> np.ndarray:
     """This rank's RunningMeanStd after its own updates, merged over ranks: mean, var, count."""
     from sb3_gr2po.distributed.group import snapshot
@@ -135,6 +165,8 @@ def main() -> None:
         for key, value in run(rank, group.world_size, target_kl, lr, group, **options).items():
             results[f"{name}_{key}"] = value
     results["running_stats"] = merged_running_stats(rank, group.world_size, group)
+    for key, value in one_rank_finds_its_policy_broken(rank, group.world_size, group).items():
+        results[f"broken_{key}"] = value
     np.savez(os.path.join(out, f"rank{rank}.npz"), **results)
 
 

@@ -99,6 +99,12 @@ def test_the_policy_s_observation_statistics_are_those_of_the_whole_group(two_ra
         np.testing.assert_allclose(two_ranks[rank]["obs_normalizer_obs_stats"], whole, rtol=1e-12, atol=1e-12)
 
 
+def test_one_ranks_broken_policy_undoes_the_update_on_every_rank(two_ranks):
+    """Only rank 1's updated policy samples NaN: the ranks' vote makes both undo the update and restore their weights."""
+    for rank in range(2):
+        assert bool(two_ranks[rank]["broken_undone"]) and bool(two_ranks[rank]["broken_restored"]), rank
+
+
 def test_vecnormalize_statistics_merge_to_those_of_all_the_data(two_ranks):
     rng = np.random.default_rng(7)
     batches = [rng.normal(loc=mean, size=(40 + 10 * r, 3)) for r, mean in enumerate((1.0, -2.0))]
