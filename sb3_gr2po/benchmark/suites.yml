@@ -427,6 +427,10 @@ configs:
       # z-scored per rollout index, everything else equal.
       like: [gr2po, default]
       hyperparams: {advantage_estimator: reward}
+    shipped:
+      # the paper's GRPO baseline under the constructor's defaults as they ship (gr2po/shipped, EnvPool, N = 4)
+      like: [gr2po, shipped]
+      hyperparams: {advantage_estimator: reward}
     paper:
       # the same for gr2po/paper
       like: [gr2po, paper]
@@ -486,6 +490,9 @@ suites:
       # the studies' trials chosen on validation-1m's fresh seeds, reported here on the benchmark's 42-46
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [42, 43, 44, 45, 46], envs: [Hopper-v5]}
       - {algo: gr2po, config: halfcheetah-1m-trial-35, seeds: [42, 43, 44, 45, 46], envs: [HalfCheetah-v5]}
+      # the constructor's defaults as they ship (item 7), on EnvPool with the constructor's N = 4, and GRPO under them
+      - {algo: gr2po, config: shipped, seeds: [42, 43, 44, 45, 46]}
+      - {algo: grpo, config: shipped, seeds: [42, 43, 44, 45, 46]}
     # Normalised score: 0 = uniformly random actions, 1 = PPO on the same sampler, per task.
     normalize: {low: [random, uniform], high: [ppo, same-sampler]}
     compare:  # Welch's t-test per task: the headline against PPO and GRPO, each shipped trial against the default
@@ -493,6 +500,9 @@ suites:
       - [gr2po/default, grpo/default]
       - [gr2po/hopper-1m-trial-38, gr2po/default]
       - [gr2po/halfcheetah-1m-trial-35, gr2po/default]
+      - [gr2po/shipped, ppo/same-sampler]
+      - [gr2po/shipped, grpo/shipped]
+      - [gr2po/shipped, gr2po/default]
 
   defaults-1m:
     description: >-
