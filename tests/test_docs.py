@@ -687,3 +687,51 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         _shown(statistics.mean(_evals("defaults-1m", "gr2po", "constructor-hopper-trial-38", f"{env}-v5"))) for env in four[2:]
     ]
     assert f"({shown[0]} and {shown[1]} here," in section
+
+
+def test_the_new_defaults_numbers_are_the_committed_rows():
+    """Diagnosis point 7, "The new defaults": constructor-defaults' rows on the tuning seed, then on the reported
+    seeds against PPO's defaults and trial 38 (mean ± sample std, ratio, Welch p)."""
+    import statistics
+
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    section = page[page.index("**The new defaults.**") : page.index("**The initial noise, and 0.1.0's default")]
+    four = ("Hopper", "Walker2d", "HalfCheetah", "Ant")
+    seed = (1000,)
+    ours = [_shown(_evals("candidates-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", seed)[0]) for env in four]
+    trial = [_shown(_evals("candidates-1m", "gr2po", "constructor-hopper-trial-38", f"{env}-v5", seed)[0]) for env in four]
+    assert f"Hopper {ours[0]}, Walker2d {ours[1]}, HalfCheetah {ours[2]} and Ant {ours[3]}" in section
+    assert f"against trial 38's {', '.join(trial[:3])} and {trial[3]} there" in section
+
+    def shown_p(p: float | None) -> str:
+        assert p is not None
+        return f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
+
+    reported = (42, 43, 44, 45, 46)
+    for env in four:
+        new = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
+        ppo = _evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", reported)
+        t38 = _evals("defaults-1m", "gr2po", "constructor-hopper-trial-38@current", f"{env}-v5", reported)
+        mean, ppo_mean = statistics.mean(new), statistics.mean(ppo)
+        ratio = f"{mean / ppo_mean:.0%}".replace("%", " %") if mean < ppo_mean else f"{mean / ppo_mean:.2g}×"
+        row = (
+            f"| {env} | {_shown(mean)} ± {_shown(statistics.stdev(new))} | {_shown(ppo_mean)} | {ratio} | "
+            f"{shown_p(welch_p(new, ppo))} | {_shown(statistics.mean(t38))} | {shown_p(welch_p(new, t38))} |"
+        )
+        assert row in section, row
+        assert mean > ppo_mean, env  # "more than PPO's defaults on all four tasks on average"
+        p_ppo, p_trial = welch_p(new, ppo), welch_p(new, t38)
+        assert p_ppo is not None and p_trial is not None
+        assert (p_ppo < 0.01) == (env in ("HalfCheetah", "Ant")), env  # "clear ... on HalfCheetah and Ant (p < 0.01)"
+        below = [value for value in new if value < ppo_mean]
+        if env in ("Hopper", "Walker2d"):  # "one seed each ends below PPO's mean (945 on Hopper, 420 on Walker2d)"
+            assert len(below) == 1 and f"{_shown(below[0])} on {env}" in section, env
+        else:
+            assert not below, env
+        assert (p_trial < 0.05) == (env == "Ant"), env  # "no clear difference ... and costs on Ant"
+        readme = " ".join(README.read_text().split())
+        assert f"{env}-v5 {_shown(mean)} against {_shown(ppo_mean)}" in readme, env
+        if env == "Ant":
+            assert f"costs on Ant ({_shown(mean)} against {_shown(statistics.mean(t38))}, p = {shown_p(p_trial)})" in section
