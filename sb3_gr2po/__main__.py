@@ -5,9 +5,9 @@ Train GR2PO from the command line on an embedded default (CartPole-v1, 50k trans
     python -m sb3_gr2po --seed 1 --save cartpole.zip
 
 A progress bar while it trains, then a short summary; ``--verbose`` prints SB3's logger tables.
-The command line's N, T and minibatch are CartPole's (it reaches 500 at 50k); they do not learn every task
-(Pendulum-v1 at 200k: about -1,000; Acrobot-v1 at 100k: -500). For tuned hyperparameters, logging folders and Optuna use RL Zoo
-(``docs/zoo.md``): ``python -m rl_zoo3.train --algo gr2po --env Pendulum-v1`` runs its validated entry.
+The command line's N, T and minibatch are chosen for CartPole, not for every task. For tuned hyperparameters,
+logging folders and Optuna use RL Zoo (``docs/zoo.md``): ``python -m rl_zoo3.train --algo gr2po --env Pendulum-v1``
+runs its validated entry.
 """
 
 from __future__ import annotations

@@ -175,6 +175,12 @@ def _shown(value: float) -> str:
     return f"{value:,.0f}".replace("-", "−")  # the page's minus sign
 
 
+def _shown_p(p: float | None) -> str:
+    """A Welch p as the page prints it: two significant digits, or the exponent below 0.001."""
+    assert p is not None
+    return f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
+
+
 def test_the_diagnosis_numbers_are_the_committed_rows():
     """Every number docs/gr2po.md's diagnosis cites is a mean (or std) of committed benchmark rows or JSON."""
     import json
@@ -650,7 +656,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
         assert candidate > ppo, env  # "its mean is above PPO's on all four tasks"
         p = welch_p(values, baseline)
         assert p is not None
-        shown_p = f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
+        shown_p = _shown_p(p)
         named = f"{ppo_seeds[env][0]}-{ppo_seeds[env][-1]}"
         row = f"| {env} | {_shown(candidate)} ± {_shown(statistics.stdev(values))} | {_shown(ppo)} | {named} | "
         assert row + f"{candidate / ppo:.2g}× | {shown_p} |" in section, row
@@ -705,10 +711,6 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
     assert f"Hopper {ours[0]}, Walker2d {ours[1]}, HalfCheetah {ours[2]} and Ant {ours[3]}" in section
     assert f"against trial 38's {', '.join(trial[:3])} and {trial[3]} there" in section
 
-    def shown_p(p: float | None) -> str:
-        assert p is not None
-        return f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
-
     reported = (42, 43, 44, 45, 46)
     for env in four:
         new = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
@@ -718,7 +720,7 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
         ratio = f"{mean / ppo_mean:.0%}".replace("%", " %") if mean < ppo_mean else f"{mean / ppo_mean:.2g}×"
         row = (
             f"| {env} | {_shown(mean)} ± {_shown(statistics.stdev(new))} | {_shown(ppo_mean)} | {ratio} | "
-            f"{shown_p(welch_p(new, ppo))} | {_shown(statistics.mean(t38))} | {shown_p(welch_p(new, t38))} |"
+            f"{_shown_p(welch_p(new, ppo))} | {_shown(statistics.mean(t38))} | {_shown_p(welch_p(new, t38))} |"
         )
         assert row in section, row
         assert mean > ppo_mean, env  # "more than PPO's defaults on all four tasks on average"
@@ -734,4 +736,4 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
         readme = " ".join(README.read_text().split())
         assert f"{env}-v5 {_shown(mean)} against {_shown(ppo_mean)}" in readme, env
         if env == "Ant":
-            assert f"costs on Ant ({_shown(mean)} against {_shown(statistics.mean(t38))}, p = {shown_p(p_trial)})" in section
+            assert f"costs on Ant ({_shown(mean)} against {_shown(statistics.mean(t38))}, p = {_shown_p(p_trial)})" in section

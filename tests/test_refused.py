@@ -188,7 +188,7 @@ ROWS = [
     Row("diverging-update", lambda _: _model(target_kl=None, ent_coef=0.0), lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e30), model.learn(32, reset_num_timesteps=False)),
         ValueError, "non-finite gradient (loss"),
     # the defaults' KL stop ends that update after one finite step, the entropy bonus keeps the weights finite: the
-    # log-std is 1e28, the std infinite, and only the updated policy's own samples show it
+    # log-std too large for its exp, the std infinite, and only the updated policy's own samples show it
     # a Categorical of NaN logits: torch's own check raises inside the update, which is undone all the same
     Row("diverging-update-torch-refuses", lambda _: _model(make_vec_env("CartPole-v1", n_envs=2), n_epochs=5),
         lambda model, _: (setattr(model, "lr_schedule", lambda _: 1e38), model.learn(32, reset_num_timesteps=False)),
