@@ -393,17 +393,17 @@ def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
     yml = (README.parent / "hyperparams" / "gr2po.yml").read_text()
     default = {env: _evals("ablations", "gr2po", "default", env) for env in ("Hopper-v5", "Walker2d-v5")}
     cited = {  # (env, ablation config) -> the p the docs print
-        ("Hopper-v5", "estimator=gae_group"): "0.018",
-        ("Hopper-v5", "estimator=gae_group_index"): "0.019",
-        ("Walker2d-v5", "estimator=gae_group"): "0.52",
-        ("Walker2d-v5", "estimator=gae_group_index"): "0.40",
-        ("Walker2d-v5", "estimator=reward"): "0.32",
+        ("Hopper-v5", "v0.1-estimator=gae_group"): "0.018",
+        ("Hopper-v5", "v0.1-estimator=gae_group_index"): "0.019",
+        ("Walker2d-v5", "v0.1-estimator=gae_group"): "0.52",
+        ("Walker2d-v5", "v0.1-estimator=gae_group_index"): "0.40",
+        ("Walker2d-v5", "v0.1-estimator=reward"): "0.32",
     }
     for (env, config), printed in cited.items():
         p = welch_p(_evals("ablations", "gr2po", config, env), default[env])
         assert p is not None and f"{p:.{len(printed) - 2}f}" == printed, (env, config, p)
     assert "p = 0.018 and 0.019" in page and "p = 0.52, against `gae_group_index` 0.40, against GRPO 0.32" in page
-    grpo = welch_p(_evals("ablations", "gr2po", "estimator=reward", "Hopper-v5"), default["Hopper-v5"])
+    grpo = welch_p(_evals("ablations", "gr2po", "v0.1-estimator=reward", "Hopper-v5"), default["Hopper-v5"])
     assert grpo is not None and grpo < 0.001 and "GRPO (3.5×, p < 0.001)" in page
     cheetah = welch_p(
         _evals("mujoco-1m", "gr2po", "halfcheetah-1m-trial-35", "HalfCheetah-v5"),

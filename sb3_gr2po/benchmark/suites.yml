@@ -237,25 +237,31 @@ configs:
       # and PPO same-sampler's schedule (T = 128, minibatch 64: 16x the default's steps per transition)
       like: [gr2po, default]
       hyperparams: {state_baseline: true, n_steps: 128, batch_size: 64}
-    # Ablations (issue 13): config names state the one value changed from gr2po/default.
-    # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 256
-    # and 10 epochs of 4 minibatches (batch = 64 N) for every N, so every update takes 40 optimizer
-    # steps and sees 256 N transitions.
-    "n_envs=8": {like: [gr2po, default], n_envs: 8, hyperparams: {batch_size: 512}}
-    "n_envs=32": {like: [gr2po, default], n_envs: 32, hyperparams: {batch_size: 2048}}
-    "n_envs=128": {like: [gr2po, default], n_envs: 128, hyperparams: {batch_size: 8192}}
-    "n_envs=512": {like: [gr2po, default], n_envs: 512, hyperparams: {batch_size: 32768}}
-    "n_envs=1024": {like: [gr2po, default], n_envs: 1024, hyperparams: {batch_size: 65536}}
-    # Return estimation: the paper's three signals (its return estimator is gr2po/default), the GAE
+    # Ablations (issue 13): config names state the one value changed from gr2po/shipped (the constructor's
+    # defaults as they ship: N = 4, T = 1,024, one minibatch of 4,096, 5 epochs, clip 0.3, target_kl 0.1).
+    # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 1,024, 5 epochs and
+    # minibatches of 4,096 (batch_size=None caps at 4,096) for every N, so every N makes the same number of
+    # optimizer steps per transition (5 per 4,096) and each update sees 1,024 N transitions: a larger group
+    # averages each baseline over more returns and updates less often.
+    "n_envs=8": {like: [gr2po, shipped], n_envs: 8}
+    "n_envs=32": {like: [gr2po, shipped], n_envs: 32}
+    "n_envs=128": {like: [gr2po, shipped], n_envs: 128}
+    "n_envs=512": {like: [gr2po, shipped], n_envs: 512}
+    # Return estimation: the paper's three signals (its return estimator is gr2po/shipped), the GAE
     # variant in both readings.
-    "estimator=reward": {like: [gr2po, default], hyperparams: {advantage_estimator: reward}}
-    "estimator=gae_group": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group}}
-    "estimator=gae_group_index": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group_index}}
-    # Ratio clipping, all with the KL early stop on (target_kl 0.02), as the no-clipping run needs it.
-    "clip_range=0.1": {like: [gr2po, default], hyperparams: {clip_range: 0.1, target_kl: 0.02}}
-    "clip_range=0.2": {like: [gr2po, default], hyperparams: {clip_range: 0.2, target_kl: 0.02}}
-    "clip_range=0.3": {like: [gr2po, default], hyperparams: {clip_range: 0.3, target_kl: 0.02}}
-    "clip_range=none": {like: [gr2po, default], hyperparams: {clip_range: null, target_kl: 0.02}}
+    "estimator=reward": {like: [gr2po, shipped], hyperparams: {advantage_estimator: reward}}
+    "estimator=gae_group": {like: [gr2po, shipped], hyperparams: {advantage_estimator: gae_group}}
+    "estimator=gae_group_index": {like: [gr2po, shipped], hyperparams: {advantage_estimator: gae_group_index}}
+    # Ratio clipping, all with the shipped KL early stop (target_kl 0.1), which the no-clipping run needs;
+    # epsilon = 0.3 is gr2po/shipped itself.
+    "clip_range=0.1": {like: [gr2po, shipped], hyperparams: {clip_range: 0.1}}
+    "clip_range=0.2": {like: [gr2po, shipped], hyperparams: {clip_range: 0.2}}
+    "clip_range=none": {like: [gr2po, shipped], hyperparams: {clip_range: null}}
+    # The return-estimation ablation first run on 0.1.0's default (gr2po/default: N = 16, T = 256, gamma 0.99),
+    # kept with its rows: the same comparison on a second base.
+    "v0.1-estimator=reward": {like: [gr2po, default], hyperparams: {advantage_estimator: reward}}
+    "v0.1-estimator=gae_group": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group}}
+    "v0.1-estimator=gae_group_index": {like: [gr2po, default], hyperparams: {advantage_estimator: gae_group_index}}
     # One change each from the shipped default, toward what the Hopper study's best trials share (below):
     gamma-0.9995:
       # a horizon beyond the rollout: with T = 256 the return is nearly the undiscounted rest of the rollout
@@ -727,43 +733,54 @@ suites:
   ablations:
     description: >-
       The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
-      Hopper and Walker2d, 3 seeds, 3M transitions: the issue asks for a budget where the default has
-      learned, and by 3M its curves have flattened (seed 42: Hopper near 600 from 0.6M to 3M, Walker2d near
-      400 from 0.6M, 490 at 3M), though far below PPO's.
+      Hopper and Walker2d, 3 seeds, 3M transitions, each value one change from what ships (gr2po/shipped:
+      the constructor's defaults on EnvPool, N = 4): the issue asks for a budget where the default has
+      learned, and at 1M its curves still climb (seed 42: Hopper 1,509 and HalfCheetah 3,274, rising), so
+      3M. The return-estimation ablation first ran on 0.1.0's default (gr2po/default, whose curves had
+      flattened by 3M: Hopper near 600 from 0.6M); its rows are kept as a second figure.
     envs: [Hopper-v5, Walker2d-v5]
     budget: 3000000
     runs:
-      - {algo: gr2po, config: default, seeds: [42, 43, 44]}  # N = 16, the return estimator, clip 0.2: every figure's reference
-      - {algo: gr2po, config: "n_envs=8", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "n_envs=32", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "n_envs=128", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
-      # 262,144 transitions an update: SB3 collects whole rollouts, so 12 updates and 3,145,728 transitions (N = 512:
-      # 23 and 3,014,656; N <= 128 within 0.5 % of 3M); the rows' `timesteps` is the budget, the curves' last point the count
-      - {algo: gr2po, config: "n_envs=1024", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: shipped, seeds: [42, 43, 44]}  # N = 4, the return estimator, clip 0.3: every figure's reference
+      - {algo: gr2po, config: "clip_range=0.1", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "clip_range=0.2", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "clip_range=none", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=reward", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group", seeds: [42, 43, 44]}
       - {algo: gr2po, config: "estimator=gae_group_index", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "clip_range=0.1", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "clip_range=0.2", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "clip_range=0.3", seeds: [42, 43, 44]}
-      - {algo: gr2po, config: "clip_range=none", seeds: [42, 43, 44]}
-    figures:  # one per ablation, each with the default for reference
+      - {algo: gr2po, config: "n_envs=8", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_envs=32", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_envs=128", seeds: [42, 43, 44]}
+      # 524,288 transitions an update: SB3 collects whole rollouts, so 6 updates and 3,145,728 transitions (N <= 128
+      # within 0.5 % of 3M); the rows' `timesteps` is the budget, the curves' last point the count. N = 1,024 would
+      # leave 3 updates in 3M: not run.
+      - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
+      # the return-estimation ablation on 0.1.0's default (N = 16, T = 256, gamma 0.99, clip 0.2)
+      - {algo: gr2po, config: default, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "v0.1-estimator=reward", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "v0.1-estimator=gae_group", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "v0.1-estimator=gae_group_index", seeds: [42, 43, 44]}
+    figures:  # one per ablation, each with its base for reference
       group-size:
-        title: "group size N (T = 256, 4 minibatches of 64 N, 10 epochs)"
-        reference: gr2po/default
-        entries: {"gr2po/n_envs=8": N = 8, "gr2po/default": N = 16 (default), "gr2po/n_envs=32": N = 32,
-                  "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512, "gr2po/n_envs=1024": N = 1024}
+        title: "group size N (T = 1,024, minibatches of 4,096, 5 epochs)"
+        reference: gr2po/shipped
+        entries: {"gr2po/shipped": N = 4 (shipped), "gr2po/n_envs=8": N = 8, "gr2po/n_envs=32": N = 32,
+                  "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512}
       return-estimation:
         title: "return estimation"
-        reference: gr2po/default
-        entries: {"gr2po/default": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
+        reference: gr2po/shipped
+        entries: {"gr2po/shipped": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
                   "gr2po/estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/estimator=reward": "reward: GRPO"}
       ratio-clipping:
-        title: "ratio clipping (target_kl = 0.02 for all but the default)"
+        title: "ratio clipping (target_kl = 0.1 for all, as shipped)"
+        reference: gr2po/shipped
+        entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/shipped": "ε = 0.3 (shipped)",
+                  "gr2po/clip_range=none": no clipping}
+      return-estimation-0.1:
+        title: "return estimation on 0.1.0's default (N = 16, T = 256, γ = 0.99)"
         reference: gr2po/default
-        entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/clip_range=0.3": "ε = 0.3",
-                  "gr2po/clip_range=none": no clipping, "gr2po/default": "ε = 0.2, no target_kl (default)"}
+        entries: {"gr2po/default": "return: GR2PO, eq. (3)-(5)", "gr2po/v0.1-estimator=gae_group": "gae_group: mean return of the rollout",
+                  "gr2po/v0.1-estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/v0.1-estimator=reward": "reward: GRPO"}
 
   paper-gpu:
     description: >-
