@@ -826,7 +826,7 @@ suites:
     budget: 100000000
     wall_clock_s: 900
     runs:
-      - {algo: gr2po, config: default, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: shipped, seeds: [42, 43, 44]}  # what ships: the constructor's defaults on EnvPool, N = 4
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44]}
       - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
       - {algo: sac, config: zoo, seeds: [42, 43, 44]}
