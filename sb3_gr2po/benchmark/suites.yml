@@ -606,11 +606,11 @@ suites:
       - {algo: gr2po, config: pendulum-200k-trial-37, seeds: [42, 43, 44, 45, 46], envs: [Pendulum-v1]}
 
   mujoco-long:
-    description: "GR2PO and PPO on the same sampler at 10M transitions."
+    description: "GR2PO as it ships (the constructor's defaults on EnvPool, N = 4) and PPO on the same sampler at 10M transitions."
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 10000000
     runs:
-      - {algo: gr2po, config: default, seeds: [42, 43, 44]}
+      - {algo: gr2po, config: shipped, seeds: [42, 43, 44]}
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44]}
 
   paper-walker2d:
