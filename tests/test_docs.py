@@ -737,3 +737,53 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
         assert f"{env}-v5 {_shown(mean)} against {_shown(ppo_mean)}" in readme, env
         if env == "Ant":
             assert f"costs on Ant ({_shown(mean)} against {_shown(statistics.mean(t38))}, p = {_shown_p(p_trial)})" in section
+
+
+def test_what_ships_numbers_are_the_committed_rows():
+    """Diagnosis point 7, "What ships, on EnvPool": gr2po/shipped's rows in mujoco-1m against PPO on the same sampler
+    and PPO's best configuration (mean ± sample std, ratios, Welch p), the zoo entries' means, and the same
+    configuration on gymnasium's envs (defaults-1m's constructor-defaults)."""
+    import statistics
+
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    section = page[page.index("**What ships, on EnvPool") : page.index("**The initial noise, and 0.1.0's default")]
+    reported = (42, 43, 44, 45, 46)
+
+    def ratio(a: float, b: float) -> str:
+        return f"{a / b:.0%}".replace("%", " %") if a < b else f"{a / b:.2g}×"
+
+    samplers = []
+    for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
+        ours = _evals("mujoco-1m", "gr2po", "shipped@current", f"{env}-v5", reported)
+        same = _evals("mujoco-1m", "ppo", "same-sampler@current", f"{env}-v5", reported)
+        zoo = _evals("mujoco-1m", "ppo", "zoo@current", f"{env}-v5", (42, 43, 44))
+        mean, same_mean, zoo_mean = statistics.mean(ours), statistics.mean(same), statistics.mean(zoo)
+        best, where = (same_mean, "same sampler") if same_mean >= zoo_mean else (zoo_mean, "zoo")
+        row = (
+            f"| {env} | {_shown(mean)} ± {_shown(statistics.stdev(ours))} | {_shown(same_mean)} | {ratio(mean, same_mean)} | "
+            f"{_shown_p(welch_p(ours, same))} | {_shown(best)} ({where}) | {ratio(mean, best)} |"
+        )
+        assert row in section, row
+        assert (mean >= best) == (env == "Ant"), env  # "met on Ant only"
+        if env != "Ant":
+            assert f"{1 - mean / best:.0%}".replace("%", " %") + f" on {env}" in section, env
+        gym = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
+        assert f"{env} {_shown(statistics.mean(gym))} against {_shown(mean)}" in section, env
+        samplers.append(welch_p(gym, ours))
+    low, high = min(samplers), max(samplers)  # type: ignore[type-var]
+    assert low is not None and high is not None and low > 0.05
+    assert f"(Welch p {low:.2f} to {high:.2f}:" in section
+    entries = {
+        "HalfCheetah": ("halfcheetah-1m-trial-35", "HalfCheetah-v5"),
+        "Ant": ("default@current", "Ant-v5"),
+        "Hopper": ("hopper-1m-trial-38", "Hopper-v5"),
+        "Walker2d": ("default@current", "Walker2d-v5"),
+    }
+    shown = {
+        name: _shown(statistics.mean(_evals("mujoco-1m", "gr2po", config, env, reported)))
+        for name, (config, env) in entries.items()
+    }
+    assert f"HalfCheetah ({shown['HalfCheetah']}, trial 35, below) and Ant ({shown['Ant']}, 0.1.0's default)" in section
+    assert f"not on Hopper ({shown['Hopper']}) or Walker2d ({shown['Walker2d']})" in section
