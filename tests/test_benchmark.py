@@ -154,10 +154,11 @@ def test_curve_points_without_action_std_are_written_empty_and_read_as_nan(tmp_p
     from sb3_gr2po.benchmark.results import write_curve
 
     older = {"timesteps": 0, "wall_s": 0.0, "train_return": 1.0, "eval_return": 2.0, "eval_std": 0.5}  # no action_std
-    newer = {**older, "timesteps": 10, "action_std": 0.25}
+    newer = {**older, "timesteps": 10, "action_std": 0.25, "gradient_steps": 40}
     write_curve(tmp_path / "c.csv", [older, newer])
     first, second = read_curve(tmp_path / "c.csv")
     assert math.isnan(first["action_std"]) and second["action_std"] == 0.25
+    assert math.isnan(first["gradient_steps"]) and second["gradient_steps"] == 40
     assert (first["eval_return"], second["timesteps"]) == (2.0, 10.0)
 
 
@@ -262,6 +263,15 @@ def test_smoke_suite_end_to_end(tmp_path):
         initial_std = 2 * math.exp(-1) if row["algo"] == "gr2po" else 1.0
         assert float(curve[0]["action_std"]) == pytest.approx(initial_std, rel=1e-4)
         assert float(curve[-1]["action_std"]) != pytest.approx(initial_std, rel=1e-4)  # training moved it
+        # GR2PO's last update: n_epochs x minibatches optimizer steps (the smoke configuration has no KL stop)
+        settings = resolve_config(row["algo"], row["config"], row["env"])
+        if row["algo"] == "gr2po":
+            hyper = settings["hyperparams"]
+            assert hyper["target_kl"] is None
+            steps = hyper["n_epochs"] * hyper["n_steps"] * settings["n_envs"] // hyper["batch_size"]
+            assert curve[0]["gradient_steps"] == "" and int(curve[-1]["gradient_steps"]) == steps
+        else:
+            assert {point["gradient_steps"] for point in curve} == {""}
         assert not list((work / "smoke" / run_id).glob("checkpoint-*"))  # cleaned once the row is in
 
     again = _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)

@@ -767,6 +767,8 @@ def test_what_ships_numbers_are_the_committed_rows():
         )
         assert row in section, row
         assert (mean >= best) == (env == "Ant"), env  # "met on Ant only"
+        if env == "Ant":  # "and there without a clear difference"
+            assert (p := welch_p(ours, same)) is not None and p > 0.05
         if env != "Ant":
             assert f"{1 - mean / best:.0%}".replace("%", " %") + f" on {env}" in section, env
         gym = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
@@ -781,9 +783,12 @@ def test_what_ships_numbers_are_the_committed_rows():
         "Hopper": ("hopper-1m-trial-38", "Hopper-v5"),
         "Walker2d": ("default@current", "Walker2d-v5"),
     }
-    shown = {
-        name: _shown(statistics.mean(_evals("mujoco-1m", "gr2po", config, env, reported)))
-        for name, (config, env) in entries.items()
+    means = {
+        name: statistics.mean(_evals("mujoco-1m", "gr2po", config, env, reported)) for name, (config, env) in entries.items()
     }
+    for name, (_, env) in entries.items():  # "do better on HalfCheetah and Ant, not on Hopper or Walker2d"
+        shipped = statistics.mean(_evals("mujoco-1m", "gr2po", "shipped@current", env, reported))
+        assert (means[name] > shipped) == (name in ("HalfCheetah", "Ant")), name
+    shown = {name: _shown(value) for name, value in means.items()}
     assert f"HalfCheetah ({shown['HalfCheetah']}, trial 35, below) and Ant ({shown['Ant']}, 0.1.0's default)" in section
     assert f"not on Hopper ({shown['Hopper']}) or Walker2d ({shown['Walker2d']})" in section

@@ -28,13 +28,13 @@ def _one_update(**kwargs):
         "MlpPolicy",
         make_vec_env(ShapedBoxEnv, n_envs=N_ENVS, seed=0),
         n_steps=N_STEPS,
-        batch_size=N_ENVS * N_STEPS,  # one minibatch per epoch: the order of samples cannot matter
         learning_rate=LR,
         max_grad_norm=1e9,  # no gradient clipping
         policy_kwargs=dict(net_arch=[8], optimizer_class=th.optim.SGD, optimizer_kwargs={}),
         seed=0,
-        # the reference's settings unless a test names its own (the constructor's are 0.0065 and 0.1)
-        **{"ent_coef": 0.0, "target_kl": None, **kwargs},
+        # the reference's settings unless a test names its own (the constructor's are 0.0065 and 0.1); one minibatch
+        # per epoch: the order of samples cannot matter
+        **{"ent_coef": 0.0, "target_kl": None, "batch_size": N_ENVS * N_STEPS, **kwargs},
     )
     initial = copy.deepcopy(model.policy)
     model.learn(N_ENVS * N_STEPS)
@@ -64,6 +64,8 @@ def test_update_matches_the_hand_computed_sgd_steps(clip_range, ent_coef):
     # train/approx_kl is the last epoch's (SB3 PPO resets it each epoch), not the mean over epochs
     assert model.logger.name_to_value["train/approx_kl"] == pytest.approx(kls[-1], rel=1e-3, abs=1e-7)
     assert kls[-1] > 0 and kls[0] == pytest.approx(0.0, abs=1e-6)
+    # one full-batch step per epoch, none stopped
+    assert model.last_update_gradient_steps == 3 and model.logger.name_to_value["train/gradient_steps"] == 3
 
 
 def test_clipping_changes_the_step():
@@ -87,7 +89,15 @@ def test_kl_early_stop_skips_the_step_of_the_epoch_that_crosses():
     assert len(stopped_kls) == 2  # epoch 1 stepped, epoch 2 stopped before its step
     for name, param in model.policy.named_parameters():
         th.testing.assert_close(param.detach(), expected[name], atol=2e-5, rtol=1e-4, msg=name)
-    assert model._n_updates == 2
+    assert model._n_updates == 2  # SB3's count of epochs begun
+    assert model.last_update_gradient_steps == 1 and model.logger.name_to_value["train/gradient_steps"] == 1
+
+
+def test_gradient_steps_count_every_minibatch_of_every_epoch():
+    """4 minibatches x 2 epochs: 8 optimizer steps (a count of epochs, or of minibatches of one epoch, gives 2 or 4)."""
+    model, _ = _one_update(n_epochs=2, batch_size=N_ENVS * N_STEPS // 4)
+    assert model.last_update_gradient_steps == 8
+    assert GR2PO("MlpPolicy", make_vec_env(ShapedBoxEnv, n_envs=2)).last_update_gradient_steps is None  # before any update
 
 
 def test_the_update_leaves_torchs_random_stream_as_it_was():

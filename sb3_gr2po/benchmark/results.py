@@ -38,7 +38,9 @@ FIELDS = (
 )
 #: a curve point; ``action_std`` is the policy's mean action std at that point (its exploration noise; empty,
 #: read as NaN, where the policy has no state-independent std, e.g. SAC, and in points made before it was recorded)
-CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std", "action_std")
+CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std", "action_std", "gradient_steps")
+# fields an older curve (or an algorithm without them) leaves empty: NaN when read
+OPTIONAL_CURVE_FIELDS = ("action_std", "gradient_steps")
 _INTS = {"seed", "timesteps"}
 _FLOATS = {"train_return", "eval_return", "eval_std", "wall_s", "fps"}
 
@@ -200,7 +202,7 @@ def read_curve(path: Path) -> list[dict[str, float]]:
 
 
 def _curve_point(row: dict[str, str]) -> dict[str, float]:
-    """A curve CSV's row as numbers; ``action_std`` is NaN where it is empty or its column is missing (older files)."""
-    point = {key: float(row[key]) for key in CURVE_FIELDS if key != "action_std"}
-    point["action_std"] = float(row.get("action_std") or "nan")
+    """A curve CSV's row as numbers; an optional field is NaN where it is empty or its column is missing (older files)."""
+    point = {key: float(row[key]) for key in CURVE_FIELDS if key not in OPTIONAL_CURVE_FIELDS}
+    point.update({key: float(row.get(key) or "nan") for key in OPTIONAL_CURVE_FIELDS})
     return point

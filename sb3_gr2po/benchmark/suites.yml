@@ -240,8 +240,9 @@ configs:
     # Ablations (issue 13): config names state the one value changed from gr2po/shipped (the constructor's
     # defaults as they ship: N = 4, T = 1,024, one minibatch of 4,096, 5 epochs, clip 0.3, target_kl 0.1).
     # Group size at a fixed transition budget; the rule that keeps the update comparable: T = 1,024, 5 epochs and
-    # minibatches of 4,096 (batch_size=None caps at 4,096) for every N, so every N makes the same number of
-    # optimizer steps per transition (5 per 4,096) and each update sees 1,024 N transitions: a larger group
+    # minibatches of 4,096 (batch_size=None caps at 4,096) for every N, so every N makes at most the same number
+    # of optimizer steps per transition (5 per 4,096; the shipped KL stop, target_kl 0.1, may end an update early,
+    # and more likely the longer update of a larger N) and each update sees 1,024 N transitions: a larger group
     # averages each baseline over more returns and updates less often.
     "n_envs=8": {like: [gr2po, shipped], n_envs: 8}
     "n_envs=32": {like: [gr2po, shipped], n_envs: 32}
@@ -735,8 +736,8 @@ suites:
       The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
       Hopper and Walker2d, 3 seeds, 3M transitions, each value one change from what ships (gr2po/shipped:
       the constructor's defaults on EnvPool, N = 4): the issue asks for a budget where the default has
-      learned, and at 1M its curves still climb (seed 42: Hopper 1,509 and HalfCheetah 3,274, rising), so
-      3M. The return-estimation ablation first ran on 0.1.0's default (gr2po/default, whose curves had
+      learned, and at 1M it has not finished (mujoco-1m: Walker2d between 240 and 390 from 0.5M to 1M on four of
+      five seeds; seed 42 at 1M Hopper 923 and Walker2d 323, at 3M here 2,502 and 1,626), so 3M. The return-estimation ablation first ran on 0.1.0's default (gr2po/default, whose curves had
       flattened by 3M: Hopper near 600 from 0.6M); its rows are kept as a second figure.
     envs: [Hopper-v5, Walker2d-v5]
     budget: 3000000

@@ -255,6 +255,9 @@ class RunTrainer:
             "eval_return": evaluation[0],
             "eval_std": evaluation[1],
             "action_std": None if std is None else round(sum(std) / len(std), 5),  # an empty field
+            # GR2PO's last update before this point: its optimizer steps (fewer than n_epochs x minibatches when the
+            # KL stop ended it); empty for other algorithms and before the first update
+            "gradient_steps": getattr(self.model, "last_update_gradient_steps", None),
         }
         assert set(row) == set(CURVE_FIELDS)
         self.curve.append(row)
@@ -324,6 +327,7 @@ class RunTrainer:
                 "eval_return": evaluation[0],
                 "eval_std": evaluation[1],
                 "action_std": None,
+                "gradient_steps": None,
             }
         ]
         return self._row(evaluation[0], evaluation, 0.0, 0)

@@ -384,6 +384,9 @@ class GR2PO(OnPolicyAlgorithm):
         self.normalize_observations: bool | Literal["auto"] = normalize_observations if _init_setup_model else False
         self.baseline: StateBaseline | None = None
         self._baseline_inputs: th.Tensor | None = None  # the rollout's regressor inputs, scored and then fitted on
+        # The optimizer steps the last update took: n_epochs x minibatches, fewer when the KL stop ended it
+        # (also logged as train/gradient_steps); None before the first update.
+        self.last_update_gradient_steps: int | None = None
 
         if _init_setup_model:
             self._setup_model()
@@ -756,6 +759,7 @@ class GR2PO(OnPolicyAlgorithm):
         entropy_losses: list[th.Tensor] = []
         clip_fractions: list[th.Tensor] = []
         continue_training = True
+        gradient_steps = 0
         # A group spread over several processes: each draws its share of every minibatch.
         minibatch_size = self.batch_size // self.group.world_size
         for epoch in range(self.n_epochs):
@@ -803,6 +807,7 @@ class GR2PO(OnPolicyAlgorithm):
                     what = "loss" if not th.isfinite(loss) else "gradient"
                     self._undo_update(before, f"non-finite {what} (loss {loss.item()}, gradient norm {grad_norm.item()})")
                 self.policy.optimizer.step()
+                gradient_steps += 1
 
             self._n_updates += 1
             if not continue_training:
@@ -857,6 +862,8 @@ class GR2PO(OnPolicyAlgorithm):
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/gradient_steps", gradient_steps)
+        self.last_update_gradient_steps = gradient_steps
         if clip_range is not None:
             self.logger.record("train/clip_range", clip_range)
 
