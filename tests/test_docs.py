@@ -771,6 +771,11 @@ def test_what_ships_numbers_are_the_committed_rows():
             assert (p := welch_p(ours, same)) is not None and p > 0.05
         if env != "Ant":
             assert f"{1 - mean / best:.0%}".replace("%", " %") + f" on {env}" in section, env
+        readme = " ".join(README.read_text().split())
+        assert (
+            f"{ratio(mean, same_mean)} on {env}-v5" in readme
+            or f"{ratio(mean, same_mean)} of PPO on the same sampler on {env}-v5" in readme
+        )
         gym = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
         assert f"{env} {_shown(statistics.mean(gym))} against {_shown(mean)}" in section, env
         samplers.append(welch_p(gym, ours))
