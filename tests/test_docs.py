@@ -797,3 +797,39 @@ def test_what_ships_numbers_are_the_committed_rows():
     shown = {name: _shown(value) for name, value in means.items()}
     assert f"HalfCheetah ({shown['HalfCheetah']}, trial 35, below) and Ant ({shown['Ant']}, 0.1.0's default)" in section
     assert f"not on Hopper ({shown['Hopper']}) or Walker2d ({shown['Walker2d']})" in section
+
+
+def test_what_ships_against_grpo_is_the_committed_rows():
+    """Diagnosis point 7, "What ships, on EnvPool": GRPO under the same settings (grpo/shipped), the ratios, Welch p
+    and which of the four tasks meet the issue's 3x-GRPO goal."""
+    import statistics
+
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    section = page[
+        page.index("GRPO under the same settings (`grpo/shipped`") : page.index("**The initial noise, and 0.1.0's default")
+    ]
+    reported = (42, 43, 44, 45, 46)
+    ours, grpo, p = {}, {}, {}
+    for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
+        a = _evals("mujoco-1m", "gr2po", "shipped@current", f"{env}-v5", reported)
+        g = _evals("mujoco-1m", "grpo", "shipped@current", f"{env}-v5", reported)
+        ours[env], grpo[env], p[env] = statistics.mean(a), statistics.mean(g), _shown_p(welch_p(a, g))
+    shown = {env: _shown(value) for env, value in grpo.items()}
+    tasks = (
+        f"Hopper {shown['Hopper']}, Walker2d {shown['Walker2d']}, HalfCheetah {shown['HalfCheetah']} and Ant {shown['Ant']}"
+    )
+    assert f"reaches {tasks}" in section
+    assert f"{ours['Hopper'] / grpo['Hopper']:.2g}× GRPO's on Hopper (p = {p['Hopper']})" in section
+    assert f"{ours['Walker2d'] / grpo['Walker2d']:.2g}× on Walker2d (p = {p['Walker2d']})" in section
+    random = statistics.mean(_evals("mujoco-1m", "random", "uniform", "HalfCheetah-v5", reported))
+    assert random < grpo["HalfCheetah"] < 0 < ours["HalfCheetah"]  # "below zero, between the untrained policy's and GR2PO's"
+    assert f"untrained policy's {_shown(random)} and GR2PO's {_shown(ours['HalfCheetah'])} (p = {p['HalfCheetah']})" in section
+    met = {env for env in ours if grpo[env] <= 0 or ours[env] >= 3 * grpo[env]}
+    assert met == {"Hopper", "HalfCheetah"}  # "met on Hopper and HalfCheetah and missed on Walker2d and on Ant"
+    assert grpo["Ant"] > ours["Ant"] and f"({shown['Ant']} against {_shown(ours['Ant'])}, p = {p['Ant']})" in section
+    assert 0.9 * 1000 < grpo["Ant"] < 1000  # "close to the 1,000 that Ant's healthy reward pays"
+    readme = " ".join(README.read_text().split())
+    assert f"beats {ours['Hopper'] / grpo['Hopper']:.2g}× on Hopper-v5" in readme
+    assert f"trails on Ant-v5 ({_shown(ours['Ant'])} against {shown['Ant']})" in readme
