@@ -831,5 +831,5 @@ def test_what_ships_against_grpo_is_the_committed_rows():
     assert grpo["Ant"] > ours["Ant"] and f"({shown['Ant']} against {_shown(ours['Ant'])}, p = {p['Ant']})" in section
     assert 0.9 * 1000 < grpo["Ant"] < 1000  # "close to the 1,000 that Ant's healthy reward pays"
     readme = " ".join(README.read_text().split())
-    assert f"beats {ours['Hopper'] / grpo['Hopper']:.2g}× on Hopper-v5" in readme
-    assert f"trails on Ant-v5 ({_shown(ours['Ant'])} against {shown['Ant']})" in readme
+    assert f"reaches {ours['Hopper'] / grpo['Hopper']:.2g}× GRPO under the same settings on Hopper-v5" in readme
+    assert f"behind it on Ant-v5 ({_shown(ours['Ant'])} against {shown['Ant']})" in readme
