@@ -175,6 +175,15 @@ def _shown(value: float) -> str:
     return f"{value:,.0f}".replace("-", "−")  # the page's minus sign
 
 
+def _shown_percent(fraction: float) -> str:
+    return f"{fraction:.0%}".replace("%", " %")  # the page's "56 %"
+
+
+def _shown_ratio(value: float, reference: float) -> str:
+    """A ratio as the page prints it: a percentage below 1, a multiple (two significant digits) from 1 on."""
+    return _shown_percent(value / reference) if value < reference else f"{value / reference:.2g}×"
+
+
 def _shown_p(p: float | None) -> str:
     """A Welch p as the page prints it: two significant digits, or the exponent below 0.001."""
     assert p is not None
@@ -617,7 +626,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     for env in gr2po_seeds:
         gr2po = mean("defaults-1m", "gr2po", "constructor-0.1@current", env, gr2po_seeds[env])
         ppo = mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env])
-        ratio = f"{gr2po / ppo:.0%}".replace("%", " %") if gr2po < ppo else f"{gr2po / ppo:.2g}×"
+        ratio = _shown_ratio(gr2po, ppo)
         named = [f"{seeds[0]}-{seeds[-1]}" for seeds in (gr2po_seeds[env], ppo_seeds[env])]
         row = f"| {env} | {_shown(gr2po)} | {named[0]} | {_shown(ppo)} | {named[1]} | {ratio} |"
         assert row in section, row
@@ -630,7 +639,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     for env, value in zip(four, means, strict=True):  # "above PPO's defaults on all four tasks"
         assert value > mean("defaults-1m", "ppo", "sb3-defaults", env, ppo_seeds[env]), env
     current = [mean("candidates-1m", "gr2po", "constructor-policy-obs-norm", env, tuning) for env in ("HalfCheetah", "Ant")]
-    ratios = [f"{value / default:.0%}".replace("%", " %") for value, default in zip(means[2:], current, strict=True)]
+    ratios = [_shown_percent(value / default) for value, default in zip(means[2:], current, strict=True)]
     assert f"it reaches {ratios[0]} and {ratios[1]} of what 0.1.0's default reaches" in section
     assert f"on the same seeds ({_shown(current[0])} and {_shown(current[1])};" in section
     seed = (1000,)
@@ -717,7 +726,7 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
         ppo = _evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", reported)
         t38 = _evals("defaults-1m", "gr2po", "constructor-hopper-trial-38@current", f"{env}-v5", reported)
         mean, ppo_mean = statistics.mean(new), statistics.mean(ppo)
-        ratio = f"{mean / ppo_mean:.0%}".replace("%", " %") if mean < ppo_mean else f"{mean / ppo_mean:.2g}×"
+        ratio = _shown_ratio(mean, ppo_mean)
         row = (
             f"| {env} | {_shown(mean)} ± {_shown(statistics.stdev(new))} | {_shown(ppo_mean)} | {ratio} | "
             f"{_shown_p(welch_p(new, ppo))} | {_shown(statistics.mean(t38))} | {_shown_p(welch_p(new, t38))} |"
@@ -750,10 +759,7 @@ def test_what_ships_numbers_are_the_committed_rows():
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     section = page[page.index("**What ships, on EnvPool") : page.index("**The initial noise, and 0.1.0's default")]
     reported = (42, 43, 44, 45, 46)
-
-    def ratio(a: float, b: float) -> str:
-        return f"{a / b:.0%}".replace("%", " %") if a < b else f"{a / b:.2g}×"
-
+    readme = " ".join(README.read_text().split())
     samplers = []
     for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
         ours = _evals("mujoco-1m", "gr2po", "shipped@current", f"{env}-v5", reported)
@@ -762,20 +768,18 @@ def test_what_ships_numbers_are_the_committed_rows():
         mean, same_mean, zoo_mean = statistics.mean(ours), statistics.mean(same), statistics.mean(zoo)
         best, where = (same_mean, "same sampler") if same_mean >= zoo_mean else (zoo_mean, "zoo")
         row = (
-            f"| {env} | {_shown(mean)} ± {_shown(statistics.stdev(ours))} | {_shown(same_mean)} | {ratio(mean, same_mean)} | "
-            f"{_shown_p(welch_p(ours, same))} | {_shown(best)} ({where}) | {ratio(mean, best)} |"
+            f"| {env} | {_shown(mean)} ± {_shown(statistics.stdev(ours))} | {_shown(same_mean)} | "
+            f"{_shown_ratio(mean, same_mean)} | {_shown_p(welch_p(ours, same))} | {_shown(best)} ({where}) | "
+            f"{_shown_ratio(mean, best)} |"
         )
         assert row in section, row
         assert (mean >= best) == (env == "Ant"), env  # "met on Ant only"
         if env == "Ant":  # "and there without a clear difference"
             assert (p := welch_p(ours, same)) is not None and p > 0.05
-        if env != "Ant":
-            assert f"{1 - mean / best:.0%}".replace("%", " %") + f" on {env}" in section, env
-        readme = " ".join(README.read_text().split())
-        assert (
-            f"{ratio(mean, same_mean)} on {env}-v5" in readme
-            or f"{ratio(mean, same_mean)} of PPO on the same sampler on {env}-v5" in readme
-        )
+        else:  # "missed by 44 % on Hopper"
+            assert f"{_shown_percent(1 - mean / best)} on {env}" in section, env
+        shown_ratio = _shown_ratio(mean, same_mean)  # README: "56 % of PPO on the same sampler on Hopper-v5, 14 % on ..."
+        assert f"{shown_ratio} on {env}-v5" in readme or f"{shown_ratio} of PPO on the same sampler on {env}-v5" in readme
         gym = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
         assert f"{env} {_shown(statistics.mean(gym))} against {_shown(mean)}" in section, env
         samplers.append(welch_p(gym, ours))

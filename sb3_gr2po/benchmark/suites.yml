@@ -736,7 +736,7 @@ suites:
       The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
       Hopper and Walker2d, 3 seeds, 3M transitions, each value one change from what ships (gr2po/shipped:
       the constructor's defaults on EnvPool, N = 4): the issue asks for a budget where the default has
-      learned, and at 1M it has not finished (mujoco-1m: Walker2d between 240 and 390 from 0.5M to 1M on four of
+      learned, and at 1M it has not finished (mujoco-1m: Walker2d between 238 and 392 from 0.5M to 1M on four of
       five seeds; seed 42 at 1M Hopper 923 and Walker2d 323, at 3M here 2,502 and 1,626), so 3M. The return-estimation ablation first ran on 0.1.0's default (gr2po/default, whose curves had
       flattened by 3M: Hopper near 600 from 0.6M); its rows are kept as a second figure.
     envs: [Hopper-v5, Walker2d-v5]
