@@ -831,3 +831,7 @@ suites:
       - {algo: ppo, config: same-sampler, seeds: [42, 43, 44]}
       - {algo: ppo, config: zoo, seeds: [42, 43, 44]}
       - {algo: sac, config: zoo, seeds: [42, 43, 44]}
+    compare:  # the study's question per task: which gives the best policy in the same 15 minutes, and by how much
+      - [gr2po/shipped, ppo/same-sampler]
+      - [gr2po/shipped, ppo/zoo]
+      - [gr2po/shipped, sac/zoo]
