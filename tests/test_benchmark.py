@@ -272,6 +272,9 @@ def test_smoke_suite_end_to_end(tmp_path):
             assert curve[0]["gradient_steps"] == "" and int(curve[-1]["gradient_steps"]) == steps
         else:
             assert {point["gradient_steps"] for point in curve} == {""}
+        # the process's training CPU seconds: from about 0, growing, and no more than its threads could spend
+        cpu = [float(point["cpu_s"]) for point in curve]
+        assert cpu[0] < 0.5 and cpu == sorted(cpu) and 0 < cpu[-1] <= (os.cpu_count() or 1) * float(curve[-1]["wall_s"])
         assert not list((work / "smoke" / run_id).glob("checkpoint-*"))  # cleaned once the row is in
 
     again = _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)
@@ -386,8 +389,8 @@ class _CheckpointSpy:
         self.kill_after: int | None = None
         original = RunTrainer.checkpoint
 
-        def checkpoint(trainer, timesteps, wall_s):
-            original(trainer, timesteps, wall_s)
+        def checkpoint(trainer, timesteps, *clocks):
+            original(trainer, timesteps, *clocks)
             self.entries.append(record(trainer, timesteps))
             if len(self.entries) == self.kill_after:
                 raise KeyboardInterrupt
@@ -451,7 +454,8 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
             "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
     suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
     clock = [0.0]
-    monkeypatch.setattr(training, "time", types.SimpleNamespace(monotonic=lambda: clock[0]))
+    # one fake clock for both: a run alone on its core spends its training seconds as CPU seconds
+    monkeypatch.setattr(training, "time", types.SimpleNamespace(monotonic=lambda: clock[0], process_time=lambda: clock[0]))
 
     def costs(method, seconds):
         def timed(*args, **kwargs):
@@ -473,6 +477,7 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]  # every 4 s, whatever the 10M cap says
     assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # every 16 s
     assert [float(point["wall_s"]) for point in trainer.curve] == [0.0, 16.0, 32.0]
+    assert [point["cpu_s"] for point in trainer.curve] == [0.0, 16.0, 32.0]  # the evaluations' 100 s left out of both
     assert row["wall_s"] == 32.0 and row["fps"] == 1024.0  # stopped at its seconds, evaluations left out
 
     # killed after its 3rd checkpoint (12 s), it resumes at 12 s on both schedules
@@ -480,6 +485,26 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     assert row["wall_s"] == 32.0
     assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]
+    assert [point["cpu_s"] for point in resumed.curve] == [0.0, 16.0, 32.0]  # carried over the kill by the state
+
+
+def test_an_off_policy_run_does_not_resume_without_its_replay_buffer(tmp_path, monkeypatch):
+    """SAC resumed on an empty buffer past learning_starts would train on nothing and write a normal-looking row."""
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 600, "evaluations": 1, "checkpoints": 2, "eval_episodes": 1,
+            "runs": [{"algo": "sac", "config": "zoo", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"offpolicy": spec}))["offpolicy"]
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
+    run, run_dir = Run("offpolicy", "Pendulum-v1", "sac", "zoo", 3, 600), tmp_path / "run"
+    spy.kill_after = 1
+    with pytest.raises(KeyboardInterrupt):
+        RunTrainer(suite, run, run_dir).train()
+    (buffer,) = run_dir.glob("checkpoint-*/replay_buffer.pkl")
+    buffer.unlink()
+    with pytest.raises(RuntimeError, match=r"no replay_buffer\.pkl, which an off-policy run needs to resume"):
+        RunTrainer(suite, run, run_dir).train()
 
 
 def test_a_reported_point_can_be_re_run_on_a_fresh_seed(tmp_path):
@@ -623,7 +648,9 @@ def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
     evaluations = [float(point["eval_return"]) for point in curve]
     target = evaluations[0] + 0.5 * (row["eval_return"] - evaluations[0])
     if row["eval_return"] > evaluations[0]:  # it learned something in 6 s: a target exists
-        first = next(float(p["wall_s"]) for p in curve if float(p["eval_return"]) >= target)
+        at = next(i for i, p in enumerate(curve) if float(p["eval_return"]) >= target)
+        (t0, r0), (t1, r1) = ((float(curve[i]["wall_s"]), float(curve[i]["eval_return"])) for i in (max(at - 1, 0), at))
+        first = t1 if at == 0 else t0 + (target - r0) / (r1 - r0) * (t1 - t0)  # linear between the two evaluations
         from sb3_gr2po.benchmark.report import _fmt
 
         assert "**Time to reach a return**" in page and f"| {_fmt(target)} | {_fmt(first)} s (1/1) |" in page, page
@@ -658,28 +685,38 @@ def test_normalize_observations_is_hashed_as_the_run_decides_it():
 
 def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     from sb3_gr2po.benchmark.configs import Run
-    from sb3_gr2po.benchmark.report import SuiteResults, time_to_reach_table
+    from sb3_gr2po.benchmark.report import SuiteResults, load_table, time_to_reach_table
 
-    runs = [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}, {"algo": "ppo", "config": "same-sampler", "seeds": [1]}]
+    runs = [
+        {"algo": algo, "config": config, "seeds": [1, 2]} for algo, config in [("gr2po", "default"), ("ppo", "same-sampler")]
+    ]
     suites = _suites_file(tmp_path, {"clock": {"envs": ["Hopper-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}})
     suite = load_suites(suites)["clock"]
     results = tmp_path / "results"
     # untrained return 0 everywhere; best mean final return 100 (gr2po) -> target 50
     curves = {
-        ("gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # reaches 50 at 20 s
-        ("gr2po", "default", 2): [(0, 0.0), (15, 55.0), (30, 100.0)],  # at 15 s
+        ("gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # 50 at 15 s (halfway from 40 to 60)
+        ("gr2po", "default", 2): [(0, 0.0), (15, 60.0), (30, 100.0)],  # at 12.5 s (50/60 of the way to 15 s)
         ("ppo", "same-sampler", 1): [(0, 0.0), (30, 45.0)],  # never
+        ("ppo", "same-sampler", 2): [(0, 0.0), (20, 40.0), (30, 60.0)],  # at 25 s
     }
+    cpu = {1: 0.95, 2: 0.5}  # CPU seconds per training second: seed 2 shared its core
     for (algo, config, seed), points in curves.items():
         row = _row(env="Hopper-v5", algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1])
         row["config_hash"] = config_hash(resolve_config(algo, config, "Hopper-v5", suites))
         run_id = Run("clock", "Hopper-v5", algo, config, seed, 1000).run_id
-        curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0}
-                 for i, (t, r) in enumerate(points)]  # fmt: skip
+        curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0,
+                  "cpu_s": cpu[seed] * t} for i, (t, r) in enumerate(points)]  # fmt: skip
         record_run(results, "clock", run_id, row, curve, row["config_hash"])
     table = time_to_reach_table(SuiteResults(suite, results))
     assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
-    assert table[2] == "| Hopper-v5 | 50.0 | 17.5 s (2/2) | not reached (0/1) |"  # median of 20 s and 15 s
+    # gr2po: the median of 15 s and 12.5 s; ppo: of 25 s and never, so later than the budget
+    assert table[2] == "| Hopper-v5 | 50.0 | 13.8 s (2/2) | > 60.0 s (1/2) |"
+    load = load_table(SuiteResults(suite, results))
+    assert load[2:] == [
+        "| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |",
+        "| Hopper-v5 | ppo/same-sampler | 0.95, 0.50 | seed 2 |",
+    ]
 
 
 def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did():

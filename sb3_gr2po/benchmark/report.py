@@ -314,8 +314,10 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     """
     A wall-clock suite's question: how long each algorithm needs to reach a fixed return. Per task the
     target is halfway from the untrained policies' return (the curves' first evaluations) to the best
-    (algo, config)'s mean final evaluation; per (algo, config) the median over seeds of the training
-    seconds of the first evaluation at or above it, with how many seeds got there.
+    (algo, config)'s mean final evaluation; per (algo, config) the median over all its seeds of the
+    training seconds at which a curve first reaches it (linear between the two evaluations around it), a seed
+    that never does counted as later than any that does; and how many seeds got there. A median that falls on
+    such a seed reads "> budget".
     """
     suite = results.suite
     learners = [(algo, config) for algo, config in results.labels if algo != "random"]
@@ -341,12 +343,53 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
             if env not in suite.envs_of(*label):
                 cells.append("—")
                 continue
-            times = [next(p["wall_s"] for p in curve if p["eval_return"] >= target) for curve in curves[label]
-                     if any(p["eval_return"] >= target for p in curve)]  # fmt: skip
-            total = len(curves[label])
-            cells.append(f"{_fmt(float(np.median(times)))} s ({len(times)}/{total})" if times else f"not reached (0/{total})")
+            times = [_time_to_reach(curve, target) for curve in curves[label]]
+            reached, total = sum(math.isfinite(t) for t in times), len(times)
+            median = float(np.median(times)) if times else math.inf  # inf for each seed that never got there
+            if math.isfinite(median):
+                cells.append(f"{_fmt(median)} s ({reached}/{total})")
+            else:
+                cells.append(
+                    f"> {_fmt(suite.wall_clock_s or 0.0)} s ({reached}/{total})" if reached else f"not reached (0/{total})"
+                )
         lines.append("| " + " | ".join(cells) + " |")
     return lines
+
+
+def _time_to_reach(curve: list[dict[str, float]], target: float) -> float:
+    """
+    The training seconds at which ``curve`` first reaches ``target``: linear between the last evaluation
+    below it and the first at or above it (evaluations are far apart in a wall-clock suite); ``inf`` if never.
+    """
+    for before, point in zip([None, *curve], curve, strict=False):
+        if point["eval_return"] >= target:
+            if before is None:
+                return float(point["wall_s"])
+            share = (target - before["eval_return"]) / (point["eval_return"] - before["eval_return"])
+            return float(before["wall_s"] + share * (point["wall_s"] - before["wall_s"]))
+    return math.inf
+
+
+def load_table(results: SuiteResults, low: float = 0.9) -> list[str]:
+    """
+    A wall-clock suite's check that each run had its core: per (env, algo/config), the training process's CPU
+    seconds over its training seconds at the end of each run (``cpu_s``/``wall_s`` of the curve's last point;
+    1.0 for a run alone on its core, less where it waited for the CPU or was paused), and the runs below ``low``.
+    """
+    suite = results.suite
+    lines = ["| env | algo/config | CPU s / training s (per seed) | below " + f"{low} |", "|---|---|---|---|"]
+    for (env, algo, config), rows in sorted(results.rows.items()):
+        shares = []
+        for row in sorted(rows, key=lambda row: row["seed"]):
+            path = curve_csv(results.results_dir, suite.name, _run_id(suite, row))
+            last = read_curve(path)[-1] if path.exists() else None
+            shares.append((row["seed"], last["cpu_s"] / last["wall_s"] if last and last["wall_s"] > 0 else math.nan))
+        if not any(math.isfinite(share) for _, share in shares):
+            continue  # curves made before cpu_s was recorded
+        shown = ", ".join(f"{share:.2f}" if math.isfinite(share) else "–" for _, share in shares)
+        below = ", ".join(f"seed {seed}" for seed, share in shares if share < low) or "none"
+        lines.append(f"| {env} | {_label(algo, config)} | {shown} | {below} |")
+    return lines if len(lines) > 2 else []
 
 
 def comparison_table(results: SuiteResults) -> list[str]:
@@ -521,11 +564,24 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
     if suite.wall_clock_s is not None and results.rows:
         lines += [
             "**Time to reach a return** (halfway from the untrained policies' return to the best mean final "
-            "return of the task): median training seconds over the seeds that reached it.",
+            "return of the task): the median over all seeds of the training seconds at which a seed's curve first "
+            "reaches it (linear between the evaluations around it; a seed that never does counts as later than "
+            "the budget), and the seeds that reached it. A run stops at its first environment step after the "
+            "budget, so an update under way then finishes first: the rows' `wall_s` shows by how much.",
             "",
             *time_to_reach_table(results),
             "",
         ]
+        load = load_table(results)
+        if load:
+            lines += [
+                "**Did each run have its core?** CPU seconds of the training process (all its threads) over its "
+                "training seconds, both without evaluations and checkpoints: near 1 for a run alone on its core, "
+                "lower where it shared the core or was paused; a run below 0.9 had less than its budget's compute.",
+                "",
+                *load,
+                "",
+            ]
     if figure is not None:
         lines += _image(figure, out_dir, f"{suite.name} learning curves")
     return lines

@@ -38,10 +38,11 @@ FIELDS = (
 )
 #: a curve point; ``action_std`` is the policy's mean action std at that point (its exploration noise; empty,
 #: read as NaN, where the policy has no state-independent std, e.g. SAC, and in points made before it was recorded);
-#: ``gradient_steps`` the optimizer steps of GR2PO's last update before the point (empty for other algorithms)
-CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std", "action_std", "gradient_steps")
+#: ``gradient_steps`` the optimizer steps of GR2PO's last update before the point (empty for other algorithms);
+#: ``cpu_s`` the training process's CPU seconds up to the point, counted as ``wall_s`` is (empty in older points)
+CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std", "action_std", "gradient_steps", "cpu_s")
 # fields an older curve (or an algorithm without them) leaves empty: NaN when read
-OPTIONAL_CURVE_FIELDS = ("action_std", "gradient_steps")
+OPTIONAL_CURVE_FIELDS = ("action_std", "gradient_steps", "cpu_s")
 _INTS = {"seed", "timesteps"}
 _FLOATS = {"train_return", "eval_return", "eval_std", "wall_s", "fps"}
 

@@ -3,6 +3,10 @@ One benchmark run: build the sampler and the model from a resolved configuration
 periodic deterministic evaluation and atomic checkpoints, resume from the last checkpoint, and
 return the run's CSV row.
 
+Training seconds, and the training process's CPU seconds beside them (``cpu_s`` in the curves: all of
+its threads, evaluations and checkpoints left out as from the wall clock), so that a run that shared its
+core, or was paused, shows it: the two grow alike while a run has its core to itself.
+
 Evaluation protocol (every algorithm alike): gymnasium's own env (not the training sampler), 5
 envs, ``eval_episodes`` episodes, deterministic actions, under the training run's VecNormalize
 statistics copied and frozen (``training=False``, rewards not normalised). ``train_return`` is the
@@ -154,6 +158,10 @@ class RunTrainer:
         self.wall_before = 0.0  # training seconds of earlier, interrupted attempts
         self.excluded = 0.0  # seconds spent evaluating/checkpointing in this attempt
         self.started = time.monotonic()
+        # the same for the process's CPU seconds; None: an earlier attempt's were not recorded (an older runner)
+        self.cpu_before: float | None = 0.0
+        self.cpu_excluded = 0.0
+        self.cpu_started = time.process_time()
         self.model: BaseAlgorithm | None = None
         self.eval_env: VecEnv | None = None
 
@@ -164,6 +172,12 @@ class RunTrainer:
 
     def wall_s(self) -> float:
         return self.wall_before + (time.monotonic() - self.started) - self.excluded
+
+    def cpu_s(self) -> float | None:
+        """The training process's CPU seconds over all attempts (all threads; evaluation, checkpoints left out)."""
+        if self.cpu_before is None:
+            return None
+        return self.cpu_before + (time.process_time() - self.cpu_started) - self.cpu_excluded
 
     def write_progress(self, timesteps: int) -> None:
         text = json.dumps({"timesteps": int(timesteps), "budget": self.run.budget, "wall_s": self.wall_s()})
@@ -202,7 +216,12 @@ class RunTrainer:
             if resolved["normalize"] is not None:
                 env = VecNormalize.load(str(folder / "vecnormalize.pkl"), env)
             model = cls.load(state["model"], env=env, device="cpu")
-            if (folder / "replay_buffer.pkl").exists() and hasattr(model, "load_replay_buffer"):
+            if hasattr(model, "load_replay_buffer"):
+                if not (folder / "replay_buffer.pkl").exists():  # resumed on an empty buffer, it would learn from nothing
+                    raise RuntimeError(
+                        f"{folder}: the checkpoint has no replay_buffer.pkl, which an off-policy run needs to resume; "
+                        f"remove {self.run_dir} to start the run again"
+                    )
                 model.load_replay_buffer(folder / "replay_buffer.pkl")
             if model.num_timesteps != state["timesteps"]:  # an older runner's files, caught mid-checkpoint
                 raise RuntimeError(
@@ -210,6 +229,7 @@ class RunTrainer:
                 )
             self.curve = state["curve"]
             self.wall_before = float(state["wall_s"])
+            self.cpu_before = None if state.get("cpu_s") is None else float(state["cpu_s"])
             resumed_at = model.num_timesteps if self.wall_clock_s is None else self.wall_before
             self.next_eval = _next_multiple(resumed_at, self.eval_every)
             self.next_checkpoint = _next_multiple(resumed_at, self.checkpoint_every)
@@ -217,6 +237,7 @@ class RunTrainer:
         self.model = model
         self.eval_env = make_eval_env(run.env, run.seed, model.get_env())  # type: ignore[arg-type]
         self.started, self.excluded = time.monotonic(), 0.0
+        self.cpu_started, self.cpu_excluded = time.process_time(), 0.0
         if state is None:  # the untrained policy: the curves start at 0
             self.periodic_work(0, evaluate=True)
 
@@ -225,9 +246,9 @@ class RunTrainer:
             remaining = 0  # its time was up when the last attempt stopped
         if remaining > 0:
             model.learn(remaining, callback=BenchmarkCallback(self), reset_num_timesteps=state is None)
-        wall_s = self.wall_s()
+        wall_s, cpu_s = self.wall_s(), self.cpu_s()
         if not self.curve or self.curve[-1]["timesteps"] != model.num_timesteps:
-            self._append_curve(model.num_timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
+            self._append_curve(model.num_timesteps, wall_s, cpu_s, self._evaluate(self.suite.eval_episodes))
         last = self.curve[-1]
         final = (float(last["eval_return"]), float(last["eval_std"]))
         return self._row(self._train_return(), final, wall_s, model.num_timesteps)
@@ -245,7 +266,7 @@ class RunTrainer:
         mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=episodes, deterministic=True)
         return float(mean), float(std)  # type: ignore[arg-type]
 
-    def _append_curve(self, timesteps: int, wall_s: float, evaluation: tuple[float, float]) -> None:
+    def _append_curve(self, timesteps: int, wall_s: float, cpu_s: float | None, evaluation: tuple[float, float]) -> None:
         assert self.model is not None
         std = action_std(self.model)
         row = {
@@ -258,6 +279,7 @@ class RunTrainer:
             # GR2PO's last update before this point: its optimizer steps (fewer than n_epochs x minibatches when the
             # KL stop ended it); empty for other algorithms and before the first update
             "gradient_steps": getattr(self.model, "last_update_gradient_steps", None),
+            "cpu_s": None if cpu_s is None else round(cpu_s, 2),
         }
         assert set(row) == set(CURVE_FIELDS)
         self.curve.append(row)
@@ -278,17 +300,18 @@ class RunTrainer:
         checkpoint = clock >= self.next_checkpoint
         if not (evaluate or checkpoint):
             return
-        start = time.monotonic()
-        wall_s = self.wall_s()
+        start, cpu_start = time.monotonic(), time.process_time()
+        wall_s, cpu_s = self.wall_s(), self.cpu_s()  # read before the work they leave out
         if evaluate:
-            self._append_curve(timesteps, wall_s, self._evaluate(self.suite.eval_episodes))
+            self._append_curve(timesteps, wall_s, cpu_s, self._evaluate(self.suite.eval_episodes))
             self.next_eval = _next_multiple(clock, self.eval_every)
         if checkpoint:
-            self.checkpoint(timesteps, wall_s)
+            self.checkpoint(timesteps, wall_s, cpu_s)
             self.next_checkpoint = _next_multiple(clock, self.checkpoint_every)
         self.excluded += time.monotonic() - start
+        self.cpu_excluded += time.process_time() - cpu_start
 
-    def checkpoint(self, timesteps: int, wall_s: float) -> None:
+    def checkpoint(self, timesteps: int, wall_s: float, cpu_s: float | None) -> None:
         """
         Model, normalisation statistics (and SAC's replay buffer) into a folder of their own, then the
         state that names that folder (written atomically), then the older folders are removed: until
@@ -307,7 +330,9 @@ class RunTrainer:
             env.save(str(folder / "vecnormalize.pkl"))
         if hasattr(model, "save_replay_buffer"):
             model.save_replay_buffer(folder / "replay_buffer.pkl")
+        sync_folder(folder)  # on disk before the state names it: a crash of the machine must not leave half a checkpoint
         state = {"config_hash": self.config_hash, "timesteps": int(timesteps), "wall_s": wall_s, "curve": self.curve}
+        state["cpu_s"] = cpu_s
         state["folder"] = folder.name
         write_atomic(self.state_path, json.dumps(state).encode())
         remove_checkpoints(self.run_dir, keep=folder.name)
@@ -328,6 +353,7 @@ class RunTrainer:
                 "eval_std": evaluation[1],
                 "action_std": None,
                 "gradient_steps": None,
+                "cpu_s": None,
             }
         ]
         return self._row(evaluation[0], evaluation, 0.0, 0)
@@ -362,6 +388,19 @@ def action_std(model: BaseAlgorithm) -> list[float] | None:
     if not isinstance(log_std, th.Tensor) or getattr(model, "use_sde", False):
         return None
     return th.exp(log_std.detach()).reshape(-1).tolist()
+
+
+def sync_folder(folder: Path) -> None:
+    """Flush every file of ``folder``, and the folder's own entries, to disk (``fsync``)."""
+    for path in folder.iterdir():
+        if path.is_file():
+            with open(path, "rb") as file:
+                os.fsync(file.fileno())
+    descriptor = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
 
 
 def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
