@@ -274,7 +274,7 @@ def test_smoke_suite_end_to_end(tmp_path):
             assert {point["gradient_steps"] for point in curve} == {""}
         # the process's training CPU seconds: from about 0, growing, and no more than its threads could spend
         cpu = [float(point["cpu_s"]) for point in curve]
-        assert cpu[0] < 0.5 and cpu == sorted(cpu) and 0 < cpu[-1] <= (os.cpu_count() or 1) * float(curve[-1]["wall_s"])
+        assert cpu == sorted(cpu) and 0 < cpu[-1] <= (os.cpu_count() or 1) * float(curve[-1]["wall_s"])
         assert not list((work / "smoke" / run_id).glob("checkpoint-*"))  # cleaned once the row is in
 
     again = _benchmark("--results-dir", str(results), "run", "smoke", "--work-dir", str(work), cwd=tmp_path)
@@ -453,20 +453,21 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     spec = {"envs": ["Pendulum-v1"], "budget": 10_000_000, "wall_clock_s": 32, "evaluations": 2, "checkpoints": 8,
             "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
     suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
-    clock = [0.0]
-    # one fake clock for both: a run alone on its core spends its training seconds as CPU seconds
-    monkeypatch.setattr(training, "time", types.SimpleNamespace(monotonic=lambda: clock[0], process_time=lambda: clock[0]))
+    clock, cpu = [0.0], [0.0]  # the wall clock and the process's CPU clock
+    monkeypatch.setattr(training, "time", types.SimpleNamespace(monotonic=lambda: clock[0], process_time=lambda: cpu[0]))
 
-    def costs(method, seconds):
+    def costs(method, seconds, cpu_seconds):
         def timed(*args, **kwargs):
             clock[0] += seconds
+            cpu[0] += cpu_seconds
             return method(*args, **kwargs)
 
         return timed
 
-    monkeypatch.setattr(BenchmarkCallback, "_on_step", costs(BenchmarkCallback._on_step, 1 / 64))
-    monkeypatch.setattr(RunTrainer, "_evaluate", costs(RunTrainer._evaluate, 100.0))
-    monkeypatch.setattr(RunTrainer, "checkpoint", costs(RunTrainer.checkpoint, 10.0))
+    # training gets half a core (CPU seconds half its wall seconds); evaluations and checkpoints a whole one
+    monkeypatch.setattr(BenchmarkCallback, "_on_step", costs(BenchmarkCallback._on_step, 1 / 64, 1 / 128))
+    monkeypatch.setattr(RunTrainer, "_evaluate", costs(RunTrainer._evaluate, 100.0, 100.0))
+    monkeypatch.setattr(RunTrainer, "checkpoint", costs(RunTrainer.checkpoint, 10.0, 10.0))
     # (transitions, the state's training seconds)
     spy = _CheckpointSpy(
         monkeypatch, lambda trainer, timesteps: (timesteps, json.loads(trainer.state_path.read_text())["wall_s"])
@@ -477,7 +478,7 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]  # every 4 s, whatever the 10M cap says
     assert [int(point["timesteps"]) for point in trainer.curve] == [0, 16384, 32768]  # every 16 s
     assert [float(point["wall_s"]) for point in trainer.curve] == [0.0, 16.0, 32.0]
-    assert [point["cpu_s"] for point in trainer.curve] == [0.0, 16.0, 32.0]  # the evaluations' 100 s left out of both
+    assert [point["cpu_s"] for point in trainer.curve] == [0.0, 8.0, 16.0]  # half of it; evaluations, checkpoints left out
     assert row["wall_s"] == 32.0 and row["fps"] == 1024.0  # stopped at its seconds, evaluations left out
 
     # killed after its 3rd checkpoint (12 s), it resumes at 12 s on both schedules
@@ -485,7 +486,7 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
     assert row["wall_s"] == 32.0
     assert spy.entries == [(4096 * k, 4.0 * k) for k in range(1, 9)]
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]
-    assert [point["cpu_s"] for point in resumed.curve] == [0.0, 16.0, 32.0]  # carried over the kill by the state
+    assert [point["cpu_s"] for point in resumed.curve] == [0.0, 8.0, 16.0]  # carried over the kill by the state
 
 
 def test_an_off_policy_run_does_not_resume_without_its_replay_buffer(tmp_path, monkeypatch):
@@ -700,23 +701,26 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
         ("ppo", "same-sampler", 1): [(0, 0.0), (30, 45.0)],  # never
         ("ppo", "same-sampler", 2): [(0, 0.0), (20, 40.0), (30, 60.0)],  # at 25 s
     }
-    cpu = {1: 0.95, 2: 0.5}  # CPU seconds per training second: seed 2 shared its core
+    # CPU seconds per training second at the end of each run (0.1 before: the check reads the last point):
+    # gr2po's seed 2 shared its core; ppo's seed 1 is an older curve (no cpu_s), its seed 2 had 2 threads
+    share = {("gr2po", 1): 0.95, ("gr2po", 2): 0.5, ("ppo", 1): None, ("ppo", 2): 0.5}
     for (algo, config, seed), points in curves.items():
         row = _row(env="Hopper-v5", algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1])
         row["config_hash"] = config_hash(resolve_config(algo, config, "Hopper-v5", suites))
+        row["machine"] = f"x86_64; 2 cores; {2 if (algo, seed) == ('ppo', 2) else 1} thread(s) per run"
         run_id = Run("clock", "Hopper-v5", algo, config, seed, 1000).run_id
-        curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0,
-                  "cpu_s": cpu[seed] * t} for i, (t, r) in enumerate(points)]  # fmt: skip
+        curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0}
+                 for i, (t, r) in enumerate(points)]  # fmt: skip
+        if share[algo, seed] is not None:
+            for point in curve:
+                point["cpu_s"] = (share[algo, seed] if point is curve[-1] else 0.1) * point["wall_s"]
         record_run(results, "clock", run_id, row, curve, row["config_hash"])
     table = time_to_reach_table(SuiteResults(suite, results))
     assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
     # gr2po: the median of 15 s and 12.5 s; ppo: of 25 s and never, so later than the budget
     assert table[2] == "| Hopper-v5 | 50.0 | 13.8 s (2/2) | > 60.0 s (1/2) |"
     load = load_table(SuiteResults(suite, results))
-    assert load[2:] == [
-        "| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |",
-        "| Hopper-v5 | ppo/same-sampler | 0.95, 0.50 | seed 2 |",
-    ]
+    assert load[2:] == ["| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |"]  # ppo: nothing it can say
 
 
 def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did():

@@ -370,25 +370,36 @@ def _time_to_reach(curve: list[dict[str, float]], target: float) -> float:
     return math.inf
 
 
+def _threads_per_run(row: dict[str, Any]) -> int | None:
+    """The threads a row's run had (its ``machine`` field: "...; N thread(s) per run"), or None if not stated."""
+    found = re.search(r"(\d+) thread\(s\) per run", str(row.get("machine", "")))
+    return int(found.group(1)) if found else None
+
+
 def load_table(results: SuiteResults, low: float = 0.9) -> list[str]:
     """
     A wall-clock suite's check that each run had its core: per (env, algo/config), the training process's CPU
     seconds over its training seconds at the end of each run (``cpu_s``/``wall_s`` of the curve's last point;
-    1.0 for a run alone on its core, less where it waited for the CPU or was paused), and the runs below ``low``.
+    near 1.0 for a run alone on its core, less where it waited for the CPU or was paused), and the runs below
+    ``low``. Only for runs of one thread (``--threads 1``, as the suites here run): a run of several threads
+    may use a core or all of them, so its share says nothing about waiting. "–": a curve made before ``cpu_s``
+    was recorded, or a run of several threads.
     """
     suite = results.suite
     lines = ["| env | algo/config | CPU s / training s (per seed) | below " + f"{low} |", "|---|---|---|---|"]
-    for (env, algo, config), rows in sorted(results.rows.items()):
-        shares = []
-        for row in sorted(rows, key=lambda row: row["seed"]):
-            path = curve_csv(results.results_dir, suite.name, _run_id(suite, row))
-            last = read_curve(path)[-1] if path.exists() else None
-            shares.append((row["seed"], last["cpu_s"] / last["wall_s"] if last and last["wall_s"] > 0 else math.nan))
-        if not any(math.isfinite(share) for _, share in shares):
-            continue  # curves made before cpu_s was recorded
-        shown = ", ".join(f"{share:.2f}" if math.isfinite(share) else "–" for _, share in shares)
-        below = ", ".join(f"seed {seed}" for seed, share in shares if share < low) or "none"
-        lines.append(f"| {env} | {_label(algo, config)} | {shown} | {below} |")
+    for env in suite.envs:
+        for algo, config in results.labels:
+            shares = []
+            for row in sorted(results.rows.get((env, algo, config), []), key=lambda row: row["seed"]):
+                path = curve_csv(results.results_dir, suite.name, _run_id(suite, row))
+                curve = read_curve(path) if path.exists() else []
+                last = curve[-1] if curve and _threads_per_run(row) == 1 else None
+                shares.append((row["seed"], last["cpu_s"] / last["wall_s"] if last and last["wall_s"] > 0 else math.nan))
+            if not any(math.isfinite(share) for _, share in shares):
+                continue  # no run of one thread with cpu_s recorded
+            shown = ", ".join(f"{share:.2f}" if math.isfinite(share) else "–" for _, share in shares)
+            below = ", ".join(f"seed {seed}" for seed, share in shares if share < low) or "none"
+            lines.append(f"| {env} | {_label(algo, config)} | {shown} | {below} |")
     return lines if len(lines) > 2 else []
 
 
@@ -576,8 +587,9 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         if load:
             lines += [
                 "**Did each run have its core?** CPU seconds of the training process (all its threads) over its "
-                "training seconds, both without evaluations and checkpoints: near 1 for a run alone on its core, "
-                "lower where it shared the core or was paused; a run below 0.9 had less than its budget's compute.",
+                "training seconds, both without evaluations and checkpoints, for runs of one thread: near 1 for a "
+                "run alone on its core, lower where it shared the core or was paused; a run below 0.9 had less than "
+                "its budget's compute.",
                 "",
                 *load,
                 "",

@@ -4,8 +4,9 @@ periodic deterministic evaluation and atomic checkpoints, resume from the last c
 return the run's CSV row.
 
 Training seconds, and the training process's CPU seconds beside them (``cpu_s`` in the curves: all of
-its threads, evaluations and checkpoints left out as from the wall clock), so that a run that shared its
-core, or was paused, shows it: the two grow alike while a run has its core to itself.
+its threads, child processes not counted, evaluations and checkpoints left out as from the wall clock), so
+that a run of one thread that shared its core, or was paused, shows it: the two grow alike while such a run
+has its core to itself.
 
 Evaluation protocol (every algorithm alike): gymnasium's own env (not the training sampler), 5
 envs, ``eval_episodes`` episodes, deterministic actions, under the training run's VecNormalize
@@ -335,6 +336,7 @@ class RunTrainer:
         state["cpu_s"] = cpu_s
         state["folder"] = folder.name
         write_atomic(self.state_path, json.dumps(state).encode())
+        sync_folder(self.run_dir, files=False)  # the new folder's entry and the state's rename, before the old one goes
         remove_checkpoints(self.run_dir, keep=folder.name)
 
     # -- rows ------------------------------------------------------------------------------------
@@ -390,9 +392,9 @@ def action_std(model: BaseAlgorithm) -> list[float] | None:
     return th.exp(log_std.detach()).reshape(-1).tolist()
 
 
-def sync_folder(folder: Path) -> None:
-    """Flush every file of ``folder``, and the folder's own entries, to disk (``fsync``)."""
-    for path in folder.iterdir():
+def sync_folder(folder: Path, files: bool = True) -> None:
+    """Flush every file of ``folder`` (unless not ``files``), and the folder's own entries, to disk (``fsync``)."""
+    for path in folder.iterdir() if files else ():
         if path.is_file():
             with open(path, "rb") as file:
                 os.fsync(file.fileno())
