@@ -646,6 +646,8 @@ def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
     _benchmark("--results-dir", str(results), "--suites-file", str(suites), "report", "--out", str(out), cwd=tmp_path)
     page = out.read_text()
     assert "Budget: 6 s of training a run (evaluations excluded; at most 10,000,000 transitions)" in page
+    line = next(line for line in page.splitlines() if line.startswith("| Pendulum-v1 | gr2po/short-rollouts | 1/1 |"))
+    assert line.endswith(f"| {reached:,} |")  # the transitions it reached in its seconds, from its curve
     evaluations = [float(point["eval_return"]) for point in curve]
     target = evaluations[0] + 0.5 * (row["eval_return"] - evaluations[0])
     if row["eval_return"] > evaluations[0]:  # it learned something in 6 s: a target exists

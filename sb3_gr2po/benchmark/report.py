@@ -370,6 +370,13 @@ def _time_to_reach(curve: list[dict[str, float]], target: float) -> float:
     return math.inf
 
 
+def _last_timesteps(results: SuiteResults, row: dict[str, Any]) -> int | None:
+    """The transitions a row's run reached: its curve's last point (None without a curve)."""
+    path = curve_csv(results.results_dir, results.suite.name, _run_id(results.suite, row))
+    curve = read_curve(path) if path.exists() else []
+    return int(curve[-1]["timesteps"]) if curve else None
+
+
 def _threads_per_run(row: dict[str, Any]) -> int | None:
     """The threads a row's run had (its ``machine`` field: "...; N thread(s) per run"), or None if not stated."""
     found = re.search(r"(\d+) thread\(s\) per run", str(row.get("machine", "")))
@@ -470,6 +477,9 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
     normalised = results.normalised()
     low, high = (suite.normalize["low"], suite.normalize["high"]) if suite.normalize is not None else (None, None)
     header = "| env | algo/config | seeds | eval return | train return | wall-clock [s] | transitions/s |"
+    timed = suite.wall_clock_s is not None  # then the transitions each run reached in its seconds is a result
+    if timed:
+        header += " transitions reached |"
     if normalised is not None:
         header += " normalised |"
     lines += [header, "|" + "---|" * (header.count("|") - 1)]
@@ -480,7 +490,8 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             rows = results.rows.get((env, algo, config), [])
             expected = next(len(s) for a, c, s in suite.entries if (a, c) == (algo, config))
             if not rows:
-                lines.append(f"| {env} | {_label(algo, config)} | 0/{expected} | | | | |" + (" |" if normalised else ""))
+                empty = " |" * (int(timed) + int(normalised is not None))
+                lines.append(f"| {env} | {_label(algo, config)} | 0/{expected} | | | | |" + empty)
                 continue
             learning = algo != "random"
             cells = [
@@ -492,6 +503,10 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
                 _fmt(float(np.mean([row["wall_s"] for row in rows]))) if learning else "",
                 _fmt(float(np.mean([row["fps"] for row in rows]))) if learning else "",
             ]
+            if timed:  # the mean of the runs' last curve points
+                reached = [_last_timesteps(results, row) for row in rows]
+                known = [value for value in reached if value is not None]
+                cells.append(f"{np.mean(known):,.0f}" if learning and known else "")
             if normalised is not None:  # the mean of all this task's rows (the aggregate takes the seeds every task has)
                 mean = results.mean_eval(env, algo, config)
                 shown = env in results.references and (algo, config) != low
