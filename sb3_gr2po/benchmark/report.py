@@ -264,8 +264,7 @@ def plot_curves(results: SuiteResults, path: Path, figure: Figure | None = None)
     for env in suite.envs:
         for algo, config, _ in learners:
             rows = results.rows.get((env, algo, config), [])
-            paths = [curve_csv(results.results_dir, suite.name, _run_id(suite, row)) for row in rows]
-            if found := [read_curve(path) for path in paths if path.exists()]:
+            if found := [curve for row in rows if (curve := _run_curve(results, row))]:
                 curves[(env, algo, config)] = found
     if not curves:
         return False
@@ -329,10 +328,7 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
             if env not in suite.envs_of(*label):  # an entry that does not run on this env
                 curves[label] = []
                 continue
-            paths = [
-                curve_csv(results.results_dir, suite.name, _run_id(suite, row)) for row in results.rows.get((env, *label), [])
-            ]
-            curves[label] = [read_curve(path) for path in paths if path.exists()]
+            curves[label] = [curve for row in results.rows.get((env, *label), []) if (curve := _run_curve(results, row))]
         starts = [curve[0]["eval_return"] for found in curves.values() for curve in found if curve]
         finals = [np.mean([row["eval_return"] for row in results.rows[(env, *label)]]) for label in learners if curves[label]]
         if not starts or not finals or max(finals) <= np.mean(starts):
@@ -370,10 +366,15 @@ def _time_to_reach(curve: list[dict[str, float]], target: float) -> float:
     return math.inf
 
 
+def _run_curve(results: SuiteResults, row: dict[str, Any]) -> list[dict[str, float]]:
+    """The learning curve of a row's run (empty where it has none)."""
+    path = curve_csv(results.results_dir, results.suite.name, _run_id(results.suite, row))
+    return read_curve(path) if path.exists() else []
+
+
 def _last_timesteps(results: SuiteResults, row: dict[str, Any]) -> int | None:
     """The transitions a row's run reached: its curve's last point (None without a curve)."""
-    path = curve_csv(results.results_dir, results.suite.name, _run_id(results.suite, row))
-    curve = read_curve(path) if path.exists() else []
+    curve = _run_curve(results, row)
     return int(curve[-1]["timesteps"]) if curve else None
 
 
@@ -398,8 +399,7 @@ def load_table(results: SuiteResults, low: float = 0.9) -> list[str]:
         for algo, config in results.labels:
             shares = []
             for row in sorted(results.rows.get((env, algo, config), []), key=lambda row: row["seed"]):
-                path = curve_csv(results.results_dir, suite.name, _run_id(suite, row))
-                curve = read_curve(path) if path.exists() else []
+                curve = _run_curve(results, row)
                 last = curve[-1] if curve and _threads_per_run(row) == 1 else None
                 shares.append((row["seed"], last["cpu_s"] / last["wall_s"] if last and last["wall_s"] > 0 else math.nan))
             if not any(math.isfinite(share) for _, share in shares):
