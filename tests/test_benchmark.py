@@ -607,6 +607,40 @@ def test_two_workers_share_one_queue(tmp_path):
         assert sorted(row["seed"] for row in read_rows(tmp_path / name / "results" / "shared.csv")) == [1, 2, 3, 4]
 
 
+_POP_ALL = """
+import json, sys
+import optuna
+from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
+optuna.logging.set_verbosity(optuna.logging.ERROR)
+study = create_study(study_name="queue", storage=rdb_storage(sys.argv[1], 60, 300, 1), load_if_exists=True)
+popped = []
+while (trial := study.ask()).user_attrs.get("run") is not None:  # ask() pops a queued trial while there is one
+    popped.append(trial.user_attrs["run"])
+    study.tell(trial, 0.0)
+study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+print(json.dumps(popped))
+"""
+
+
+def test_two_processes_never_pop_the_same_queued_trial_from_sqlite(tmp_path):
+    """
+    The runner's queue on SQLite. Without ``BEGIN IMMEDIATE`` both processes read a trial WAITING and
+    both set it RUNNING (4 of 4 tries here): CI saw two workers train one run, the second crash on telling it.
+    """
+    from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
+
+    url = f"sqlite:///{tmp_path / 'queue.db'}"
+    study = create_study(study_name="queue", storage=rdb_storage(url, 60, 300, 1))
+    for run in range(40):
+        study.enqueue_trial({}, user_attrs={"run": run})
+    workers = [subprocess.Popen([sys.executable, "-c", _POP_ALL, url], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True) for _ in range(2)]  # fmt: skip
+    outputs = [worker.communicate(timeout=300) for worker in workers]
+    assert [worker.returncode for worker in workers] == [0, 0], [err for _, err in outputs]
+    popped = [json.loads(out) for out, _ in outputs]
+    assert sorted(popped[0] + popped[1]) == list(range(40))  # each queued trial popped by exactly one process
+
+
 def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):
     suites = _suites_file(
         tmp_path,

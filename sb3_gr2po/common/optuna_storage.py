@@ -71,11 +71,42 @@ def rdb_storage(url: str, heartbeat_interval: int, grace_period: int, max_retry:
     callback: dict[str, Any] = {name: retry}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return retry_creation(
+        storage = retry_creation(
             lambda: optuna.storages.RDBStorage(
                 url, heartbeat_interval=heartbeat_interval, grace_period=grace_period, **callback
             )
         )
+    if storage.engine.dialect.name == "sqlite":
+        serialise_sqlite_transactions(storage.engine)
+    return storage
+
+
+def serialise_sqlite_transactions(engine: Any) -> None:
+    """
+    Make every transaction on a SQLite ``engine`` take the database's write lock when it begins.
+
+    Optuna pops a queued trial by reading it ``FOR UPDATE``, checking that it is WAITING and setting it
+    RUNNING. SQLite has no ``FOR UPDATE``, and Python's sqlite3 driver starts a transaction only at the
+    first write, so two processes could both read WAITING and both set RUNNING: they trained the same
+    run, and the second to finish crashed on ``UpdateFinishedTrialError``. With ``BEGIN IMMEDIATE`` the
+    read and the write are one locked step; the other process waits (the driver's busy timeout) and then
+    reads RUNNING. This is SQLAlchemy's documented pysqlite recipe, with IMMEDIATE in place of BEGIN
+    (a deferred BEGIN would make the second writer fail with "database is locked" instead). Other
+    databases honour ``FOR UPDATE`` and are left as they are.
+
+    :param engine: the storage's SQLAlchemy engine (``RDBStorage.engine``)
+    """
+    from sqlalchemy import event
+
+    @event.listens_for(engine, "connect")
+    def _no_driver_transactions(dbapi_connection: Any, _record: Any) -> None:
+        dbapi_connection.isolation_level = None  # the driver emits no BEGIN of its own; the listener below does
+
+    @event.listens_for(engine, "begin")
+    def _begin_immediate(connection: Any) -> None:
+        connection.exec_driver_sql("BEGIN IMMEDIATE")
+
+    engine.dispose()  # the connections RDBStorage opened to create the schema were made without the listener
 
 
 def retry_stale_trial_callback(max_retry: int) -> Any:
