@@ -258,6 +258,14 @@ configs:
     "clip_range=0.1": {like: [gr2po, shipped], hyperparams: {clip_range: 0.1}}
     "clip_range=0.2": {like: [gr2po, shipped], hyperparams: {clip_range: 0.2}}
     "clip_range=none": {like: [gr2po, shipped], hyperparams: {clip_range: null}}
+    # Rollout length T at the shipped N = 4: not among the paper's ablations, run for "Choosing N, T and eps"
+    # (docs/gr2po.md). One change from what ships, as a user makes it: batch_size=None takes the whole rollout up
+    # to 4,096, so T = 256 updates on one minibatch of 1,024 (4x the shipped updates, each of 5 steps: 4x the
+    # steps per transition) and T = 4,096 on four of 4,096 (a quarter of the updates, the shipped 5 steps per
+    # 4,096 transitions). Each return is cut at the rollout's end (no bootstrap), so T also bounds how far ahead
+    # a return sees.
+    "n_steps=256": {like: [gr2po, shipped], hyperparams: {n_steps: 256}}
+    "n_steps=4096": {like: [gr2po, shipped], hyperparams: {n_steps: 4096}}
     # The return-estimation ablation first run on 0.1.0's default (gr2po/default: N = 16, T = 256, gamma 0.99),
     # kept with its rows: the same comparison on a second base.
     "v0.1-estimator=reward": {like: [gr2po, default], hyperparams: {advantage_estimator: reward}}
@@ -733,7 +741,8 @@ suites:
 
   ablations:
     description: >-
-      The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping, on
+      The paper's ablations at CPU scale (issue 13): group size, return estimation, ratio clipping (and the
+      rollout length T, which the paper does not ablate), on
       Hopper and Walker2d, 3 seeds, 3M transitions, each value one change from what ships (gr2po/shipped:
       the constructor's defaults on EnvPool, N = 4): the issue asks for a budget where the default has
       learned, and at 1M it has not finished (mujoco-1m: Walker2d between 238 and 392 from 0.5M to 1M on four of
@@ -756,6 +765,8 @@ suites:
       # within 0.5 % of 3M); the rows' `timesteps` is the budget, the curves' last point the count. N = 1,024 would
       # leave 3 updates in 3M: not run.
       - {algo: gr2po, config: "n_envs=512", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_steps=256", seeds: [42, 43, 44]}
+      - {algo: gr2po, config: "n_steps=4096", seeds: [42, 43, 44]}
       # the return-estimation ablation on 0.1.0's default (N = 16, T = 256, gamma 0.99, clip 0.2)
       - {algo: gr2po, config: default, seeds: [42, 43, 44]}
       - {algo: gr2po, config: "v0.1-estimator=reward", seeds: [42, 43, 44]}
@@ -777,6 +788,10 @@ suites:
         reference: gr2po/shipped
         entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/shipped": "ε = 0.3 (shipped)",
                   "gr2po/clip_range=none": no clipping}
+      rollout-length:
+        title: "rollout length T (N = 4; minibatch = the rollout up to 4,096, 5 epochs)"
+        reference: gr2po/shipped
+        entries: {"gr2po/n_steps=256": T = 256, "gr2po/shipped": "T = 1,024 (shipped)", "gr2po/n_steps=4096": "T = 4,096"}
       return-estimation-0.1:
         title: "return estimation on 0.1.0's default (N = 16, T = 256, γ = 0.99)"
         reference: gr2po/default
