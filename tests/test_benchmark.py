@@ -1076,6 +1076,16 @@ def test_the_zoo_check_stands_beside_each_entry_s_claim(tmp_path):
         write_report([], tmp_path, tmp_path / "benchmark.md")
 
 
+def test_a_figure_s_table_before_the_budget_reads_the_curves_between_evaluations():
+    from sb3_gr2po.benchmark.report import _value_at
+
+    curve = [{"timesteps": t, "eval_return": r} for t, r in ((0, 0.0), (100, 10.0), (300, 50.0))]
+    assert _value_at(curve, 100) == 10.0  # on an evaluation
+    assert _value_at(curve, 200) == pytest.approx(30.0)  # halfway from 10 to 50
+    assert _value_at(curve, 301) is None  # past the curve's end: no value, not its last one
+    assert _value_at(curve[1:], 50) is None  # before its first evaluation
+
+
 def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     """``figures:`` (one per ablation): a table of the group's final returns per task and its own curves PNG."""
     import matplotlib.pyplot as plt
@@ -1089,7 +1099,7 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
         {"algo": "gr2po", "config": "N-4", "seeds": [1], "envs": ["Walker2d-v5"]},
     ]
     labels = {"gr2po/N-4": "N = 4", "gr2po/default": "N = 16", "gr2po/N-64": "N = 64"}
-    figures_ok = {"title": "group size", "entries": labels, "reference": "gr2po/default"}
+    figures_ok = {"title": "group size", "entries": labels, "reference": "gr2po/default", "at": [500]}
     figures = {"group": figures_ok}
     path = _suites_file(tmp_path, {"abl": {"envs": envs, "budget": 1000, "runs": runs, "figures": figures}})
     suite = load_suites(path)["abl"]
@@ -1136,7 +1146,12 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     assert "| N = 4 (`gr2po/N-4`) | — | **9.0 (1), p –** |" in page
     assert "| N = 16 (`gr2po/default`) | 20.0 ± 14.1 (2) | 6.0 ± 1.4 (2) |" in page
     assert "| N = 64 (`gr2po/N-64`) | **50.0 ± 14.1 (2), p 0.17** | 2.0 ± 1.4 (2), p 0.11 |" in page
-    assert "against `gr2po/default`'s on the same task" in page
+    assert "against `gr2po/default`'s on the same task: the final ones in the first table" in page
+    # at: [500], halfway along curves from 0 to the final value: half of each value, the same p (t is scale-free)
+    at_500 = page.split("At 500 transitions", 1)[1]
+    assert "| N = 4 (`gr2po/N-4`) | — | **4.5 (1), p –** |" in at_500
+    assert "| N = 16 (`gr2po/default`) | 10.0 ± 7.1 (2) | 3.0 ± 0.7 (2) |" in at_500
+    assert "| N = 64 (`gr2po/N-64`) | **25.0 ± 7.1 (2), p 0.17** | 1.0 ± 0.7 (2), p 0.11 |" in at_500
     bad_figures = [
         ({"title": "t", "entries": {"gr2po/N-8": "x"}}, r"figure 'bad': entries must be some of the suite's runs"),
         ({"entries": {"gr2po/N-4": "x"}}, r"figure 'bad': give the keys title and entries \(and, .*\), got \['entries'\]"),
@@ -1152,6 +1167,13 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
         ({"title": None, "entries": {"gr2po/N-4": "x"}}, r"figure 'bad': title must be a non-empty string, got None"),
         ({"title": "t", "entries": {}}, r"figure 'bad': entries must be a non-empty mapping"),
         ({"title": "t", "entries": {"gr2po/N-4": "a | b"}}, r"the label of gr2po/N-4 must be a non-empty string without '\|'"),
+        (
+            {"title": "t", "entries": {"gr2po/N-4": "x"}, "at": [1000]},
+            r"at must be a list of increasing whole numbers of "
+            r"transitions below the budget 1,000, got \[1000\]",
+        ),
+        ({"title": "t", "entries": {"gr2po/N-4": "x"}, "at": [600, 300]}, r"at must be .*, got \[600, 300\]"),
+        ({"title": "t", "entries": {"gr2po/N-4": "x"}, "at": 500}, r"at must be .*, got 500"),
     ]
     for number, (bad, match) in enumerate([*bad_figures, ("a list", r"suite 'abl': figures must be a mapping")]):
         (tmp_path / str(number)).mkdir()  # a file of its own: suites files are read once per path

@@ -66,6 +66,9 @@ class Figure:
     entries: tuple[tuple[str, str, str], ...]  # (algo, config, label)
     #: the entry the others are tested against (``reference:``, Welch's t-test per task), if any
     reference: tuple[str, str] | None = None
+    #: transition counts before the budget at which the figure's table is repeated (``at:``), read off the
+    #: curves: how fast each value learns, beside where it ends
+    at: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -209,8 +212,9 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
         normalize = spec.get("normalize")
         if not isinstance(spec.get("figures") or {}, dict):
             raise ValueError(f"suite {name!r}: figures must be a mapping of a figure's name to its title and entries")
-        figures = tuple(_figure(name, key, figure, entries) for key, figure in (spec.get("figures") or {}).items())
         env_budgets = _env_budgets(name, spec["budget"], spec["envs"])
+        smallest = min(budget for _, budget in env_budgets)
+        figures = tuple(_figure(name, key, figure, entries, smallest) for key, figure in (spec.get("figures") or {}).items())
         for key in ("evaluations", "checkpoints", "eval_episodes"):
             if key in spec and not _whole_positive(spec[key]):
                 raise ValueError(f"suite {name!r}: {key} must be a whole number >= 1, got {spec[key]!r}")
@@ -327,18 +331,25 @@ def _whole_positive(value: Any) -> bool:
     return is_number and math.isfinite(value) and value >= 1 and value == int(value)
 
 
-def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]]) -> Figure:
+def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tuple[int, ...]]], budget: int) -> Figure:
     """
     A suite's ``figures:`` item: ``name: {title: ..., entries: {algo/config: legend label, ...}}``, and
-    optionally ``reference: algo/config``, one of the entries, the one the others are tested against.
+    optionally ``reference: algo/config``, one of the entries, the one the others are tested against, and
+    ``at: [transitions, ...]``, points before the suite's ``budget`` at which the table is repeated.
     """
     where = f"suite {suite!r}, figure {name!r}"
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", str(name)):
         raise ValueError(f"{where}: a figure's name is part of its file name: letters, digits, '_', '.', '-'")
-    if not isinstance(spec, dict) or not {"title", "entries"} <= set(spec) <= {"title", "entries", "reference"}:
+    if not isinstance(spec, dict) or not {"title", "entries"} <= set(spec) <= {"title", "entries", "reference", "at"}:
         got = sorted(spec) if isinstance(spec, dict) else type(spec).__name__
         raise ValueError(
-            f"{where}: give the keys title and entries (and, if the others are tested against one, reference), got {got}"
+            f"{where}: give the keys title and entries (and, if the others are tested against one, reference; "
+            f"for tables before the budget, at), got {got}"
+        )
+    at = spec.get("at", [])
+    if not isinstance(at, list) or not all(_whole_positive(point) and point < budget for point in at) or at != sorted(set(at)):
+        raise ValueError(
+            f"{where}: at must be a list of increasing whole numbers of transitions below the budget {budget:,}, got {at!r}"
         )
     if not isinstance(spec["title"], str) or not spec["title"].strip():
         raise ValueError(f"{where}: title must be a non-empty string, got {spec['title']!r}")
@@ -359,6 +370,7 @@ def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tupl
         spec["title"],
         tuple((*listed[key], label) for key, label in spec["entries"].items()),
         None if reference is None else listed[reference],
+        tuple(int(point) for point in at),
     )
 
 

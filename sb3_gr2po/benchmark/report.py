@@ -618,7 +618,8 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
     """
     One section per figure of the suite (``figures:``, e.g. one per ablation): the final eval return of
     its entries per task, mean ± sample std (seeds), the best mean of a task with two or more entries in
-    bold, each entry's Welch p against the figure's reference (if it names one), and their curves.
+    bold, each entry's Welch p against the figure's reference (if it names one), and their curves; then
+    the same table at each of the figure's ``at:`` transition counts, read off the curves.
     """
     suite = results.suite
     lines: list[str] = []
@@ -626,37 +627,68 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
         lines += [f"### {suite.name}: {figure.title}", ""]
         if figure.reference is not None:
             lines += [
-                f"*p*: Welch's t-test (two-sided, unequal variances) of the entry's final eval returns against "
-                f"`{_label(*figure.reference)}`'s on the same task.",
+                f"*p*: Welch's t-test (two-sided, unequal variances) of the entry's eval returns against "
+                f"`{_label(*figure.reference)}`'s on the same task"
+                + (": the final ones in the first table, those at the stated transitions in the next." if figure.at else "."),
                 "",
             ]
-        lines += ["| " + " | ".join(["value (algo/config)", *suite.envs]) + " |", "|" + "---|" * (len(suite.envs) + 1)]
-        cells_of = [(env, algo, config) for env in suite.envs for algo, config, _ in figure.entries]
-        means = {key: results.mean_eval(*key) for key in cells_of}
-        best = {}  # per task, the best mean as printed, where two or more entries have rows
-        for env in suite.envs:
-            shown = [mean for (task, *_), mean in means.items() if task == env and mean is not None]
-            best[env] = _fmt(max(shown)) if len(shown) > 1 else None
-        for algo, config, label in figure.entries:
-            cells = [f"{label} (`{_label(algo, config)}`)"]
-            for env in suite.envs:
-                rows = results.rows.get((env, algo, config), [])
-                mean = means[(env, algo, config)]
-                if mean is None:
-                    cells.append("—")
-                    continue
-                returns = [row["eval_return"] for row in rows]
-                cell = f"{_mean_std(returns)} ({len(rows)})"
-                if figure.reference is not None and (algo, config) != figure.reference:
-                    reference = [row["eval_return"] for row in results.rows.get((env, *figure.reference), [])]
-                    cell += f", p {_p(welch_p(returns, reference))}"
-                cells.append(f"**{cell}**" if _fmt(mean) == best[env] else cell)
-            lines.append("| " + " | ".join(cells) + " |")
-        lines.append("")
+        lines += [*_figure_table(results, figure, lambda row: row["eval_return"]), ""]
+        for point in figure.at:
+            lines += [
+                f"At {point:,} transitions (each curve's eval return there, linear between the two evaluations "
+                "around it; a run whose curve ends before has no value):",
+                "",
+                *_figure_table(results, figure, lambda row, point=point: _value_at(_run_curve(results, row), point)),
+                "",
+            ]
         path = figure_path(out_dir, suite, figure)
         if plot_curves(results, path, figure):
             lines += _image(path, out_dir, f"{suite.name}: {figure.title}")
     return lines
+
+
+def _figure_table(results: SuiteResults, figure: Figure, value_of: Any) -> list[str]:
+    """
+    A figure's table: per entry and task the mean ± sample std of ``value_of(row)`` over its rows (``None``
+    left out) with their count, Welch's p against the reference's, and each task's best mean in bold.
+    """
+    suite = results.suite
+    values: dict[tuple[str, str, str], list[float]] = {}
+    for env in suite.envs:
+        for algo, config, _ in figure.entries:
+            read = (value_of(row) for row in results.rows.get((env, algo, config), []))
+            values[(env, algo, config)] = [float(value) for value in read if value is not None]
+    best = {}  # per task, the best mean as printed, where two or more entries have values
+    for env in suite.envs:
+        shown = [float(np.mean(found)) for (task, *_), found in values.items() if task == env and found]
+        best[env] = _fmt(max(shown)) if len(shown) > 1 else None
+    lines = ["| " + " | ".join(["value (algo/config)", *suite.envs]) + " |", "|" + "---|" * (len(suite.envs) + 1)]
+    for algo, config, label in figure.entries:
+        cells = [f"{label} (`{_label(algo, config)}`)"]
+        for env in suite.envs:
+            found = values[(env, algo, config)]
+            if not found:
+                cells.append("—")
+                continue
+            cell = f"{_mean_std(found)} ({len(found)})"
+            if figure.reference is not None and (algo, config) != figure.reference:
+                cell += f", p {_p(welch_p(found, values[(env, *figure.reference)]))}"
+            cells.append(f"**{cell}**" if _fmt(float(np.mean(found))) == best[env] else cell)
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _value_at(curve: list[dict[str, float]], timesteps: int) -> float | None:
+    """A curve's eval return at ``timesteps`` transitions: linear between the evaluations around it; ``None`` past its end."""
+    for before, point in zip([None, *curve], curve, strict=False):
+        if point["timesteps"] == timesteps:
+            return float(point["eval_return"])
+        if point["timesteps"] > timesteps:
+            if before is None:  # the curve starts after it
+                return None
+            share = (timesteps - before["timesteps"]) / (point["timesteps"] - before["timesteps"])
+            return float(before["eval_return"] + share * (point["eval_return"] - before["eval_return"]))
+    return None
 
 
 #: what ``benchmarks/zoo_check.py`` writes into the results folder

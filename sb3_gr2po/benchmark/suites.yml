@@ -10,9 +10,10 @@
 # A *suite* is a grid: every env x every (algo, config, seeds) entry x the budget (`budget:` transitions a
 # run, or `{env: transitions}` for tasks of different sizes); an entry with `envs: [...]` runs on those of
 # the suite's envs only (a trial tuned on one task).
-# `figures: {name: {title, entries: {algo/config: label}, reference: algo/config}}` draws groups of entries
+# `figures: {name: {title, entries: {algo/config: label}, reference: algo/config, at: [...]}}` draws groups of entries
 # (one per ablation), each with a table of their final returns, instead of one figure of all entries; with
-# `reference` (optional) the table gives each other entry's Welch p against it.
+# `reference` (optional) the table gives each other entry's Welch p against it; `at: [transitions, ...]`
+# (optional, below the budget) repeats the table at those points, read off the curves.
 # `compare: [[algo/config, algo/config], ...]`: pairs of entries the report tests against each other on
 # every task they share (Welch's t-test on the final eval returns).
 # `paper: {source, results: [{env, algo, config, train: [mean, std], eval: [mean, std]}]}`: what the paper
@@ -775,6 +776,7 @@ suites:
     figures:  # one per ablation, each with its base for reference
       group-size:
         title: "group size N (T = 1,024, minibatches of 4,096, 5 epochs)"
+        at: [1000000]  # the paper's claims are about speed too: the table at 1M beside the one at 3M
         reference: gr2po/shipped
         entries: {"gr2po/shipped": N = 4 (shipped), "gr2po/n_envs=8": N = 8, "gr2po/n_envs=32": N = 32,
                   "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512}
@@ -785,11 +787,13 @@ suites:
                   "gr2po/estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/estimator=reward": "reward: GRPO"}
       ratio-clipping:
         title: "ratio clipping (target_kl = 0.1 for all, as shipped)"
+        at: [1000000]  # the paper's claims are about speed too: the table at 1M beside the one at 3M
         reference: gr2po/shipped
         entries: {"gr2po/clip_range=0.1": "ε = 0.1", "gr2po/clip_range=0.2": "ε = 0.2", "gr2po/shipped": "ε = 0.3 (shipped)",
                   "gr2po/clip_range=none": no clipping}
       rollout-length:
         title: "rollout length T (N = 4; minibatch = the rollout up to 4,096, 5 epochs)"
+        at: [1000000]  # the paper's claims are about speed too: the table at 1M beside the one at 3M
         reference: gr2po/shipped
         entries: {"gr2po/n_steps=256": T = 256, "gr2po/shipped": "T = 1,024 (shipped)", "gr2po/n_steps=4096": "T = 4,096"}
       return-estimation-0.1:
