@@ -608,11 +608,14 @@ def test_two_workers_share_one_queue(tmp_path):
 
 
 _POP_ALL = """
-import json, sys
+import json, pathlib, sys, time
 import optuna
 from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
 optuna.logging.set_verbosity(optuna.logging.ERROR)
 study = create_study(study_name="queue", storage=rdb_storage(sys.argv[1], 60, 300, 1), load_if_exists=True)
+pathlib.Path(sys.argv[2] + ".ready").touch()
+while not pathlib.Path(sys.argv[3]).exists():  # both start popping at once, however slow each one's start was
+    time.sleep(0.01)
 popped = []
 while (trial := study.ask()).user_attrs.get("run") is not None:  # ask() pops a queued trial while there is one
     popped.append(trial.user_attrs["run"])
@@ -625,20 +628,27 @@ print(json.dumps(popped))
 def test_two_processes_never_pop_the_same_queued_trial_from_sqlite(tmp_path):
     """
     The runner's queue on SQLite. Without ``BEGIN IMMEDIATE`` both processes read a trial WAITING and
-    both set it RUNNING (4 of 4 tries here): CI saw two workers train one run, the second crash on telling it.
+    both set it RUNNING (with 200 queued trials, in 4 of 4 tries here): CI saw two workers train one run,
+    and the second crash on telling it.
     """
     from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
 
     url = f"sqlite:///{tmp_path / 'queue.db'}"
     study = create_study(study_name="queue", storage=rdb_storage(url, 60, 300, 1))
-    for run in range(40):
+    for run in range(200):
         study.enqueue_trial({}, user_attrs={"run": run})
-    workers = [subprocess.Popen([sys.executable, "-c", _POP_ALL, url], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True) for _ in range(2)]  # fmt: skip
+    go = tmp_path / "go"
+    workers = [subprocess.Popen([sys.executable, "-c", _POP_ALL, url, str(tmp_path / f"worker{k}"), str(go)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k in range(2)]  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not all((tmp_path / f"worker{k}.ready").exists() for k in range(2)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    go.touch()
     outputs = [worker.communicate(timeout=300) for worker in workers]
     assert [worker.returncode for worker in workers] == [0, 0], [err for _, err in outputs]
     popped = [json.loads(out) for out, _ in outputs]
-    assert sorted(popped[0] + popped[1]) == list(range(40))  # each queued trial popped by exactly one process
+    assert sorted(popped[0] + popped[1]) == list(range(200))  # each queued trial popped by exactly one process
+    assert popped[0] and popped[1]  # and both popped: they did race
 
 
 def test_a_wall_clock_suite_trains_for_its_seconds_not_its_budget(tmp_path):

@@ -335,7 +335,8 @@ def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tupl
     """
     A suite's ``figures:`` item: ``name: {title: ..., entries: {algo/config: legend label, ...}}``, and
     optionally ``reference: algo/config``, one of the entries, the one the others are tested against, and
-    ``at: [transitions, ...]``, points before the suite's ``budget`` at which the table is repeated.
+    ``at: [transitions, ...]``, points before ``budget`` (the suite's smallest per-env budget) at which the
+    table is repeated.
     """
     where = f"suite {suite!r}, figure {name!r}"
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", str(name)):
@@ -347,7 +348,8 @@ def _figure(suite: str, name: str, spec: Any, entries: list[tuple[str, str, tupl
             f"for tables before the budget, at), got {got}"
         )
     at = spec.get("at", [])
-    if not isinstance(at, list) or not all(_whole_positive(point) and point < budget for point in at) or at != sorted(set(at)):
+    counts = isinstance(at, list) and all(_whole_positive(point) for point in at)
+    if not counts or not all(point < budget for point in at) or at != sorted(set(at)):
         raise ValueError(
             f"{where}: at must be a list of increasing whole numbers of transitions below the budget {budget:,}, got {at!r}"
         )

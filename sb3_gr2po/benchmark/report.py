@@ -19,6 +19,7 @@ import re
 import textwrap
 import warnings
 from collections import defaultdict
+from collections.abc import Callable
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -627,8 +628,9 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
         lines += [f"### {suite.name}: {figure.title}", ""]
         if figure.reference is not None:
             lines += [
-                f"*p*: Welch's t-test (two-sided, unequal variances) of the entry's eval returns against "
-                f"`{_label(*figure.reference)}`'s on the same task"
+                "*p*: Welch's t-test (two-sided, unequal variances) of the entry's "
+                + ("eval returns" if figure.at else "final eval returns")
+                + f" against `{_label(*figure.reference)}`'s on the same task"
                 + (": the final ones in the first table, those at the stated transitions in the next." if figure.at else "."),
                 "",
             ]
@@ -638,7 +640,7 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
                 f"At {point:,} transitions (each curve's eval return there, linear between the two evaluations "
                 "around it; a run whose curve ends before has no value):",
                 "",
-                *_figure_table(results, figure, lambda row, point=point: _value_at(_run_curve(results, row), point)),
+                *_figure_table(results, figure, _curve_value_at(results, point)),
                 "",
             ]
         path = figure_path(out_dir, suite, figure)
@@ -647,7 +649,7 @@ def figure_sections(results: SuiteResults, out_dir: Path) -> list[str]:
     return lines
 
 
-def _figure_table(results: SuiteResults, figure: Figure, value_of: Any) -> list[str]:
+def _figure_table(results: SuiteResults, figure: Figure, value_of: Callable[[dict[str, Any]], float | None]) -> list[str]:
     """
     A figure's table: per entry and task the mean ± sample std of ``value_of(row)`` over its rows (``None``
     left out) with their count, Welch's p against the reference's, and each task's best mean in bold.
@@ -676,6 +678,11 @@ def _figure_table(results: SuiteResults, figure: Figure, value_of: Any) -> list[
             cells.append(f"**{cell}**" if _fmt(float(np.mean(found))) == best[env] else cell)
         lines.append("| " + " | ".join(cells) + " |")
     return lines
+
+
+def _curve_value_at(results: SuiteResults, timesteps: int) -> Callable[[dict[str, Any]], float | None]:
+    """A row's eval return at ``timesteps`` transitions, read off its run's curve (:func:`_value_at`)."""
+    return lambda row: _value_at(_run_curve(results, row), timesteps)
 
 
 def _value_at(curve: list[dict[str, float]], timesteps: int) -> float | None:

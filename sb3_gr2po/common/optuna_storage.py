@@ -76,7 +76,8 @@ def rdb_storage(url: str, heartbeat_interval: int, grace_period: int, max_retry:
                 url, heartbeat_interval=heartbeat_interval, grace_period=grace_period, **callback
             )
         )
-    if storage.engine.dialect.name == "sqlite":
+    in_memory = storage.engine.url.database in (None, "", ":memory:")  # one connection, one process: nothing to race
+    if storage.engine.dialect.name == "sqlite" and not in_memory:
         serialise_sqlite_transactions(storage.engine)
     return storage
 
@@ -92,7 +93,8 @@ def serialise_sqlite_transactions(engine: Any) -> None:
     read and the write are one locked step; the other process waits (the driver's busy timeout) and then
     reads RUNNING. This is SQLAlchemy's documented pysqlite recipe, with IMMEDIATE in place of BEGIN
     (a deferred BEGIN would make the second writer fail with "database is locked" instead). Other
-    databases honour ``FOR UPDATE`` and are left as they are.
+    databases honour ``FOR UPDATE`` and are left as they are. A storage unpickled elsewhere
+    (``RDBStorage.__setstate__`` makes a new engine) has lost the listeners: call this on it again.
 
     :param engine: the storage's SQLAlchemy engine (``RDBStorage.engine``)
     """
