@@ -2,6 +2,7 @@
 
 import csv
 import re
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -837,3 +838,101 @@ def test_what_ships_against_grpo_is_the_committed_rows():
     readme = " ".join(README.read_text().split())
     assert f"reaches {ours['Hopper'] / grpo['Hopper']:.2g}× GRPO under the same settings on Hopper-v5" in readme
     assert f"behind it on Ant-v5 ({_shown(ours['Ant'])} against {shown['Ant']})" in readme
+
+
+#: docs/gr2po.md's ablation tables: (section title, first column's header, [(label, config)], the base config)
+ABLATION_TABLES = {
+    "group size": (
+        "N (T = 1,024)",
+        [("4 (shipped)", "shipped"), ("8", "n_envs=8"), ("32", "n_envs=32"), ("128", "n_envs=128"), ("512", "n_envs=512")],
+    ),
+    "rollout length": ("T (N = 4)", [("256", "n_steps=256"), ("1,024 (shipped)", "shipped"), ("4,096", "n_steps=4096")]),
+    "ratio clipping": (
+        "ε (`target_kl=0.1`)",
+        [("0.1", "clip_range=0.1"), ("0.2", "clip_range=0.2"), ("0.3 (shipped)", "shipped"), ("none", "clip_range=none")],
+    ),
+    "return estimation": (
+        "estimator",
+        [
+            ("`return` (GR2PO, eq. 3–5; shipped)", "shipped"),
+            ("`gae_group` (the rollout's mean return as baseline)", "estimator=gae_group"),
+            ("`gae_group_index` (the per-index group mean μ_t)", "estimator=gae_group_index"),
+            ("`reward` (GRPO)", "estimator=reward"),
+        ],
+    ),
+}
+ABLATION_ENVS = ("Hopper-v5", "Walker2d-v5")
+ABLATION_SEEDS = (42, 43, 44)
+ABLATION_BUDGET = 3_000_000
+
+
+def _ablation_values(config: str, env: str, at: int | None) -> list[float] | None:
+    """The 3 seeds' eval returns of an ablation value at 3M (``at=None``) or read off the curves at ``at``;
+    ``None`` while a seed is missing."""
+    from sb3_gr2po.benchmark.report import _value_at
+    from sb3_gr2po.benchmark.results import read_curve
+
+    rows = [r for r in _rows("ablations") if (r["algo"], r["config"], r["env"]) == ("gr2po", config, env)]
+    rows = [r for r in rows if int(r["seed"]) in ABLATION_SEEDS]
+    if len(rows) < len(ABLATION_SEEDS):
+        return None
+    if at is None:
+        return [float(r["eval_return"]) for r in rows]
+    curves = README.parent / "benchmarks" / "results" / "curves" / "ablations"
+    values = [
+        _value_at(read_curve(curves / f"{env}__gr2po__{config}__seed{r['seed']}__{ABLATION_BUDGET}.csv"), at) for r in rows
+    ]
+    assert all(value is not None for value in values), (config, env, at)
+    return [float(value) for value in values if value is not None]
+
+
+def ablation_table(title: str) -> list[str] | None:
+    """One of docs/gr2po.md's ablation tables, as it must read: per value and task the mean ± sample std over
+    seeds 42-44 at 1M (off the curves) and at 3M, with Welch's p against shipped where it is below 0.05;
+    ``None`` while a seed of any of its values is missing."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    header, entries = ABLATION_TABLES[title]
+    columns = [f"{env.removesuffix('-v5')} at {budget}" for env in ABLATION_ENVS for budget in ("1M", "3M")]
+    lines = [f"| {header} | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
+    for label, config in entries:
+        cells = [label]
+        for env in ABLATION_ENVS:
+            for at in (1_000_000, None):
+                values = _ablation_values(config, env, at)
+                if values is None:
+                    return None
+                cell = f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"
+                base = _ablation_values("shipped", env, at)
+                p = None if config == "shipped" or base is None else welch_p(values, base)
+                cells.append(cell + (f" (p = {_shown_p(p)})" if p is not None and p < 0.05 else ""))
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def test_the_ablation_tables_are_the_committed_rows():
+    """docs/gr2po.md's ablation tables are what ablation_table computes from the rows and curves; an ablation
+    with a seed still missing has no table, and the page says it is under way."""
+    page = (README.parent / "docs" / "gr2po.md").read_text()
+    section = page[page.index("## The paper's ablations at CPU scale") : page.index("## How to replicate the results?")]
+    for title, (header, _) in ABLATION_TABLES.items():
+        table = ablation_table(title)
+        if table is None:
+            assert f"**{title.capitalize()}**: under way" in section and f"| {header} | Hopper at 1M |" not in section, title
+            continue
+        for line in table:
+            assert line in section, (title, line)
+
+
+def test_the_return_estimation_table_on_0_1_0_s_default_is_the_committed_rows():
+    page = (README.parent / "docs" / "gr2po.md").read_text()
+    rows = {
+        "`return` (GR2PO, eq. 3–5)": "default",
+        "`gae_group` (the rollout's mean return as baseline)": "v0.1-estimator=gae_group",
+        "`gae_group_index` (the per-index group mean μ_t)": "v0.1-estimator=gae_group_index",
+        "`reward` (GRPO)": "v0.1-estimator=reward",
+    }
+    for label, config in rows.items():
+        cells = [_evals("ablations", "gr2po", config, env, ABLATION_SEEDS) for env in ABLATION_ENVS]
+        shown = " | ".join(f"{_shown(statistics.mean(v))} ± {_shown(statistics.stdev(v))}" for v in cells)
+        assert f"| {label} | {shown} |" in page, (label, shown)
