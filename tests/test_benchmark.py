@@ -437,6 +437,26 @@ def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypa
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # no evaluation lost or repeated
 
 
+def test_a_checkpoint_falls_between_rollouts_so_a_resumed_run_trains_what_an_unbroken_one_does(tmp_path, monkeypatch):
+    """
+    Checkpoints due every 2,731 transitions, rollouts of 4,096 (16 envs x 256): each is taken when the next
+    rollout starts. Saved mid-rollout (at 2,736, the first step past it), the model would have counted 2,736
+    transitions it never trained on, and the resumed run would have ended at 2,736 + 8 x 4,096 = 35,504.
+    """
+    from sb3_gr2po.benchmark.configs import Run
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 32768, "evaluations": 2, "checkpoints": 12, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"odd": spec}))["odd"]
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: (timesteps, trainer.model.num_timesteps))
+    run = Run("odd", "Pendulum-v1", "gr2po", "default", 3, 32768)
+    resumed, _ = spy.killed_and_resumed(suite, run, tmp_path / "run", kill_after=2)
+    # due at 2,731, 5,462, 8,192, ...: taken at the rollout boundaries 4,096, 8,192, 12,288, ..., and at the budget
+    assert [timesteps for timesteps, _ in spy.entries] == [4096 * k for k in range(1, 9)]
+    assert all(timesteps == counted for timesteps, counted in spy.entries)  # the model's own count, nothing pending
+    assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # 8 rollouts, as unbroken
+
+
 def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
     """
     In a wall-clock suite both schedules count training seconds. A fake clock makes them exact: each

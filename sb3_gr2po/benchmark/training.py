@@ -113,6 +113,11 @@ class BenchmarkCallback(BaseCallback):
     ``checkpoint_every``: checkpoint (each on its own schedule, in seconds for a wall-clock suite);
     every few seconds: write the progress file the runner's display reads. Training wall time
     excludes evaluation and checkpointing.
+
+    Checkpoints are taken between rollouts (when the next one starts, and at the end of training), never
+    inside one: an on-policy model saved mid-rollout has counted transitions it has not trained on,
+    which a resumed run would never collect again. Resumed from such a checkpoint, a GR2PO run with
+    N = 512 (a rollout of 524,288) reached "3,521,536 transitions" with the 6 updates of 3,145,728.
     """
 
     def __init__(self, trainer: RunTrainer):
@@ -120,9 +125,15 @@ class BenchmarkCallback(BaseCallback):
         self.trainer = trainer
         self._last_progress = 0.0
 
+    def _on_rollout_start(self) -> None:
+        self.trainer.periodic_work(self.model.num_timesteps, checkpoint_only=True)
+
+    def _on_training_end(self) -> None:
+        self.trainer.periodic_work(self.model.num_timesteps, checkpoint_only=True)
+
     def _on_step(self) -> bool:
         trainer = self.trainer
-        trainer.periodic_work(self.num_timesteps)
+        trainer.periodic_work(self.num_timesteps, evaluation_only=True)
         if trainer.wall_clock_s is not None and trainer.wall_s() >= trainer.wall_clock_s:
             return False  # a wall-clock suite ends in seconds
         now = time.monotonic()
@@ -289,16 +300,21 @@ class RunTrainer:
         """Where the run is on its schedules' clock: transitions, or training seconds (wall-clock suite)."""
         return timesteps if self.wall_clock_s is None else self.wall_s()
 
-    def periodic_work(self, timesteps: int, evaluate: bool = False) -> None:
+    def periodic_work(
+        self, timesteps: int, evaluate: bool = False, evaluation_only: bool = False, checkpoint_only: bool = False
+    ) -> None:
         """
         The callback's periodic work: a curve point when an evaluation is due (or ``evaluate``), then a
         checkpoint when one is due, so that a checkpoint holds the curve up to its own point. The two
         schedules are independent: a suite may checkpoint more often than it evaluates (a long run,
         whose kill should lose little) or less.
+
+        :param evaluation_only: only the evaluation (after a step, which may be inside a rollout)
+        :param checkpoint_only: only the checkpoint (between rollouts: :class:`BenchmarkCallback`)
         """
         clock = self._clock(timesteps)
-        evaluate = evaluate or clock >= self.next_eval
-        checkpoint = clock >= self.next_checkpoint
+        evaluate = not checkpoint_only and (evaluate or clock >= self.next_eval)
+        checkpoint = not evaluation_only and clock >= self.next_checkpoint
         if not (evaluate or checkpoint):
             return
         start, cpu_start = time.monotonic(), time.process_time()
