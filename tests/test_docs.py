@@ -1,6 +1,7 @@
 """The README's quick start runs as written, also in the environment the README's own install makes."""
 
 import csv
+import math
 import re
 import statistics
 import subprocess
@@ -936,3 +937,25 @@ def test_the_return_estimation_table_on_0_1_0_s_default_is_the_committed_rows():
         cells = [_evals("ablations", "gr2po", config, env, ABLATION_SEEDS) for env in ABLATION_ENVS]
         shown = " | ".join(f"{_shown(statistics.mean(v))} ± {_shown(statistics.stdev(v))}" for v in cells)
         assert f"| {label} | {shown} |" in page, (label, shown)
+
+
+def _logged_updates(config: str, steps: int) -> tuple[int, int]:
+    """Over an ablation value's curves (seeds 42-44, both tasks): the updates logged, and those the KL stop cut
+    short of ``steps`` optimizer steps."""
+    from sb3_gr2po.benchmark.results import read_curve
+
+    curves = README.parent / "benchmarks" / "results" / "curves" / "ablations"
+    logged = [
+        point["gradient_steps"]
+        for env in ABLATION_ENVS
+        for seed in ABLATION_SEEDS
+        for point in read_curve(curves / f"{env}__gr2po__{config}__seed{seed}__{ABLATION_BUDGET}.csv")
+        if not math.isnan(point["gradient_steps"])
+    ]
+    return len(logged), sum(value < steps for value in logged)
+
+
+def test_the_ablation_prose_numbers_are_the_committed_curves():
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    logged, cut = _logged_updates("clip_range=none", 5)
+    assert f"of the {logged} updates the six no-clipping curves log" in page and f"the KL stop cut {cut} short" in page
