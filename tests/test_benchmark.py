@@ -1020,6 +1020,14 @@ def test_welch_p_is_welch_s_t_test():
     assert welch_p([5.0, 5.0], [5.0, 5.0]) is None and welch_p([5.0, 5.0], [7.0, 7.0]) is None
 
 
+def test_a_p_just_under_the_threshold_does_not_read_as_it():
+    """Two significant digits round 0.0498 (the ablations' Hopper gae_group_index at 3M) up to the docs' 0.05."""
+    from sb3_gr2po.benchmark.report import _p
+
+    assert _p(0.049842) == "0.0498" and _p(0.0504) == "0.05" and _p(0.0123) == "0.012"
+    assert _p(0.23) == "0.23" and _p(0.00099) == "< 0.001" and _p(None) == "–"
+
+
 def test_a_suite_s_comparisons_are_tested_per_task(tmp_path):
     """``compare:``: a pair of entries per task, both means, their difference and Welch's p; a bad pair fails early."""
     from sb3_gr2po.benchmark.report import SuiteResults, suite_section

@@ -187,9 +187,12 @@ def _shown_ratio(value: float, reference: float) -> str:
 
 
 def _shown_p(p: float | None) -> str:
-    """A Welch p as the page prints it: two significant digits, or the exponent below 0.001."""
+    """A Welch p as the page prints it: two significant digits (three where two would round it up to the 0.05
+    threshold), or the exponent below 0.001."""
     assert p is not None
-    return f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
+    if p < 1e-3:
+        return f"{p:.0e}"
+    return f"{p:.3g}" if p < 0.05 <= float(f"{p:.2g}") else f"{p:.2g}"
 
 
 def test_the_diagnosis_numbers_are_the_committed_rows():
@@ -959,3 +962,37 @@ def test_the_ablation_prose_numbers_are_the_committed_curves():
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     logged, cut = _logged_updates("clip_range=none", 5)
     assert f"of the {logged} updates the six no-clipping curves log" in page and f"the KL stop cut {cut} short" in page
+
+
+def test_the_return_estimation_verdict_is_the_committed_rows():
+    """The return-estimation ablation's prose, on what ships: its p-values and ratios from the rows and curves."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    estimators = ("estimator=gae_group", "estimator=gae_group_index", "estimator=reward")
+    hopper_1m = {config: _ablation_values(config, "Hopper-v5", 1_000_000) for config in ("shipped", *estimators)}
+    hopper_3m = {config: _ablation_values(config, "Hopper-v5", None) for config in ("shipped", *estimators)}
+    if any(values is None for values in (*hopper_1m.values(), *hopper_3m.values())):
+        pytest.skip("a seed of the return-estimation ablation is still missing")
+    mean = {config: statistics.mean(values) for config, values in hopper_1m.items()}  # type: ignore[arg-type]
+    worst = max(welch_p(hopper_1m[config], hopper_1m["shipped"]) for config in estimators)  # type: ignore[arg-type, type-var]
+    assert f"clearly ahead of all three (every p ≤ {_shown_p(worst)})" in page
+    gae, index = (_shown_percent(mean[config] / mean["shipped"]) for config in estimators[:2])
+    assert f"both GAE readings reach about a quarter of it ({gae} and {index})" in page
+    assert f"`gae_group`'s p rises to {_shown_p(welch_p(hopper_3m['estimator=gae_group'], hopper_3m['shipped']))}" in page
+    walker = [
+        welch_p(_ablation_values(config, "Walker2d-v5", at), _ablation_values("shipped", "Walker2d-v5", at))  # type: ignore[arg-type]
+        for config in estimators
+        for at in (1_000_000, None)
+    ]
+    assert min(walker) > 0.05 and "On Walker2d nothing separates at three seeds (every p against MC is above 0.05)" in page  # type: ignore[type-var, operator]
+    grpo = hopper_1m["estimator=reward"]
+    ratios = " and ".join(f"{mean[config] / mean['estimator=reward']:.2g}×" for config in estimators[:2])
+    ps = " and ".join(_shown_p(welch_p(hopper_1m[config], grpo)) for config in estimators[:2])  # type: ignore[arg-type]
+    assert f"on Hopper at 1M they are {ratios} GRPO's mean (p = {ps})" in page
+    between = [
+        welch_p(_ablation_values(estimators[0], env, at), _ablation_values(estimators[1], env, at))  # type: ignore[arg-type]
+        for env in ABLATION_ENVS
+        for at in (1_000_000, None)
+    ]
+    assert f"do not separate from each other on either task at either budget (every p ≥ {min(between):.2f})" in page  # type: ignore[type-var]

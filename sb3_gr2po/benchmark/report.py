@@ -74,7 +74,11 @@ def welch_p(a: list[float], b: list[float]) -> float | None:
 def _p(value: float | None) -> str:
     if value is None:
         return "–"
-    return "< 0.001" if value < 0.001 else f"{value:.2g}"
+    if value < 0.001:
+        return "< 0.001"
+    shown = f"{value:.2g}"
+    # a p of 0.0498 must not read as 0.05, the threshold the docs call a difference real at
+    return f"{value:.3g}" if value < 0.05 <= float(shown) else shown
 
 
 class SuiteResults:

@@ -782,6 +782,7 @@ suites:
                   "gr2po/n_envs=128": N = 128, "gr2po/n_envs=512": N = 512}
       return-estimation:
         title: "return estimation"
+        at: [1000000]  # the paper's claims are about speed too: the table at 1M beside the one at 3M
         reference: gr2po/shipped
         entries: {"gr2po/shipped": "return: GR2PO, eq. (3)-(5)", "gr2po/estimator=gae_group": "gae_group: mean return of the rollout",
                   "gr2po/estimator=gae_group_index": "gae_group_index: per-index mean", "gr2po/estimator=reward": "reward: GRPO"}
