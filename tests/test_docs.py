@@ -996,3 +996,52 @@ def test_the_return_estimation_verdict_is_the_committed_rows():
         for at in (1_000_000, None)
     ]
     assert f"do not separate from each other on either task at either budget (every p ≥ {min(between):.2f})" in page  # type: ignore[type-var]
+
+
+def test_the_group_size_verdict_is_the_committed_rows():
+    """The group-size ablation's prose: update counts, p-values, ranges and the KL stop's cuts from the rows and curves."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    groups = (4, 8, 32, 128, 512)
+    configs = {n: "shipped" if n == 4 else f"n_envs={n}" for n in groups}
+    values = {
+        (n, env, at): _ablation_values(configs[n], env, at)
+        for n in groups
+        for env in ABLATION_ENVS
+        for at in (1_000_000, None)
+    }
+    if any(v is None for v in values.values()):
+        pytest.skip("a seed of the group-size ablation is still missing")
+
+    def p(n: int, env: str, at: int | None, against: int = 4) -> float:
+        found = welch_p(values[n, env, at], values[against, env, at])  # type: ignore[arg-type]
+        assert found is not None
+        return found
+
+    updates = ", ".join(str(math.ceil(ABLATION_BUDGET / (1024 * n))) for n in groups[:-1])
+    assert f"make {updates} and {math.ceil(ABLATION_BUDGET / (1024 * 512))} updates" in page
+    assert f"where N = 512 would make {math.ceil(80_000_000 / (1024 * 512))} updates" in page
+    means = {key: statistics.mean(v) for key, v in values.items()}  # type: ignore[arg-type]
+    for at in (1_000_000, None):
+        hopper = [means[n, "Hopper-v5", at] for n in groups]
+        assert hopper == sorted(hopper, reverse=True), "the mean falls as N grows on Hopper"
+        assert all(means[4, env, at] == max(means[n, env, at] for n in groups) for env in ABLATION_ENVS)
+    four_against_eight = f"p = {_shown_p(p(8, 'Hopper-v5', 1_000_000))} at 1M, {_shown_p(p(8, 'Hopper-v5', None))} at 3M"
+    assert f"N = 4 and 8 do not separate ({four_against_eight})" in page
+    assert f"(every p ≤ {_shown_p(max(p(n, 'Hopper-v5', 1_000_000) for n in (32, 128, 512)))})" in page
+    assert f"at 3M (p = {_shown_p(p(128, 'Hopper-v5', None))} and {_shown_p(p(512, 'Hopper-v5', None))})" in page
+    assert (
+        f"N = 32 stops at {_shown(means[32, 'Hopper-v5', None])} ± {_shown(statistics.stdev(values[32, 'Hopper-v5', None]))}"
+        in page
+    )  # type: ignore[arg-type]
+    large = [value for n in (128, 512) for value in values[n, "Walker2d-v5", None]]  # type: ignore[union-attr]
+    assert f"N = 128 and 512 end between {min(large):.0f} and {max(large):.0f}" in page
+    walker = min(p(n, "Walker2d-v5", at) for n in groups[1:] for at in (1_000_000, None))
+    assert walker >= 0.1 and f"nothing separates from N = 4 (every p ≥ {walker:.2f})" in page
+    shipped = values[4, "Walker2d-v5", None]
+    assert f"whose seeds spread from {_shown(min(shipped))} to {_shown(max(shipped))}" in page  # type: ignore[type-var, arg-type]
+    for n in groups[1:]:
+        logged, cut = _logged_updates(configs[n], 5 * 1024 * n // 4096)
+        assert logged > 0 and cut == 0, n
+    assert "The KL stop cut none of these updates short" in page
