@@ -1045,3 +1045,44 @@ def test_the_group_size_verdict_is_the_committed_rows():
         logged, cut = _logged_updates(configs[n], 5 * 1024 * n // 4096)
         assert logged > 0 and cut == 0, n
     assert "The KL stop cut none of these updates short" in page
+
+
+def test_the_rollout_length_verdict_and_the_choice_of_n_t_and_eps_are_the_committed_rows():
+    """The rollout-length prose and "Choosing N, T and ε": ratios, p-values and orderings from the rows and curves."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    lengths = {256: "n_steps=256", 1024: "shipped", 4096: "n_steps=4096"}
+    values = {
+        (t, env, at): _ablation_values(c, env, at)
+        for t, c in lengths.items()
+        for env in ABLATION_ENVS
+        for at in (1_000_000, None)
+    }
+    if any(v is None for v in values.values()):
+        pytest.skip("a seed of the rollout-length ablation is still missing")
+    means = {key: statistics.mean(v) for key, v in values.items()}  # type: ignore[arg-type]
+    assert all(
+        means[1024, env, at] == max(means[t, env, at] for t in lengths) for env in ABLATION_ENVS for at in (1_000_000, None)
+    )
+    short, long_ = (means[1024, "Hopper-v5", 1_000_000] / means[t, "Hopper-v5", 1_000_000] for t in (256, 4096))
+    ps = [welch_p(values[t, "Hopper-v5", 1_000_000], values[1024, "Hopper-v5", 1_000_000]) for t in (256, 4096)]  # type: ignore[arg-type]
+    assert all(p is not None and p < 0.05 for p in ps)
+    shown = f"{short:.2g}× T = 256's mean and {long_:.2g}× T = 4,096's (p = {_shown_p(ps[0])} and {_shown_p(ps[1])})"
+    assert f"it reaches {shown}" in page
+    at_3m = [welch_p(values[t, env, None], values[1024, env, None]) for t in (256, 4096) for env in ABLATION_ENVS]  # type: ignore[arg-type]
+    assert all(p is not None and p >= 0.05 for p in at_3m), "at 3M nothing separates from it"
+    long = [value for env in ABLATION_ENVS for value in values[4096, env, None]]  # type: ignore[union-attr]
+    assert all(950 <= value <= 1_100 for value in long), "at T = 4,096 every seed ends near 1,000 on both tasks"
+    for t in (256, 4096):
+        logged, cut = _logged_updates(lengths[t], 5 * max(1, t * 4 // 4096))
+        assert logged > 0 and cut == 0, t
+    # "Choosing": the ratio clip's bullet
+    clips = ("clip_range=0.1", "clip_range=0.2", "shipped", "clip_range=none")
+    for env in ABLATION_ENVS:
+        final = {c: statistics.mean(_ablation_values(c, env, None)) for c in clips}  # type: ignore[arg-type]
+        assert min(final, key=final.__getitem__) == "clip_range=none", env
+    for at in (1_000_000, None):
+        spread = {c: statistics.stdev(_ablation_values(c, "Hopper-v5", at)) for c in clips}  # type: ignore[arg-type]
+        assert max(spread, key=spread.__getitem__) == "clip_range=0.1", at
+    assert "0.1 spread its Hopper seeds the most at both budgets" in page
