@@ -189,10 +189,10 @@ def _shown_ratio(value: float, reference: float) -> str:
 def _shown_p(p: float | None) -> str:
     """A Welch p as the page prints it: two significant digits (three where two would round it up to the 0.05
     threshold), or the exponent below 0.001."""
+    from sb3_gr2po.benchmark.report import _p
+
     assert p is not None
-    if p < 1e-3:
-        return f"{p:.0e}"
-    return f"{p:.3g}" if p < 0.05 <= float(f"{p:.2g}") else f"{p:.2g}"
+    return f"{p:.0e}" if p < 1e-3 else _p(p)
 
 
 def test_the_diagnosis_numbers_are_the_committed_rows():
@@ -964,66 +964,68 @@ def test_the_ablation_prose_numbers_are_the_committed_curves():
     assert f"of the {logged} updates the six no-clipping curves log" in page and f"the KL stop cut {cut} short" in page
 
 
-def test_the_return_estimation_verdict_is_the_committed_rows():
-    """The return-estimation ablation's prose, on what ships: its p-values and ratios from the rows and curves."""
+AT = (1_000_000, None)  # the ablation tables' two budgets: 1M off the curves, and the runs' end
+
+
+def _ablation_grid(configs: dict, envs: tuple[str, ...] = ABLATION_ENVS) -> dict:
+    """``{(key, env, at): the 3 seeds' eval returns}`` for ``configs`` (``{key: config}``); skips the test while a
+    seed is missing."""
+    grid = {}
+    for key, config in configs.items():
+        for env in envs:
+            for at in AT:
+                values = _ablation_values(config, env, at)
+                if values is None:
+                    pytest.skip(f"a seed of {config} on {env} is still missing")
+                grid[key, env, at] = values
+    return grid
+
+
+def _welch(a: list[float], b: list[float]) -> float:
     from sb3_gr2po.benchmark.report import welch_p
 
+    p = welch_p(a, b)
+    assert p is not None
+    return p
+
+
+def test_the_return_estimation_verdict_is_the_committed_rows():
+    """The return-estimation ablation's prose, on what ships: its p-values and ratios from the rows and curves."""
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     estimators = ("estimator=gae_group", "estimator=gae_group_index", "estimator=reward")
-    hopper_1m = {config: _ablation_values(config, "Hopper-v5", 1_000_000) for config in ("shipped", *estimators)}
-    hopper_3m = {config: _ablation_values(config, "Hopper-v5", None) for config in ("shipped", *estimators)}
-    if any(values is None for values in (*hopper_1m.values(), *hopper_3m.values())):
-        pytest.skip("a seed of the return-estimation ablation is still missing")
-    mean = {config: statistics.mean(values) for config, values in hopper_1m.items()}  # type: ignore[arg-type]
-    worst = max(welch_p(hopper_1m[config], hopper_1m["shipped"]) for config in estimators)  # type: ignore[arg-type, type-var]
+    grid = _ablation_grid({config: config for config in ("shipped", *estimators)})
+    hopper = {config: grid[config, "Hopper-v5", 1_000_000] for config in ("shipped", *estimators)}
+    mean = {config: statistics.mean(values) for config, values in hopper.items()}
+    worst = max(_welch(hopper[config], hopper["shipped"]) for config in estimators)
     assert f"clearly ahead of all three (every p ≤ {_shown_p(worst)})" in page
     gae, index = (_shown_percent(mean[config] / mean["shipped"]) for config in estimators[:2])
     assert f"both GAE readings reach about a quarter of it ({gae} and {index})" in page
-    assert f"`gae_group`'s p rises to {_shown_p(welch_p(hopper_3m['estimator=gae_group'], hopper_3m['shipped']))}" in page
-    walker = [
-        welch_p(_ablation_values(config, "Walker2d-v5", at), _ablation_values("shipped", "Walker2d-v5", at))  # type: ignore[arg-type]
-        for config in estimators
-        for at in (1_000_000, None)
-    ]
-    assert min(walker) > 0.05 and "On Walker2d nothing separates at three seeds (every p against MC is above 0.05)" in page  # type: ignore[type-var, operator]
-    grpo = hopper_1m["estimator=reward"]
+    rises = _welch(grid["estimator=gae_group", "Hopper-v5", None], grid["shipped", "Hopper-v5", None])
+    assert f"`gae_group`'s p rises to {_shown_p(rises)}" in page
+    walker = [_welch(grid[c, "Walker2d-v5", at], grid["shipped", "Walker2d-v5", at]) for c in estimators for at in AT]
+    assert min(walker) > 0.05 and "On Walker2d nothing separates at three seeds (every p against MC is above 0.05)" in page
     ratios = " and ".join(f"{mean[config] / mean['estimator=reward']:.2g}×" for config in estimators[:2])
-    ps = " and ".join(_shown_p(welch_p(hopper_1m[config], grpo)) for config in estimators[:2])  # type: ignore[arg-type]
+    ps = " and ".join(_shown_p(_welch(hopper[config], hopper["estimator=reward"])) for config in estimators[:2])
     assert f"on Hopper at 1M they are {ratios} GRPO's mean (p = {ps})" in page
-    between = [
-        welch_p(_ablation_values(estimators[0], env, at), _ablation_values(estimators[1], env, at))  # type: ignore[arg-type]
-        for env in ABLATION_ENVS
-        for at in (1_000_000, None)
-    ]
-    assert f"do not separate from each other on either task at either budget (every p ≥ {min(between):.2f})" in page  # type: ignore[type-var]
+    between = min(_welch(grid[estimators[0], env, at], grid[estimators[1], env, at]) for env in ABLATION_ENVS for at in AT)
+    assert f"do not separate from each other on either task at either budget (every p ≥ {between:.2f})" in page
 
 
 def test_the_group_size_verdict_is_the_committed_rows():
     """The group-size ablation's prose: update counts, p-values, ranges and the KL stop's cuts from the rows and curves."""
-    from sb3_gr2po.benchmark.report import welch_p
-
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     groups = (4, 8, 32, 128, 512)
     configs = {n: "shipped" if n == 4 else f"n_envs={n}" for n in groups}
-    values = {
-        (n, env, at): _ablation_values(configs[n], env, at)
-        for n in groups
-        for env in ABLATION_ENVS
-        for at in (1_000_000, None)
-    }
-    if any(v is None for v in values.values()):
-        pytest.skip("a seed of the group-size ablation is still missing")
+    values = _ablation_grid(configs)
 
-    def p(n: int, env: str, at: int | None, against: int = 4) -> float:
-        found = welch_p(values[n, env, at], values[against, env, at])  # type: ignore[arg-type]
-        assert found is not None
-        return found
+    def p(n: int, env: str, at: int | None) -> float:
+        return _welch(values[n, env, at], values[4, env, at])
 
     updates = ", ".join(str(math.ceil(ABLATION_BUDGET / (1024 * n))) for n in groups[:-1])
     assert f"make {updates} and {math.ceil(ABLATION_BUDGET / (1024 * 512))} updates" in page
     assert f"where N = 512 would make {math.ceil(80_000_000 / (1024 * 512))} updates" in page
-    means = {key: statistics.mean(v) for key, v in values.items()}  # type: ignore[arg-type]
-    for at in (1_000_000, None):
+    means = {key: statistics.mean(v) for key, v in values.items()}
+    for at in AT:
         hopper = [means[n, "Hopper-v5", at] for n in groups]
         assert hopper == sorted(hopper, reverse=True), "the mean falls as N grows on Hopper"
         assert all(means[4, env, at] == max(means[n, env, at] for n in groups) for env in ABLATION_ENVS)
@@ -1031,16 +1033,14 @@ def test_the_group_size_verdict_is_the_committed_rows():
     assert f"N = 4 and 8 do not separate ({four_against_eight})" in page
     assert f"(every p ≤ {_shown_p(max(p(n, 'Hopper-v5', 1_000_000) for n in (32, 128, 512)))})" in page
     assert f"at 3M (p = {_shown_p(p(128, 'Hopper-v5', None))} and {_shown_p(p(512, 'Hopper-v5', None))})" in page
-    assert (
-        f"N = 32 stops at {_shown(means[32, 'Hopper-v5', None])} ± {_shown(statistics.stdev(values[32, 'Hopper-v5', None]))}"
-        in page
-    )  # type: ignore[arg-type]
-    large = [value for n in (128, 512) for value in values[n, "Walker2d-v5", None]]  # type: ignore[union-attr]
+    n32 = values[32, "Hopper-v5", None]
+    assert f"N = 32 stops at {_shown(statistics.mean(n32))} ± {_shown(statistics.stdev(n32))}" in page
+    large = [value for n in (128, 512) for value in values[n, "Walker2d-v5", None]]
     assert f"N = 128 and 512 end between {min(large):.0f} and {max(large):.0f}" in page
-    walker = min(p(n, "Walker2d-v5", at) for n in groups[1:] for at in (1_000_000, None))
+    walker = min(p(n, "Walker2d-v5", at) for n in groups[1:] for at in AT)
     assert walker >= 0.1 and f"nothing separates from N = 4 (every p ≥ {walker:.2f})" in page
     shipped = values[4, "Walker2d-v5", None]
-    assert f"whose seeds spread from {_shown(min(shipped))} to {_shown(max(shipped))}" in page  # type: ignore[type-var, arg-type]
+    assert f"whose seeds spread from {_shown(min(shipped))} to {_shown(max(shipped))}" in page
     for n in groups[1:]:
         logged, cut = _logged_updates(configs[n], 5 * 1024 * n // 4096)
         assert logged > 0 and cut == 0, n
@@ -1049,40 +1049,28 @@ def test_the_group_size_verdict_is_the_committed_rows():
 
 def test_the_rollout_length_verdict_and_the_choice_of_n_t_and_eps_are_the_committed_rows():
     """The rollout-length prose and "Choosing N, T and ε": ratios, p-values and orderings from the rows and curves."""
-    from sb3_gr2po.benchmark.report import welch_p
-
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     lengths = {256: "n_steps=256", 1024: "shipped", 4096: "n_steps=4096"}
-    values = {
-        (t, env, at): _ablation_values(c, env, at)
-        for t, c in lengths.items()
-        for env in ABLATION_ENVS
-        for at in (1_000_000, None)
-    }
-    if any(v is None for v in values.values()):
-        pytest.skip("a seed of the rollout-length ablation is still missing")
-    means = {key: statistics.mean(v) for key, v in values.items()}  # type: ignore[arg-type]
-    assert all(
-        means[1024, env, at] == max(means[t, env, at] for t in lengths) for env in ABLATION_ENVS for at in (1_000_000, None)
-    )
+    values = _ablation_grid(lengths)
+    means = {key: statistics.mean(v) for key, v in values.items()}
+    assert all(means[1024, env, at] == max(means[t, env, at] for t in lengths) for env in ABLATION_ENVS for at in AT)
     short, long_ = (means[1024, "Hopper-v5", 1_000_000] / means[t, "Hopper-v5", 1_000_000] for t in (256, 4096))
-    ps = [welch_p(values[t, "Hopper-v5", 1_000_000], values[1024, "Hopper-v5", 1_000_000]) for t in (256, 4096)]  # type: ignore[arg-type]
-    assert all(p is not None and p < 0.05 for p in ps)
+    ps = [_welch(values[t, "Hopper-v5", 1_000_000], values[1024, "Hopper-v5", 1_000_000]) for t in (256, 4096)]
+    assert all(p < 0.05 for p in ps)
     shown = f"{short:.2g}× T = 256's mean and {long_:.2g}× T = 4,096's (p = {_shown_p(ps[0])} and {_shown_p(ps[1])})"
     assert f"it reaches {shown}" in page
-    at_3m = [welch_p(values[t, env, None], values[1024, env, None]) for t in (256, 4096) for env in ABLATION_ENVS]  # type: ignore[arg-type]
-    assert all(p is not None and p >= 0.05 for p in at_3m), "at 3M nothing separates from it"
-    long = [value for env in ABLATION_ENVS for value in values[4096, env, None]]  # type: ignore[union-attr]
-    assert all(950 <= value <= 1_100 for value in long), "at T = 4,096 every seed ends near 1,000 on both tasks"
+    at_3m = [_welch(values[t, env, None], values[1024, env, None]) for t in (256, 4096) for env in ABLATION_ENVS]
+    assert all(p >= 0.05 for p in at_3m), "at 3M nothing separates from it"
+    ends = [value for env in ABLATION_ENVS for value in values[4096, env, None]]
+    assert all(950 <= value <= 1_100 for value in ends), "at T = 4,096 every seed ends near 1,000 on both tasks"
     for t in (256, 4096):
-        logged, cut = _logged_updates(lengths[t], 5 * max(1, t * 4 // 4096))
+        logged, cut = _logged_updates(lengths[t], 5 * max(1, t * 4 // 4096))  # 5 epochs of minibatches of <= 4,096
         assert logged > 0 and cut == 0, t
     # "Choosing": the ratio clip's bullet
-    clips = ("clip_range=0.1", "clip_range=0.2", "shipped", "clip_range=none")
+    clips = _ablation_grid({c: c for c in ("clip_range=0.1", "clip_range=0.2", "shipped", "clip_range=none")})
+    names = ("clip_range=0.1", "clip_range=0.2", "shipped", "clip_range=none")
     for env in ABLATION_ENVS:
-        final = {c: statistics.mean(_ablation_values(c, env, None)) for c in clips}  # type: ignore[arg-type]
-        assert min(final, key=final.__getitem__) == "clip_range=none", env
-    for at in (1_000_000, None):
-        spread = {c: statistics.stdev(_ablation_values(c, "Hopper-v5", at)) for c in clips}  # type: ignore[arg-type]
-        assert max(spread, key=spread.__getitem__) == "clip_range=0.1", at
+        assert min(names, key=lambda c: statistics.mean(clips[c, env, None])) == "clip_range=none", env
+    for at in AT:
+        assert max(names, key=lambda c: statistics.stdev(clips[c, "Hopper-v5", at])) == "clip_range=0.1", at
     assert "0.1 spread its Hopper seeds the most at both budgets" in page
