@@ -1074,3 +1074,65 @@ def test_the_rollout_length_verdict_and_the_choice_of_n_t_and_eps_are_the_commit
     for at in AT:
         assert max(names, key=lambda c: statistics.stdev(clips[c, "Hopper-v5", at])) == "clip_range=0.1", at
     assert "0.1 spread its Hopper seeds the most at both budgets" in page
+
+
+#: docs/gr2po.md's wall-clock table: (column header, algo, config) per entry of suite wallclock-15min
+WALLCLOCK_ENTRIES = (
+    ("GR2PO (`gr2po/shipped`)", "gr2po", "shipped"),
+    ("PPO, same sampler (`ppo/same-sampler`)", "ppo", "same-sampler"),
+    ("PPO, RL Zoo (`ppo/zoo`)", "ppo", "zoo"),
+    ("SAC, RL Zoo (`sac/zoo`)", "sac", "zoo"),
+)
+WALLCLOCK_ENVS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
+
+
+def _wallclock_rows(algo: str, config: str, env: str) -> list[dict[str, str]] | None:
+    """The rows of an entry of wallclock-15min on a task (seeds 42-44); ``None`` while a seed is missing."""
+    rows = [r for r in _rows("wallclock-15min") if (r["algo"], r["config"], r["env"]) == (algo, config, env)]
+    rows = [r for r in rows if int(r["seed"]) in ABLATION_SEEDS]
+    return rows if len(rows) == len(ABLATION_SEEDS) else None
+
+
+def _reached(row: dict[str, str]) -> int:
+    """The transitions a wall-clock run reached in its seconds: its curve's last point."""
+    from sb3_gr2po.benchmark.results import read_curve
+
+    run = f"{row['env']}__{row['algo']}__{row['config']}__seed{row['seed']}__{row['timesteps']}"
+    return int(read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")[-1]["timesteps"])
+
+
+def wallclock_table() -> list[str] | None:
+    """docs/gr2po.md's wall-clock table, as it must read: per task and entry the mean eval return ± sample std
+    over seeds 42-44 after 900 s of training, Welch's p against GR2PO where it is below 0.05, and the mean
+    transitions reached; ``None`` while a run is missing."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    lines = ["| task | " + " | ".join(header for header, _, _ in WALLCLOCK_ENTRIES) + " |", "|---" * 5 + "|"]
+    for env in WALLCLOCK_ENVS:
+        cells = [env]
+        base = _wallclock_rows("gr2po", "shipped", env)
+        for _, algo, config in WALLCLOCK_ENTRIES:
+            rows = _wallclock_rows(algo, config, env)
+            if rows is None or base is None:
+                return None
+            values = [float(r["eval_return"]) for r in rows]
+            p = None if algo == "gr2po" else welch_p(values, [float(r["eval_return"]) for r in base])
+            cell = f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"
+            cell += f" (p = {_shown_p(p)})" if p is not None and p < 0.05 else ""
+            cells.append(cell + f"; {statistics.mean(_reached(r) for r in rows) / 1e6:.2g}M")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def test_the_wallclock_table_is_the_committed_rows():
+    """docs/gr2po.md's wall-clock table is what wallclock_table computes from the rows and curves; while a run is
+    missing the page has no table and says how many of the 48 are in."""
+    page = (README.parent / "docs" / "gr2po.md").read_text()
+    section = page[page.index("**Wall-clock**") : page.index("### Choosing N, T and ε")]
+    table = wallclock_table()
+    if table is None:
+        finished = len([r for r in _rows("wallclock-15min") if int(r["seed"]) in ABLATION_SEEDS])
+        assert f"under way, {finished} of its 48 runs in" in " ".join(section.split()) and "| task |" not in section
+        return
+    for line in table:
+        assert line in section, line
