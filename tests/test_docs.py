@@ -1133,6 +1133,7 @@ def test_the_wallclock_table_is_the_committed_rows():
     if table is None:
         finished = len([r for r in _rows("wallclock-15min") if int(r["seed"]) in ABLATION_SEEDS])
         assert f"under way, {finished} of its 48 runs in" in " ".join(section.split()) and "| task |" not in section
+        assert f"`wallclock-15min` (under way: {finished} of 48 runs)" in page  # the suites list says the same
         return
     for line in table:
         assert line in section, line
