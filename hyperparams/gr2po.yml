@@ -9,7 +9,7 @@
 # suite mujoco-1m), CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other
 # validated entries are the setting their study ran under, which none of its trials beat on the fresh seeds
 # (InvertedPendulum-v5: small-tasks; Walker2d-v5: mujoco-1m, the benchmark's gr2po/default), or gr2po/default without
-# a study yet (Ant-v5: mujoco-1m). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's
+# a finished study (Ant-v5: mujoco-1m; its study at 1M is paused at 3 of 40 trials). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's
 # envs, not measured).
 # The entries that say "tuned at" come from early Optuna studies (TPE sampler seed 0, 4 evaluations x 10 episodes
 # per trial, 8-16 trials, small budgets, no VecNormalize) and have not been validated on held-out seeds. All trials
@@ -146,7 +146,7 @@ Swimmer-v5:
 
 # validated at 1M transitions: eval 1114 +- 333 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/hopper-1m-trial-38 (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md). TUNED: trial 38 of
-# the study gr2po-Hopper-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 40 trials, on EnvPool), chosen
+# the study gr2po-Hopper-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 40 trials and 2 failed and re-run, on EnvPool), chosen
 # among its five best on fresh seeds 2000-2002 (validation-1m: 1051, 2879, 2705; the default there 667).
 Hopper-v5:
   n_envs: 4
@@ -168,7 +168,7 @@ Hopper-v5:
 # validated at 1M transitions: eval 3206 +- 297 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/halfcheetah-1m-trial-35 (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md); the default there
 # 3131 +- 673 (level: Welch p = 0.83), PPO on the same sampler 3196 +- 1929, RL Zoo's PPO 6208 +- 424. TUNED: trial 35
-# of the study gr2po-HalfCheetah-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 42 trials, on EnvPool),
+# of the study gr2po-HalfCheetah-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 40 trials and 2 failed and re-run, on EnvPool),
 # chosen among its five best on fresh seeds 2000-2002 (validation-1m: 3749, 3309, 3687; the default there 3037,
 # 2303, 3409).
 HalfCheetah-v5:
@@ -191,7 +191,7 @@ HalfCheetah-v5:
 # validated at 1M transitions: eval 383 +- 36 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): 0.1.0's constructor defaults on
 # 16 EnvPool envs with observation normalisation. NOT TUNED: the study gr2po-Walker2d-v5-1000000 (40 trials) found
-# nothing better; on fresh seeds 2000-2002 (validation-1m) its five best trials give means of 418, 378, 314, 273 and
+# nothing better; on fresh seeds 2000-2002 (validation-1m) its five best trials give means of 418, 378, 314, 274 and
 # 211, this setting 590 (840, 484, 446). Through the zoo on the fresh seed 3000 (benchmarks/zoo_check.py): 252,
 # outside the 95 % prediction interval of the first line (274 to 492): seeds spread more than the five above show.
 Walker2d-v5:
@@ -232,7 +232,8 @@ Pusher-v5:
 
 # validated at 1M transitions: eval 1381 +- 152 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): 0.1.0's constructor defaults on
-# 16 EnvPool envs with observation normalisation. NOT TUNED: the studies at 1M transitions replace it.
+# 16 EnvPool envs with observation normalisation. NOT TUNED: its study at 1M (gr2po-Ant-v5-1000000, paused at 3 of 40
+# trials) replaces it once the study's best trial holds on fresh seeds.
 Ant-v5:
   n_envs: 16
   n_timesteps: !!float 1e6

@@ -397,6 +397,48 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     assert f"its best trial scored {five[0]:.0f} on its tuning seed, its five best {five[-1]:.0f} to {five[0]:.0f}" in text
     assert {float(t["params_n_envs"]) for t in best} == {8.0} and "all with N = 8," in text
     assert sum(float(t["params_advantage_clip"]) == 1.0 for t in best) == 4 and "four with an advantage clip of 1" in text
+    seeds = (2000, 2001, 2002)
+
+    def validated(env: str, trial: str) -> list[float]:
+        return _evals(
+            "validation-1m", "gr2po", f"{env.lower()}-1m-trial-{trial}" if trial != "default" else trial, f"{env}-v5", seeds
+        )
+
+    walker = sorted(((statistics.mean(validated("Walker2d", t["number"])), t["number"]) for t in best), reverse=True)
+    walker_means = [_shown(mean) for mean, _ in walker]
+    cited = ", ".join(f"{_shown(m)} ({n})" for m, n in walker[1:-1])
+    assert (
+        f"their means are {walker_means[0]} (trial {walker[0][1]}), {cited} and {walker_means[-1]} ({walker[-1][1]})" in text
+    )
+    default = validated("Walker2d", "default")
+    assert f"the default's {_shown(statistics.mean(default))} ({', '.join(map(_shown, default))})" in text
+    assert all(float(m.replace(",", "")) < statistics.mean(default) for m in walker_means), (
+        "none of the five beats the default"
+    )
+    # HalfCheetah's study and its validation
+    with open(README.parent / "benchmarks" / "tuning" / "gr2po-HalfCheetah-v5-1000000-trials.csv") as file:
+        cheetah = list(csv.DictReader(file))
+    states = [trial["state"] for trial in cheetah]
+    counts = (len(cheetah), states.count("COMPLETE"), states.count("PRUNED"), states.count("FAIL"))
+    assert f"({counts[0]} trials: {counts[1]} complete, {counts[2]} pruned, {counts[3]} failed" in text
+    best = sorted((t for t in cheetah if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
+    five = [_shown(float(t["value"])) for t in best]
+    assert f"its best trial scored {five[0]} on its tuning seed and its five best {five[-1]} to {five[0]}" in text
+    means = {t["number"]: statistics.mean(validated("HalfCheetah", t["number"])) for t in best}
+    ranked = sorted(means, key=lambda n: -means[n])
+    first = validated("HalfCheetah", ranked[0])
+    assert ranked[0] == "35" and f"trial 35 is the best ({', '.join(map(_shown, first))}: mean {_shown(means['35'])} ± " \
+        f"{_shown(statistics.stdev(first))}), then " + ", ".join(f"{n} ({_shown(means[n])})" for n in ranked[1:-1]) + \
+        f" and {ranked[-1]} ({_shown(means[ranked[-1]])})" in text  # fmt: skip
+    default = validated("HalfCheetah", "default")
+    shown_default = (
+        f"{_shown(statistics.mean(default))} ± {_shown(statistics.stdev(default))} ({', '.join(map(_shown, default))})"
+    )
+    assert f"against the default's {shown_default}" in text
+    reported = _evals("mujoco-1m", "gr2po", "halfcheetah-1m-trial-35@current", "HalfCheetah-v5", (42, 43, 44, 45, 46))
+    zoo = statistics.mean(_evals("mujoco-1m", "ppo", "zoo", "HalfCheetah-v5", (42, 43, 44)))
+    assert f"it gives {_shown(statistics.mean(reported))} ± {_shown(statistics.stdev(reported))}," in text
+    assert f"{_shown_percent(statistics.mean(reported) / zoo)} of RL Zoo's PPO ({_shown(zoo)})" in text
 
 
 def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
@@ -1098,7 +1140,9 @@ def _reached(row: dict[str, str]) -> int:
     from sb3_gr2po.benchmark.results import read_curve
 
     run = f"{row['env']}__{row['algo']}__{row['config']}__seed{row['seed']}__{row['timesteps']}"
-    return int(read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")[-1]["timesteps"])
+    return int(
+        read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")[-1]["timesteps"]
+    )
 
 
 def wallclock_table() -> list[str] | None:
