@@ -506,7 +506,7 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     assert max(curve) == 20_000_000
     assert f"eval return {_shown(curve[2_000_000])} at 2M, {_shown(curve[4_000_000])} at 4M" in section
     later = [value for timesteps, value in curve.items() if 4_000_000 < timesteps < 20_000_000]
-    assert f"between {_shown(min(later))} and {_shown(max(later))} to {_shown(curve[20_000_000])} at 20M" in section
+    assert f"between {_shown(min(later))} and {_shown(max(later))} after 4M, and {_shown(curve[20_000_000])} at 20M" in section
 
     stds = json.loads((root / "benchmarks" / "results" / "action_std.json").read_text())["runs"]
     paper = stds[run.name]
@@ -1177,7 +1177,24 @@ def test_the_wallclock_table_is_the_committed_rows():
     if table is None:
         finished = len([r for r in _rows("wallclock-15min") if int(r["seed"]) in ABLATION_SEEDS])
         assert f"under way, {finished} of its 48 runs in" in " ".join(section.split()) and "| task |" not in section
-        assert f"`wallclock-15min` (under way: {finished} of 48 runs)" in page  # the suites list says the same
+        assert f"under way: `wallclock-15min` (under way: {finished} of 48 runs)" in page  # the suites list says the same
         return
     for line in table:
         assert line in section, line
+
+
+def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
+    """The suites list's "about 39 core-hours" for `mujoco-long`: 10M over each entry's mean transitions/s in mujoco-1m."""
+    from sb3_gr2po.benchmark.configs import load_suites
+
+    suite = load_suites()["mujoco-long"]
+    rows = _rows("mujoco-1m")
+    hours = 0.0
+    for run in suite.runs():
+        fps = [float(r["fps"]) for r in rows if (r["algo"], r["config"], r["env"]) == (run.algo, run.config, run.env)]
+        hours += run.budget / statistics.mean(fps) / 3600
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    assert (
+        f"`mujoco-long` (what ships and PPO on the same sampler, 10M transitions, 3 seeds: about {hours:.0f} core-hours"
+        in page
+    )
