@@ -291,14 +291,7 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     validated = [evals("validation-1m", "gr2po", "hopper-1m-trial-32", "Hopper-v5", (seed,))[0] for seed in (2000, 2001, 2002)]
     first, second, third = map(shown, validated)
     assert f"trial 32's 2,345 on its tuning seed became {first}, {second} and {third}" in section
-    readme = " ".join(README.read_text().split("\n## Does it learn?\n", 1)[1].split("\n## ", 1)[0].split())
-    for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"):  # the README's summary of the same rows
-        ours = shown(statistics.mean(evals("mujoco-1m", "gr2po", "default@current", env)))
-        ppo = shown(statistics.mean(evals("mujoco-1m", "ppo", "same-sampler", env)))
-        assert f"{env} {ours} against {ppo}" in readme, env
     zoo = {env: statistics.mean(evals("mujoco-1m", "ppo", "zoo", env, (42, 43, 44))) for env in four}
-    readme_order = [shown(zoo[env]) for env in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")]
-    assert f"(one env, seeds 42–44) reaches {', '.join(readme_order[:3])} and {readme_order[3]}." in readme
     # the goals against PPO's best configuration per task, zoo or same sampler
     same = dict(zip(four, means["ppo"], strict=True))
     ours = dict(zip(four, means["ours"], strict=True))
@@ -314,9 +307,6 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     hopper, walker = (100 * ours[env] / best[env] for env in ("Hopper-v5", "Walker2d-v5"))
     assert f"is {shown(best['Hopper-v5'])} (same sampler: GR2PO {hopper:.0f} %)" in section
     assert f"and {shown(best['Walker2d-v5'])} (zoo: GR2PO {walker:.0f} %)" in section
-    tuned = statistics.mean(evals("mujoco-1m", "gr2po", "hopper-1m-trial-38@current", "Hopper-v5"))
-    default = statistics.mean(evals("mujoco-1m", "gr2po", "default@current", "Hopper-v5"))
-    assert f"Hopper-v5 entry ships reaches {shown(tuned)} on the same 5 seeds: {tuned / default:.1f}× the default" in readme
     tasks = json.loads((root / "benchmarks" / "results" / "advantage_variance.json").read_text())["tasks"]
     order = ("Hopper-v5", "Walker2d-v5", "Ant-v5", "HalfCheetah-v5")
     state = [f"{100 * tasks[env]['advantage_r2_state']:.0f} %" for env in order]
@@ -789,8 +779,6 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
         else:
             assert not below, env
         assert (p_trial < 0.05) == (env == "Ant"), env  # "no clear difference ... and costs on Ant"
-        readme = " ".join(README.read_text().split())
-        assert f"{env}-v5 {_shown(mean)} against {_shown(ppo_mean)}" in readme, env
         if env == "Ant":
             assert f"costs on Ant ({_shown(mean)} against {_shown(statistics.mean(t38))}, p = {_shown_p(p_trial)})" in section
 
@@ -806,7 +794,6 @@ def test_what_ships_numbers_are_the_committed_rows():
     page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
     section = page[page.index("**What ships, on EnvPool") : page.index("**The initial noise, and 0.1.0's default")]
     reported = (42, 43, 44, 45, 46)
-    readme = " ".join(README.read_text().split())
     samplers = []
     for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
         ours = _evals("mujoco-1m", "gr2po", "shipped@current", f"{env}-v5", reported)
@@ -825,8 +812,6 @@ def test_what_ships_numbers_are_the_committed_rows():
             assert (p := welch_p(ours, same)) is not None and p > 0.05
         else:  # "missed by 44 % on Hopper"
             assert f"{_shown_percent(1 - mean / best)} on {env}" in section, env
-        shown_ratio = _shown_ratio(mean, same_mean)  # README: "56 % of PPO on the same sampler on Hopper-v5, 14 % on ..."
-        assert f"{shown_ratio} on {env}-v5" in readme or f"{shown_ratio} of PPO on the same sampler on {env}-v5" in readme
         gym = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
         assert f"{env} {_shown(statistics.mean(gym))} against {_shown(mean)}" in section, env
         samplers.append(welch_p(gym, ours))
@@ -881,9 +866,6 @@ def test_what_ships_against_grpo_is_the_committed_rows():
     assert met == {"Hopper", "HalfCheetah"}  # "met on Hopper and HalfCheetah and missed on Walker2d and on Ant"
     assert grpo["Ant"] > ours["Ant"] and f"({shown['Ant']} against {_shown(ours['Ant'])}, p = {p['Ant']})" in section
     assert 0.9 * 1000 < grpo["Ant"] < 1000  # "close to the 1,000 that Ant's healthy reward pays"
-    readme = " ".join(README.read_text().split())
-    assert f"reaches {ours['Hopper'] / grpo['Hopper']:.2g}× GRPO under the same settings on Hopper-v5" in readme
-    assert f"behind it on Ant-v5 ({_shown(ours['Ant'])} against {shown['Ant']})" in readme
 
 
 #: docs/gr2po.md's ablation tables: (section title, first column's header, [(label, config)], the base config)
@@ -1198,3 +1180,92 @@ def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
         f"`mujoco-long` (what ships and PPO on the same sampler, 10M transitions, 3 seeds: about {hours:.0f} core-hours"
         in page
     )
+
+
+README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
+REPORTED = (42, 43, 44, 45, 46)
+#: the README's learning table: (suite, algo, config, seeds) per column
+README_COLUMNS = (
+    ("defaults-1m", "gr2po", "constructor-defaults@current", REPORTED),
+    ("defaults-1m", "ppo", "sb3-defaults@current", REPORTED),
+    ("mujoco-1m", "gr2po", "shipped@current", REPORTED),
+    ("mujoco-1m", "grpo", "shipped@current", REPORTED),
+    ("mujoco-1m", "ppo", "same-sampler@current", REPORTED),
+    ("mujoco-1m", "ppo", "zoo@current", (42, 43, 44)),
+)
+
+
+def test_the_readmes_learning_summary_is_the_committed_rows():
+    """README's "Does it learn?" and "Which configuration": the table's means, and each bullet's ratio and Welch p."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    text = README.read_text()
+    section = text[text.index("## Does it learn?") : text.index("## Speed")]
+    flat = " ".join(section.split())
+    runs = {
+        (column, env): _evals(*spec[:3], env, spec[3]) for column, spec in enumerate(README_COLUMNS) for env in README_TASKS
+    }
+    mean = {key: statistics.mean(values) for key, values in runs.items()}
+    for env in README_TASKS:
+        assert f"| {env} | " + " | ".join(_shown(mean[column, env]) for column in range(len(README_COLUMNS))) + " |" in section
+    # against PPO's defaults: ahead on all four, clearly on HalfCheetah and Ant
+    assert all(mean[0, env] > mean[1, env] for env in README_TASKS)
+    clear = {env for env in README_TASKS if _welch(runs[0, env], runs[1, env]) < 0.05}
+    assert clear == {"HalfCheetah-v5", "Ant-v5"} and "clearly (Welch p < 0.05 at five seeds) on HalfCheetah and Ant" in flat
+
+    def against(env: str, column: int) -> str:  # GR2PO on EnvPool against another column: ratio and p
+        return f"{_shown_ratio(mean[2, env], mean[column, env])}, p = {_shown_p(welch_p(runs[2, env], runs[column, env]))}"
+
+    hopper_p = _shown_p(_welch(runs[2, "Hopper-v5"], runs[4, "Hopper-v5"]))
+    assert f"behind on Hopper (56 % of PPO on the same sampler, p = {hopper_p})" in flat
+    assert _shown_ratio(mean[2, "Hopper-v5"], mean[4, "Hopper-v5"]) == "56 %"
+    assert f"Walker2d ({against('Walker2d-v5', 4)})" in flat
+    cheetah = f"HalfCheetah ({_shown_ratio(mean[2, 'HalfCheetah-v5'], mean[4, 'HalfCheetah-v5'])}, and "
+    assert cheetah + f"{_shown_ratio(mean[2, 'HalfCheetah-v5'], mean[5, 'HalfCheetah-v5'])} of RL Zoo's PPO)" in flat
+    assert f"ahead on Ant only ({against('Ant-v5', 4)})" in flat
+    assert (
+        all(mean[2, env] < max(mean[4, env], mean[5, env]) for env in README_TASKS[:3])
+        and mean[2, "Ant-v5"] > mean[4, "Ant-v5"]
+    )
+    grpo = mean[2, "Hopper-v5"] / mean[3, "Hopper-v5"]
+    assert (
+        f"it is {grpo:.2g}× on Hopper and behind on Ant ({_shown(mean[2, 'Ant-v5'])} against {_shown(mean[3, 'Ant-v5'])})"
+        in flat
+    )
+    # more transitions: what ships at 3M (ablations), the issue's setting at 10M
+    hopper, walker = (
+        statistics.mean(_evals("ablations", "gr2po", "shipped", env, ABLATION_SEEDS)) for env in README_TASKS[:2]
+    )
+    assert f"as it ships, Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M" in flat
+    issue = _evals("issue-walker2d", "gr2po", "issue-walker2d", "Walker2d-v5", (42, 43))
+    assert f"Walker2d {_shown(issue[0])} and {_shown(issue[1])} at 10M" in flat
+    # which configuration: the constructor's defaults as the README states them
+    import inspect
+
+    from sb3_gr2po import GR2PO
+
+    defaults = {k: v.default for k, v in inspect.signature(GR2PO.__init__).parameters.items()}
+    n, t = defaults["n_envs"], defaults["n_steps"]
+    assert defaults["batch_size"] is None and n * t == 4096  # None: the whole rollout, up to 4,096
+    eps, kl, epochs = defaults["clip_range"], defaults["target_kl"], defaults["n_epochs"]
+    stated = (
+        f"(N = {n}, T = {t:,}, the whole rollout of {n * t:,} as one minibatch, {epochs} epochs, ε = {eps}, `target_kl={kl}`)"
+    )
+    assert stated in flat
+    # the zoo's entries against the defaults on EnvPool, on the same seeds
+    entries = {
+        "HalfCheetah-v5": "halfcheetah-1m-trial-35@current",
+        "Ant-v5": "default@current",
+        "Hopper-v5": "hopper-1m-trial-38@current",
+        "Walker2d-v5": "default@current",
+    }
+    zoo = {env: _evals("mujoco-1m", "gr2po", config, env, REPORTED) for env, config in entries.items()}
+    ps = {env: _welch(zoo[env], runs[2, env]) for env in entries}
+    above, level = ("HalfCheetah-v5", "Ant-v5"), ("Hopper-v5", "Walker2d-v5")
+    assert all(statistics.mean(zoo[env]) > mean[2, env] and ps[env] < 0.05 for env in above)
+    assert all(ps[env] >= 0.05 for env in level)
+    for names, word in ((above, "above the defaults on EnvPool"), (level, "level with them")):
+        means = " and ".join(_shown(statistics.mean(zoo[env])) for env in names)
+        theirs = " and ".join(_shown(mean[2, env]) for env in names)
+        shown_ps = " and ".join(_shown_p(ps[env]) for env in names)
+        assert f"{word} ({means} against {theirs}, p = {shown_ps})" in flat, word
