@@ -86,6 +86,21 @@ def test_flat_group_gives_zero_finite_advantages():
     assert np.all(buffer.return_std == 0.0)
 
 
+def test_a_flat_group_is_exactly_zero_not_its_rounding_residue():
+    """float64 0.1 thrice has a mean of 0.10000000000000002, so x - mean is -1.4e-17 and the z-score -1.4e-9
+    without the flat-group rule; the rule makes it exactly 0 (the buffer's float32 returns cannot show this)."""
+    from sb3_gr2po.common.advantages import group_zscore
+
+    values = np.full((4, 3), 0.1)
+    assert values[0, 0] - values[0].mean() != 0.0  # the residue the rule removes is there
+    values[2] = [0.1, 0.2, 0.4]  # one non-flat index keeps its z-scores
+    zscores, std = group_zscore(values, 1e-8)
+    assert np.all(zscores[[0, 1, 3]] == 0.0)
+    expected = (values[2] - values[2].mean()) / (values[2].std(ddof=1) + 1e-8)
+    np.testing.assert_allclose(zscores[2], expected, rtol=1e-12)
+    np.testing.assert_allclose(std[2], values[2].std(ddof=1), rtol=1e-12)
+
+
 def test_reward_estimator_zscores_immediate_rewards():
     rewards, starts = random_rollout(7)
     buffer = make_buffer(advantage_estimator="reward", advantage_clip=None)

@@ -1269,3 +1269,27 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
         theirs = " and ".join(_shown(mean[2, env]) for env in names)
         shown_ps = " and ".join(_shown_p(ps[env]) for env in names)
         assert f"{word} ({means} against {theirs}, p = {shown_ps})" in flat, word
+
+
+def test_coming_from_ppo_states_the_constructors_defaults():
+    """ "Coming from PPO", point 4: every `name=value` it gives is the constructor's default, and it names those
+    where GR2PO's default differs from PPO's."""
+    import inspect
+
+    from stable_baselines3 import PPO
+
+    from sb3_gr2po import GR2PO
+
+    page = (README.parent / "docs" / "gr2po.md").read_text()
+    point = page[page.index("4. **Other defaults.**") : page.index("5. **Refused where PPO goes on.**")]
+    stated = dict(re.findall(r"`(\w+)=([^`]+)`", point))
+    from sb3_gr2po.gr2po.policies import ActorPolicy
+
+    ours = {k: v.default for k, v in inspect.signature(GR2PO.__init__).parameters.items()}
+    ppo = {k: v.default for k, v in inspect.signature(PPO.__init__).parameters.items()}
+    policy = {k: v.default for k, v in inspect.signature(ActorPolicy.__init__).parameters.items()}
+    for name, value in stated.items():
+        parsed = None if value == "None" else value.strip("'\"") if value[0] in "'\"" else float(value)
+        assert parsed == {**policy, **ours}[name], (name, value)
+    differs = {name for name in ours if name in ppo and ours[name] != ppo[name] and name not in ("policy", "env")}
+    assert differs <= set(stated), sorted(differs - set(stated))

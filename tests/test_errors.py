@@ -92,3 +92,57 @@ def test_non_finite_rollout_raises_before_any_update(what):
     with pytest.raises(ValueError, match=f"non-finite {what} from env index 1 at rollout step {step}"):
         model.learn(64)
     assert all(th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=False))
+
+
+@pytest.mark.parametrize(
+    "policy_kwargs,match",
+    [
+        (dict(log_std_init=float("nan")), r"log_std_init must be a number in \[-20.0, 20.0\] or None"),
+        (dict(log_std_init=float("inf")), "log_std_init"),
+        (dict(log_std_init=100.0), "log_std_init"),  # exp() overflows float32 past 88: an infinite std
+        (dict(log_std_init=-21.0), "log_std_init"),
+        (dict(net_arch=dict(pi=[0])), "net_arch must be a list of positive layer sizes"),  # a zero-width actor
+        (dict(net_arch=dict(pi=[-1])), "net_arch must be a list of positive layer sizes"),
+        (dict(net_arch=[dict(pi=[64, 0])]), "net_arch must be a list of positive layer sizes"),
+        (dict(net_arch=64), "net_arch must be a list of positive layer sizes"),
+        (dict(net_arch=[True]), "net_arch must be a list of positive layer sizes"),
+    ],
+)
+def test_bad_policy_kwargs_raise_at_construction(policy_kwargs, match):
+    env = make_vec_env("Pendulum-v1", n_envs=2)
+    with pytest.raises(ValueError, match=match):
+        GR2PO("MlpPolicy", env, policy_kwargs=policy_kwargs)
+
+
+def test_numpy_layer_sizes_and_the_log_std_bounds_are_accepted():
+    """PPO takes numpy integers as layer sizes (a value from an Optuna trial or a yml); the bounds are inclusive."""
+    env = make_vec_env("Pendulum-v1", n_envs=2)
+    model = GR2PO("MlpPolicy", env, policy_kwargs=dict(net_arch=dict(pi=[np.int64(16), np.int32(8)]), log_std_init=-20.0))
+    assert [layer.out_features for layer in model.policy.latent_pi if isinstance(layer, th.nn.Linear)] == [16, 8]
+    assert model.policy.log_std.detach().tolist() == [-20.0]
+    assert GR2PO("MlpPolicy", env, policy_kwargs=dict(log_std_init=20)).policy.log_std.detach().tolist() == [20.0]
+
+
+def test_a_buffer_class_that_computes_no_group_returns_is_refused():
+    from stable_baselines3.common.buffers import RolloutBuffer
+
+    with pytest.raises(ValueError, match="rollout_buffer_class must be GroupReturnRolloutBuffer or a subclass of it"):
+        GR2PO("MlpPolicy", make_vec_env("CartPole-v1", n_envs=2), rollout_buffer_class=RolloutBuffer)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(advantage_clip=-1.0), r"advantage_clip must be a number in \(0.0"),  # np.clip(a, 1, -1) would give -1 everywhere
+        (dict(normalize_eps=0.0), r"normalize_eps must be a number in \(0.0"),
+        (dict(gamma=1.5), r"gamma must be a number in \[0.0, 1.0\]"),
+        (dict(gae_lambda=float("nan")), "gae_lambda"),
+    ],
+)
+def test_the_buffer_checks_its_own_arguments(kwargs, match):
+    """The buffer is public: built directly, it checks what GR2PO would have checked for it."""
+    from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
+
+    env = gym.make("Pendulum-v1")
+    with pytest.raises(ValueError, match=match):
+        GroupReturnRolloutBuffer(8, env.observation_space, env.action_space, n_envs=2, **kwargs)

@@ -27,6 +27,7 @@ from sb3_gr2po.common.advantages import (
     zscore_by_key,
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
+from sb3_gr2po.common.validation import check_float
 
 #: with ``return_lookahead``, the carried (untrained) rows are rows of their own rollout indices; a group
 #: over several indices would mix them into the trained rows' statistics
@@ -60,6 +61,23 @@ def index_observations(observations: PyTorchObs, index: th.Tensor | slice) -> Py
     if isinstance(observations, dict):
         return {key: obs[index] for key, obs in observations.items()}
     return observations[index]
+
+
+def check_return_arguments(
+    gamma: float, gae_lambda: float, normalize_eps: float, advantage_clip: float | None
+) -> tuple[float, float, float, float | None]:
+    """
+    The checks of the return and advantage arguments (the buffer's and GR2PO's, which passes them on).
+
+    :return: ``(gamma, gae_lambda, normalize_eps, advantage_clip)`` as Python floats
+    :raises ValueError: naming the first bad argument and its allowed range
+    """
+    gamma_ = check_float("gamma", gamma, 0.0, 1.0, high_inclusive=True)
+    lambda_ = check_float("gae_lambda", gae_lambda, 0.0, 1.0, high_inclusive=True)
+    eps = check_float("normalize_eps", normalize_eps, 0.0, low_inclusive=False)  # delta of eq. (5)
+    clip = check_float("advantage_clip", advantage_clip, 0.0, low_inclusive=False, allow_none=True)  # c of eq. (7)
+    assert gamma_ is not None and lambda_ is not None and eps is not None
+    return gamma_, lambda_, eps, clip
 
 
 class GroupReturnRolloutBuffer(RolloutBuffer):
@@ -123,6 +141,9 @@ class GroupReturnRolloutBuffer(RolloutBuffer):
         group_by: GroupBy = "rollout_index",
         return_lookahead: int = 0,
     ):
+        gamma, gae_lambda, normalize_eps, advantage_clip = check_return_arguments(
+            gamma, gae_lambda, normalize_eps, advantage_clip
+        )
         if not 0 <= return_lookahead <= buffer_size:
             raise ValueError(f"return_lookahead must be in [0, n_steps={buffer_size}], got {return_lookahead}")
         self.trained_steps = buffer_size  # T: the rows every update trains on

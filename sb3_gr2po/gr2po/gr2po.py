@@ -31,6 +31,7 @@ from sb3_gr2po.common.buffers import (
     LOOKAHEAD_NEEDS_INDEX_GROUPS,
     DictGroupReturnRolloutBuffer,
     GroupReturnRolloutBuffer,
+    check_return_arguments,
     index_observations,
 )
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
@@ -119,8 +120,9 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
             f"rollout_buffer_kwargs may not set {overridden}: they are GR2PO's own arguments "
             f"(GR2PO(..., {overridden[0]}=...)), which the buffer receives from the algorithm"
         )
-    checked["gamma"] = check_float("gamma", values["gamma"], 0.0, 1.0, high_inclusive=True)
-    checked["gae_lambda"] = check_float("gae_lambda", values["gae_lambda"], 0.0, 1.0, high_inclusive=True)
+    checked["gamma"], checked["gae_lambda"], checked["normalize_eps"], checked["advantage_clip"] = check_return_arguments(
+        values["gamma"], values["gae_lambda"], values["normalize_eps"], values["advantage_clip"]
+    )
     if loading:  # >= 0 and finite, as schedules are checked part-way (progress_remaining < 1)
         for name in ("learning_rate", "clip_range"):
             value = values[name]
@@ -131,10 +133,6 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     else:
         check_schedule("learning_rate", values["learning_rate"])
         check_schedule("clip_range", values["clip_range"], allow_none=True)
-    checked["advantage_clip"] = check_float(
-        "advantage_clip", values["advantage_clip"], 0.0, low_inclusive=False, allow_none=True
-    )
-    checked["normalize_eps"] = check_float("normalize_eps", values["normalize_eps"], 0.0, low_inclusive=False)
     checked["ent_coef"] = check_float("ent_coef", values["ent_coef"], 0.0)
     # inf is meaningful for these two: never stop early, never clip the gradient
     checked["target_kl"] = check_float(
@@ -530,6 +528,14 @@ class GR2PO(OnPolicyAlgorithm):
         if self.rollout_buffer_class is None:
             is_dict = isinstance(self.observation_space, spaces.Dict)
             self.rollout_buffer_class = DictGroupReturnRolloutBuffer if is_dict else GroupReturnRolloutBuffer
+        if not (
+            isinstance(self.rollout_buffer_class, type) and issubclass(self.rollout_buffer_class, GroupReturnRolloutBuffer)
+        ):
+            # SB3's RolloutBuffer computes no group returns; it would fail later on an unknown keyword
+            raise ValueError(
+                "rollout_buffer_class must be GroupReturnRolloutBuffer or a subclass of it (it computes the group's "
+                f"returns and advantages), got {self.rollout_buffer_class!r}"
+            )
         # A model loaded with a single env (to evaluate or record it) needs no buffer; learn() refuses it.
         if self.n_envs * self.group.world_size >= 2:
             self.rollout_buffer = self.rollout_buffer_class(  # type: ignore[assignment]

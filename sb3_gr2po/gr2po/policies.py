@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from functools import partial
 from typing import Any
@@ -31,6 +32,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_gr2po.common.distributions import FastDiagGaussianDistribution
+from sb3_gr2po.common.validation import check_float
 
 #: ``log_std_init=None`` (the default): the Gaussian's initial std is ``exp(-1) ≈ 0.37`` of each action
 #: dimension's half-range (``(high - low) / 2``; of 1 where the range is unbounded or wider than 1e4). See
@@ -87,10 +89,15 @@ def actor_net_arch(net_arch: list[int] | dict[str, list[int]] | list[dict[str, l
             raise ValueError(f"net_arch accepts the keys 'pi' (and 'vf', ignored); got unknown keys {sorted(unknown)}")
         if "vf" in net_arch:
             warnings.warn("GR2PO has no critic: net_arch['vf'] is ignored", UserWarning, stacklevel=3)
-        return list(net_arch.get("pi", []))
-    if net_arch is not None and not all(isinstance(size, int) and size > 0 for size in net_arch):
+        net_arch = net_arch.get("pi", [])
+    if net_arch is None:
+        return None
+    sizes_ok = isinstance(net_arch, (list, tuple)) and all(
+        isinstance(size, numbers.Integral) and not isinstance(size, bool) and size > 0 for size in net_arch
+    )
+    if not sizes_ok:
         raise ValueError(f"net_arch must be a list of positive layer sizes or dict(pi=[...]), got {net_arch!r}")
-    return None if net_arch is None else list(net_arch)  # type: ignore[arg-type]
+    return [int(size) for size in net_arch]  # type: ignore[arg-type]  # each checked to be an Integral above
 
 
 class ActorPolicy(BasePolicy):
@@ -172,7 +179,8 @@ class ActorPolicy(BasePolicy):
         self.net_arch = pi_arch
         self.activation_fn = activation_fn
         self.ortho_init = ortho_init
-        self.log_std_init = log_std_init
+        # beyond +-20 (an std of 2e-9 to 5e8) float32 log-probabilities are meaningless, and past 88 exp() overflows
+        self.log_std_init = check_float("log_std_init", log_std_init, -20.0, 20.0, high_inclusive=True, allow_none=True)
         self.use_sde = use_sde
         self.share_features_extractor = share_features_extractor
         self.dist_kwargs = (
