@@ -899,6 +899,27 @@ def test_an_entry_can_run_on_some_of_the_suite_s_envs(tmp_path):
         load_suites(bad)
 
 
+def test_an_entry_with_no_rows_yet_is_in_the_table_as_0_of_n(tmp_path):
+    """A suite's table lists every entry: one whose runs have not been made reads 0/N rather than being left out."""
+    from sb3_gr2po.benchmark.report import SuiteResults, suite_section
+
+    runs = [
+        {"algo": "random", "config": "uniform", "seeds": [1, 2]},
+        {"algo": "ppo", "config": "same-sampler", "seeds": [1, 2]},
+    ]
+    path = _suites_file(tmp_path, {"some": {"envs": ["Hopper-v5"], "budget": 1000, "runs": runs}})
+    suite = load_suites(path)["some"]
+    results = tmp_path / "results"
+    for run in suite.runs():
+        if run.algo == "random":
+            row = _row(env=run.env, algo=run.algo, config=run.config, seed=run.seed, timesteps=1000, eval_return=5.0)
+            row["config_hash"] = config_hash(resolve_config(run.algo, run.config, run.env, path))
+            record_run(results, "some", run.run_id, row, None, row["config_hash"])
+    page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
+    assert "| Hopper-v5 | random/uniform | 2/2 |" in page
+    assert "| Hopper-v5 | ppo/same-sampler | 0/2 | | | | |" in page
+
+
 def test_a_suite_can_give_each_env_its_own_budget(tmp_path):
     """``budget: {env: transitions}``: each env's runs train for its own; a row of another budget is left out."""
     from sb3_gr2po.benchmark.report import SuiteResults, suite_section

@@ -1293,3 +1293,12 @@ def test_coming_from_ppo_states_the_constructors_defaults():
         assert parsed == {**policy, **ours}[name], (name, value)
     differs = {name for name in ours if name in ppo and ours[name] != ppo[name] and name not in ("policy", "env")}
     assert differs <= set(stated), sorted(differs - set(stated))
+
+
+def test_the_envpool_example_states_what_the_rows_give():
+    """docs/envpool.md's example is gr2po/shipped (EnvPool, N = 4, nothing else set); its comment, the rows' Hopper mean."""
+    page = (README.parent / "docs" / "envpool.md").read_text()
+    values = _evals("mujoco-1m", "gr2po", "shipped@current", "Hopper-v5", REPORTED)
+    shown = f"{_shown(statistics.mean(values))} +- {_shown(statistics.stdev(values))}"
+    assert f"the benchmark's gr2po/shipped, {shown} on Hopper-v5 at 1M transitions" in page
+    assert 'make_envpool_vec_env("Hopper-v5", n_envs=4, seed=0)' in page and 'GR2PO("MlpPolicy", env, verbose=1)' in page

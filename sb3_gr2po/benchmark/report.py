@@ -489,7 +489,7 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         header += " normalised |"
     lines += [header, "|" + "---|" * (header.count("|") - 1)]
     for env in suite.envs:
-        for algo, config in results.labels:
+        for algo, config, _ in suite.entries:  # every entry, so one with no rows yet reads "0/N", not nothing
             if env not in suite.envs_of(algo, config):
                 continue
             rows = results.rows.get((env, algo, config), [])
