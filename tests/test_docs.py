@@ -1302,3 +1302,46 @@ def test_the_envpool_example_states_what_the_rows_give():
     shown = f"{_shown(statistics.mean(values))} +- {_shown(statistics.stdev(values))}"
     assert f"the benchmark's gr2po/shipped, {shown} on Hopper-v5 at 1M transitions" in page
     assert 'make_envpool_vec_env("Hopper-v5", n_envs=4, seed=0)' in page and 'GR2PO("MlpPolicy", env, verbose=1)' in page
+
+
+def test_the_speed_and_thread_numbers_are_the_committed_measurements():
+    """README's and docs/gr2po.md's throughput, thread and check-cost numbers: the JSON files the commands wrote."""
+    import json
+
+    results = README.parent / "benchmarks" / "results"
+    readme = " ".join(README.read_text().split())
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    cheetah, hopper = (json.loads((results / f"throughput_{env}.json").read_text()) for env in ("halfcheetah", "hopper"))
+    for measured in (cheetah, hopper):  # the settings both pages state
+        settings = measured["settings"]
+        assert (measured["command_args"]["n_envs"], settings["n_steps"], settings["batch_size"]) == (16, 256, 1024)
+        assert (settings["n_epochs"], settings["net_arch"], measured["command_args"]["threads"]) == (5, [64, 64], 1)
+    assert "(16 envs, T = 256, minibatches of 1,024, 5 epochs, a 64-64 actor, one thread)" in readme
+
+    def ratio(value: float) -> str:
+        return f"{value:.2f}×"
+
+    assert f"HalfCheetah-v5 at {ratio(cheetah['gr2po_over_ppo'])} SB3 PPO's speed" in readme
+    assert f"at {_shown_percent(cheetah['gr2po_over_raw'])} of the raw stepping rate" in readme
+    assert f"{ratio(hopper['gr2po_over_ppo'])} ({_shown_percent(hopper['gr2po_over_raw'])} of raw)" in readme
+    assert f"GR2PO trains at **{ratio(cheetah['gr2po_over_ppo'])}** SB3 PPO's transitions per second" in page
+    assert f"and at **{_shown_percent(cheetah['gr2po_over_raw'])}** of the raw" in page
+    assert f"(PPO: {_shown_percent(cheetah['ppo_over_raw'])})" in page
+    slower = cheetah["fps_median"]["raw"] / hopper["fps_median"]["raw"]
+    assert f"whose env is {slower:.1f}× slower to step" in page
+    assert (
+        f"the same settings give {ratio(hopper['gr2po_over_ppo'])} PPO and {_shown_percent(hopper['gr2po_over_raw'])} of raw"
+        in page
+    )
+    assert f"(PPO: {_shown_percent(hopper['ppo_over_raw'])})" in page
+    threads = json.loads((results / "torch_threads.json").read_text())["medians"]
+    one, two = threads["1 thread (--threads 1, the default)"], threads["PyTorch's default (2 threads, --threads 0)"]
+    assert f"{_shown(one)} transitions/s with one torch thread against {_shown(two)} with PyTorch's default" in page
+    assert f"{one / two:.1f}× slower" in page
+    checks = json.loads((results / "before_after_checks.json").read_text())
+    rounds = [*checks["rounds"]["before"], *checks["rounds"]["after"]]
+    after, before = checks["medians"]["after"], checks["medians"]["before"]
+    assert f"{checks['after_over_before']:.3f}× the transitions/s ({_shown(after)} against {_shown(before)}, medians)" in page
+    assert f"spread ({_shown(min(rounds))}–{_shown(max(rounds))})" in page
+    cartpole = json.loads((results / "cartpole_learning.json").read_text())["eval_mean_return_per_seed"]["return"]
+    assert f"GR2PO {', '.join(f'{value:.0f}' for value in cartpole.values())} at 20k transitions" in page
