@@ -19,7 +19,7 @@
 
 # NOT VALIDATED: the zoo's fallback for an env without an entry: GR2PO's constructor defaults, on the constructor's
 # own group of 4 envs (rounded from the Hopper-v5 study's trial 38 and measured on four MuJoCo tasks at 1M
-# transitions: docs/gr2po.md, the diagnosis's point 7; not on other tasks).
+# transitions: docs/experiments.md, the diagnosis's point 7; not on other tasks).
 default:
   n_envs: 4
   n_timesteps: !!float 1e6

@@ -201,8 +201,8 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     import statistics
 
     root = README.parent
-    page = (root / "docs" / "gr2po.md").read_text()
-    section = " ".join(page[page.index("## Why GR2PO lags PPO") : page.index("## How to replicate")].split())
+    page = (root / "docs" / "experiments.md").read_text()
+    section = " ".join(page[page.index("## Why GR2PO lags PPO") : page.index("## The paper's ablations at CPU scale")].split())
 
     evals, shown = _evals, _shown
 
@@ -332,8 +332,8 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     import math
     import statistics
 
-    page = (README.parent / "docs" / "gr2po.md").read_text()
-    text = " ".join(page[page.index("**Tuned at 1M transitions (Hopper).**") : page.index("## How to replicate")].split())
+    page = (README.parent / "docs" / "experiments.md").read_text()
+    text = " ".join(page[page.index("**Tuned at 1M transitions (Hopper).**") :].split())
     with open(README.parent / "benchmarks" / "tuning" / "gr2po-Hopper-v5-1000000-trials.csv") as file:
         trials = list(csv.DictReader(file))
     states = [trial["state"] for trial in trials]
@@ -435,7 +435,7 @@ def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
     """docs/gr2po.md and the HalfCheetah yml comment cite Welch p-values: each is report.welch_p of the committed rows."""
     from sb3_gr2po.benchmark.report import welch_p
 
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     yml = (README.parent / "hyperparams" / "gr2po.yml").read_text()
     default = {env: _evals("ablations", "gr2po", "default", env) for env in ("Hopper-v5", "Walker2d-v5")}
     cited = {  # (env, ablation config) -> the p the docs print
@@ -487,7 +487,7 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     import json
 
     root = README.parent
-    page = (root / "docs" / "gr2po.md").read_text()
+    page = (root / "docs" / "experiments.md").read_text()
     section = " ".join(page[page.index("## The paper at its own budget") : page.index("## Why GR2PO lags PPO")].split())
     run = root / "benchmarks" / "in-flight" / "paper-walker2d" / "Walker2d-v5__gr2po__paper__seed42__80000000"
     # the points up to 20M (a resumed run keeps them)
@@ -536,7 +536,7 @@ def test_the_issue_setting_numbers_are_the_committed_run():
     from sb3_gr2po.benchmark.results import read_curve
 
     root = README.parent
-    page = (root / "docs" / "gr2po.md").read_text()
+    page = (root / "docs" / "experiments.md").read_text()
     section = " ".join(page[page.index("## The paper at its own budget") : page.index("## Why GR2PO lags PPO")].split())
     probe = root / "benchmarks" / "in-flight" / "paper-walker2d" / "Walker2d-v5__gr2po__paper-ent-0.01__seed42__80000000"
     state = json.loads((probe / "state.json").read_text())
@@ -640,7 +640,7 @@ def test_the_issue_setting_numbers_are_the_committed_run():
 
 
 def test_the_constructor_comparison_numbers_are_the_committed_rows():
-    """Diagnosis point 7 (item 3): defaults-1m's and candidates-1m's means, per task, with the seeds named."""
+    """Diagnosis point 7 (the defaults' bar): defaults-1m's and candidates-1m's means, per task, with the seeds named."""
     import math
     import statistics
 
@@ -648,7 +648,7 @@ def test_the_constructor_comparison_numbers_are_the_committed_rows():
     from sb3_gr2po.benchmark.report import welch_p
     from sb3_gr2po.benchmark.results import read_curve
 
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[
         page.index("7. **The constructor against PPO's") : page.index(
             "**The initial noise, and 0.1.0's default on the reported seeds.**"
@@ -748,7 +748,7 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
 
     from sb3_gr2po.benchmark.report import welch_p
 
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[page.index("**The new defaults.**") : page.index("**The initial noise, and 0.1.0's default")]
     four = ("Hopper", "Walker2d", "HalfCheetah", "Ant")
     seed = (1000,)
@@ -791,7 +791,7 @@ def test_what_ships_numbers_are_the_committed_rows():
 
     from sb3_gr2po.benchmark.report import welch_p
 
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[page.index("**What ships, on EnvPool") : page.index("**The initial noise, and 0.1.0's default")]
     reported = (42, 43, 44, 45, 46)
     samplers = []
@@ -842,7 +842,7 @@ def test_what_ships_against_grpo_is_the_committed_rows():
 
     from sb3_gr2po.benchmark.report import welch_p
 
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[
         page.index("GRPO under the same settings (`grpo/shipped`") : page.index("**The initial noise, and 0.1.0's default")
     ]
@@ -941,8 +941,8 @@ def ablation_table(title: str) -> list[str] | None:
 def test_the_ablation_tables_are_the_committed_rows():
     """docs/gr2po.md's ablation tables are what ablation_table computes from the rows and curves; an ablation
     with a seed still missing has no table, and the page says it is under way."""
-    page = (README.parent / "docs" / "gr2po.md").read_text()
-    section = page[page.index("## The paper's ablations at CPU scale") : page.index("## How to replicate the results?")]
+    page = (README.parent / "docs" / "experiments.md").read_text()
+    section = page[page.index("## The paper's ablations at CPU scale") :]
     for title, (header, _) in ABLATION_TABLES.items():
         table = ablation_table(title)
         if table is None:
@@ -953,7 +953,7 @@ def test_the_ablation_tables_are_the_committed_rows():
 
 
 def test_the_return_estimation_table_on_0_1_0_s_default_is_the_committed_rows():
-    page = (README.parent / "docs" / "gr2po.md").read_text()
+    page = (README.parent / "docs" / "experiments.md").read_text()
     rows = {
         "`return` (GR2PO, eq. 3–5)": "default",
         "`gae_group` (the rollout's mean return as baseline)": "v0.1-estimator=gae_group",
@@ -983,7 +983,7 @@ def _logged_updates(config: str, steps: int) -> tuple[int, int]:
 
 
 def test_the_ablation_prose_numbers_are_the_committed_curves():
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     logged, cut = _logged_updates("clip_range=none", 5)
     assert f"of the {logged} updates the six no-clipping curves log" in page and f"the KL stop cut {cut} short" in page
 
@@ -1015,7 +1015,7 @@ def _welch(a: list[float], b: list[float]) -> float:
 
 def test_the_return_estimation_verdict_is_the_committed_rows():
     """The return-estimation ablation's prose, on what ships: its p-values and ratios from the rows and curves."""
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     estimators = ("estimator=gae_group", "estimator=gae_group_index", "estimator=reward")
     grid = _ablation_grid({config: config for config in ("shipped", *estimators)})
     hopper = {config: grid[config, "Hopper-v5", 1_000_000] for config in ("shipped", *estimators)}
@@ -1037,7 +1037,7 @@ def test_the_return_estimation_verdict_is_the_committed_rows():
 
 def test_the_group_size_verdict_is_the_committed_rows():
     """The group-size ablation's prose: update counts, p-values, ranges and the KL stop's cuts from the rows and curves."""
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     groups = (4, 8, 32, 128, 512)
     configs = {n: "shipped" if n == 4 else f"n_envs={n}" for n in groups}
     values = _ablation_grid(configs)
@@ -1073,7 +1073,7 @@ def test_the_group_size_verdict_is_the_committed_rows():
 
 def test_the_rollout_length_verdict_and_the_choice_of_n_t_and_eps_are_the_committed_rows():
     """The rollout-length prose and "Choosing N, T and ε": ratios, p-values and orderings from the rows and curves."""
-    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     lengths = {256: "n_steps=256", 1024: "shipped", 4096: "n_steps=4096"}
     values = _ablation_grid(lengths)
     means = {key: statistics.mean(v) for key, v in values.items()}
@@ -1153,13 +1153,14 @@ def wallclock_table() -> list[str] | None:
 def test_the_wallclock_table_is_the_committed_rows():
     """docs/gr2po.md's wall-clock table is what wallclock_table computes from the rows and curves; while a run is
     missing the page has no table and says how many of the 48 are in."""
-    page = (README.parent / "docs" / "gr2po.md").read_text()
+    page = (README.parent / "docs" / "experiments.md").read_text()
     section = page[page.index("**Wall-clock**") : page.index("### Choosing N, T and ε")]
     table = wallclock_table()
     if table is None:
         finished = len([r for r in _rows("wallclock-15min") if int(r["seed"]) in ABLATION_SEEDS])
         assert f"under way, {finished} of its 48 runs in" in " ".join(section.split()) and "| task |" not in section
-        assert f"under way: `wallclock-15min` (under way: {finished} of 48 runs)" in page  # the suites list says the same
+        suites_list = (README.parent / "docs" / "gr2po.md").read_text()  # its "How to replicate" says the same
+        assert f"under way: `wallclock-15min` (under way: {finished} of 48 runs)" in suites_list
         return
     for line in table:
         assert line in section, line

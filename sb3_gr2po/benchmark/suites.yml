@@ -260,7 +260,7 @@ configs:
     "clip_range=0.2": {like: [gr2po, shipped], hyperparams: {clip_range: 0.2}}
     "clip_range=none": {like: [gr2po, shipped], hyperparams: {clip_range: null}}
     # Rollout length T at the shipped N = 4: not among the paper's ablations, run for "Choosing N, T and eps"
-    # (docs/gr2po.md). One change from what ships, as a user makes it: batch_size=None takes the whole rollout up
+    # (docs/experiments.md). One change from what ships, as a user makes it: batch_size=None takes the whole rollout up
     # to 4,096, so T = 256 updates on one minibatch of 1,024 (4x the shipped updates, each of 5 steps: 4x the
     # steps per transition) and T = 4,096 on four of 4,096 (a quarter of the updates, the shipped 5 steps per
     # 4,096 transitions). Each return is cut at the rollout's end (no bootstrap), so T also bounds how far ahead

@@ -182,7 +182,7 @@ class GR2PO(OnPolicyAlgorithm):
     for Continuous Robot Control" (HKUST); equation numbers are the paper's ("Methodology").
     Defaults and the choices the paper leaves open are discussed in ``docs/gr2po.md``. The defaults are
     one configuration for every task, as the paper uses one: the Hopper-v5 study's best trial at 1M
-    transitions (rounded; ``docs/gr2po.md``, the diagnosis's point 7), measured against PPO's defaults on four
+    transitions (rounded; ``docs/experiments.md``, the diagnosis's point 7), measured against PPO's defaults on four
     MuJoCo tasks; the initial noise is the policy's (:func:`~sb3_gr2po.gr2po.policies.initial_log_std`).
 
     :param policy: the policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)

@@ -56,7 +56,7 @@ def initial_log_std(action_space: spaces.Box, log_std_init: float | None) -> np.
     control cost than it earns by staying alive on Ant-v5 (2.07 against 0.99 a step), so the
     Monte-Carlo return teaches GR2PO to end its episodes; and on three tuning seeds at 1M transitions
     the smaller noise learned HalfCheetah and Ant far better, Walker2d about the same, Hopper somewhat worse
-    (``docs/gr2po.md``, "Why GR2PO lags PPO"). Relative to the range, so that a task whose actions
+    (``docs/experiments.md``, "Why GR2PO lags PPO"). Relative to the range, so that a task whose actions
     span ``[-2, 2]`` keeps as much exploration as one on ``[-1, 1]``.
 
     :param action_space: the Box action space
