@@ -450,7 +450,18 @@ def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
         assert p is not None and f"{p:.{len(printed) - 2}f}" == printed, (env, config, p)
     assert "p = 0.018 and 0.019" in page and "p = 0.52, against `gae_group_index` 0.40, against GRPO 0.32" in page
     grpo = welch_p(_evals("ablations", "gr2po", "v0.1-estimator=reward", "Hopper-v5"), default["Hopper-v5"])
-    assert grpo is not None and grpo < 0.001 and "GRPO (3.5×, p < 0.001)" in page
+    assert grpo is not None and grpo < 0.001
+    hopper = {
+        c: statistics.mean(_evals("ablations", "gr2po", c, "Hopper-v5"))
+        for c in ("default", *(f"v0.1-estimator={e}" for e in ("gae_group", "gae_group_index", "reward")))
+    }
+    gae, index, reward = (hopper[f"v0.1-estimator={e}"] for e in ("gae_group", "gae_group_index", "reward"))
+    mc = hopper["default"]
+    assert f"beats both GAE readings ({mc / gae:.2f}× and {mc / index:.2f}×, p = 0.018 and 0.019)" in page
+    assert f"GRPO ({mc / reward:.1f}×, p < 0.001)" in page
+    assert f"stay at {gae / reward:.1f}× and {index / reward:.1f}× GRPO's mean" in page
+    walker = _evals("ablations", "gr2po", "v0.1-estimator=gae_group", "Walker2d-v5")
+    assert f"`gae_group`'s mean rests on one seed's {max(walker):.0f})" in page
     cheetah = welch_p(
         _evals("mujoco-1m", "gr2po", "halfcheetah-1m-trial-35", "HalfCheetah-v5"),
         _evals("mujoco-1m", "gr2po", "default@current", "HalfCheetah-v5"),
