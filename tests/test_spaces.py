@@ -88,9 +88,37 @@ def test_image_observations_cnn_policy():
 
 
 def test_gsde_and_squashed_gsde():
+    """gSDE is SB3's: its state-dependent noise (one exploration matrix, different noise for different states, the
+    same for the same state), trained by the update, and with squash_output its samples inside (-1, 1)."""
+    from stable_baselines3.common.distributions import StateDependentNoiseDistribution
+
+    obs = th.as_tensor(np.random.default_rng(0).normal(size=(256, 3)), dtype=th.float32)
     for squash in (False, True):
-        model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, use_sde=True, policy_kwargs=dict(squash_output=squash), **SMALL)
+        model = GR2PO(
+            "MlpPolicy",
+            "Pendulum-v1",
+            n_envs=2,
+            use_sde=True,
+            policy_kwargs=dict(squash_output=squash, log_std_init=-1.0),
+            **SMALL,
+        )
+        assert isinstance(model.policy.action_dist, StateDependentNoiseDistribution)
+        before = model.policy.log_std.detach().clone()
         model.learn(32)
+        assert not th.equal(before, model.policy.log_std.detach())  # the update trains the exploration matrix
+        assert all(th.isfinite(parameter).all() for parameter in model.policy.parameters())
+        with th.no_grad():
+            model.policy.reset_noise(1)
+            dist = model.policy.get_distribution(obs)
+            noise = dist.sample() - dist.distribution.mean if not squash else None
+            again = model.policy.get_distribution(obs[:1].repeat(2, 1)).sample()
+        th.testing.assert_close(again[0], again[1])  # the same state, the same noise: the noise is a function of it
+        if squash:
+            samples = model.policy.get_distribution(obs).sample()
+            assert samples.abs().max() <= 1.0 and samples.std() > 0.05  # tanh-squashed, and not collapsed
+            assert th.isfinite(dist.log_prob(samples)).all()
+        else:
+            assert noise is not None and noise.std() > 0.1  # different states, different noise
         action, _ = model.predict(np.zeros(3, np.float32))
         assert -2.0 <= action[0] <= 2.0
 
@@ -168,6 +196,21 @@ def test_entropy_loss_divides_by_the_action_dims():
     model.learn(32)
     expected = -(-0.7 + 0.5 + 0.5 * np.log(2 * np.pi))
     assert model.logger.name_to_value["train/entropy_loss"] == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "env_fn,per_dim",
+    [
+        (lambda: IdentityEnvMultiDiscrete(3, ep_length=10), np.log(3)),  # two sub-actions of 3 choices, near uniform
+        (lambda: IdentityEnvMultiBinary(3, ep_length=10), np.log(2)),  # three bits, near p = 1/2
+    ],
+)
+def test_entropy_loss_divides_by_the_sub_actions(env_fn, per_dim):
+    """For MultiDiscrete and MultiBinary too: the near-uniform untrained policy (head gain 0.01) logs -H/dims, the
+    entropy of one sub-action (log 3, log 2), not the sum over them (2 log 3, 3 log 2)."""
+    model = GR2PO("MlpPolicy", vec(env_fn), learning_rate=1e-12, ent_coef=0.1, **SMALL)
+    model.learn(32)
+    assert model.logger.name_to_value["train/entropy_loss"] == pytest.approx(-per_dim, abs=1e-3)
 
 
 def test_fast_gaussian_log_prob_matches_sb3_distribution():
