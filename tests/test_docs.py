@@ -327,6 +327,16 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     assert f"`log_std_init=-1`, control cost {-noise[-1.0]['per_step']['reward_ctrl']:.2f} a step" in section
 
 
+def _study(env: str) -> tuple[list[dict[str, str]], tuple[int, int, int, int], list[dict[str, str]]]:
+    """A 1M-transition study's trials, its (trials, complete, pruned, failed) counts and its five best complete trials."""
+    with open(README.parent / "benchmarks" / "tuning" / f"gr2po-{env}-1000000-trials.csv") as file:
+        trials = list(csv.DictReader(file))
+    states = [trial["state"] for trial in trials]
+    counts = (len(trials), states.count("COMPLETE"), states.count("PRUNED"), states.count("FAIL"))
+    best = sorted((t for t in trials if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
+    return trials, counts, best
+
+
 def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     """docs/gr2po.md's "Tuned at 1M transitions (Hopper)": the study's counts and shared settings, the validation means."""
     import math
@@ -334,12 +344,8 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
 
     page = (README.parent / "docs" / "experiments.md").read_text()
     text = " ".join(page[page.index("**Tuned at 1M transitions (Hopper).**") :].split())
-    with open(README.parent / "benchmarks" / "tuning" / "gr2po-Hopper-v5-1000000-trials.csv") as file:
-        trials = list(csv.DictReader(file))
-    states = [trial["state"] for trial in trials]
-    counts = (len(trials), states.count("COMPLETE"), states.count("PRUNED"), states.count("FAIL"))
+    trials, counts, best = _study("Hopper-v5")
     assert f"ran {counts[0]} trials, {counts[1]} complete, {counts[2]} pruned and {counts[3]} failed" in text
-    best = sorted((t for t in trials if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
     assert f"five best complete trials ({', '.join(t['number'] for t in best)})" in text
     shared = {key: {float(t[f"params_{key}"]) for t in best} for key in ("n_envs", "advantage_clip", "clip_range", "n_epochs")}
     assert shared == {"n_envs": {4.0}, "advantage_clip": {1.0}, "clip_range": {0.3}, "n_epochs": {5.0}}
@@ -378,11 +384,8 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     below = [f"{100 * (1 - t / d):.0f} %" for t, d in zip(transfer[1:], shipped[1:], strict=True)]
     assert f"{below[0]} and {below[1]} below the default on HalfCheetah and Ant" in text
     assert abs(transfer[0] / shipped[0] - 1) < 0.15 and "level on Walker2d" in text
-    with open(README.parent / "benchmarks" / "tuning" / "gr2po-Walker2d-v5-1000000-trials.csv") as file:
-        walker = list(csv.DictReader(file))
-    states = [trial["state"] for trial in walker]
-    assert f"40 trials: {states.count('COMPLETE')} complete, {states.count('PRUNED')} pruned," in text and len(walker) == 40
-    best = sorted((t for t in walker if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
+    walker, counts, best = _study("Walker2d-v5")
+    assert f"40 trials: {counts[1]} complete, {counts[2]} pruned," in text and len(walker) == 40
     five = [float(t["value"]) for t in best]
     assert f"its best trial scored {five[0]:.0f} on its tuning seed, its five best {five[-1]:.0f} to {five[0]:.0f}" in text
     assert {float(t["params_n_envs"]) for t in best} == {8.0} and "all with N = 8," in text
@@ -406,12 +409,8 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
         "none of the five beats the default"
     )
     # HalfCheetah's study and its validation
-    with open(README.parent / "benchmarks" / "tuning" / "gr2po-HalfCheetah-v5-1000000-trials.csv") as file:
-        cheetah = list(csv.DictReader(file))
-    states = [trial["state"] for trial in cheetah]
-    counts = (len(cheetah), states.count("COMPLETE"), states.count("PRUNED"), states.count("FAIL"))
+    _, counts, best = _study("HalfCheetah-v5")
     assert f"({counts[0]} trials: {counts[1]} complete, {counts[2]} pruned, {counts[3]} failed" in text
-    best = sorted((t for t in cheetah if t["state"] == "COMPLETE"), key=lambda t: -float(t["value"]))[:5]
     five = [_shown(float(t["value"])) for t in best]
     assert f"its best trial scored {five[0]} on its tuning seed and its five best {five[-1]} to {five[0]}" in text
     means = {t["number"]: statistics.mean(validated("HalfCheetah", t["number"])) for t in best}
