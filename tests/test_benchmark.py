@@ -457,6 +457,41 @@ def test_a_checkpoint_falls_between_rollouts_so_a_resumed_run_trains_what_an_unb
     assert [int(point["timesteps"]) for point in resumed.curve] == [0, 16384, 32768]  # 8 rollouts, as unbroken
 
 
+def test_a_resumed_run_does_not_replay_its_first_attempt_s_episodes(tmp_path, monkeypatch):
+    """load() reseeds the env, numpy, torch and the action noise with the run's seed; the resumed attempt must
+    reset its envs with seeds of its own (the run's seed + the checkpoint's transitions), not the first attempt's."""
+    import torch as th
+
+    from sb3_gr2po.benchmark import training
+    from sb3_gr2po.benchmark.configs import Run
+
+    resets: list[np.ndarray] = []
+    original = training.make_train_env
+
+    def recording(*args, **kwargs):
+        env = original(*args, **kwargs)
+        reset = env.reset
+
+        def recorded_reset():
+            observations = reset()
+            resets.append(np.array(observations))
+            return observations
+
+        env.reset = recorded_reset  # type: ignore[method-assign]
+        return env
+
+    monkeypatch.setattr(training, "make_train_env", recording)
+    spec = {"envs": ["Pendulum-v1"], "budget": 16384, "evaluations": 1, "checkpoints": 4, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"reseed": spec}))["reseed"]
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
+    run = Run("reseed", "Pendulum-v1", "gr2po", "default", 3, 16384)
+    spy.killed_and_resumed(suite, run, tmp_path / "run", kill_after=1)
+    assert len(resets) == 2  # one reset per attempt (Pendulum's episodes end by truncation, auto-reset inside step)
+    assert not np.allclose(resets[0], resets[1])  # the resumed attempt's opening states are its own
+    assert th.initial_seed() == 3 + 4096  # and so is its torch (and numpy, noise) seed: the checkpoint's transitions
+
+
 def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
     """
     In a wall-clock suite both schedules count training seconds. A fake clock makes them exact: each
@@ -625,6 +660,29 @@ def test_two_workers_share_one_queue(tmp_path):
         _benchmark(*args, cwd=tmp_path)
     for name in ("a", "b"):
         assert sorted(row["seed"] for row in read_rows(tmp_path / name / "results" / "shared.csv")) == [1, 2, 3, 4]
+
+
+def test_a_run_whose_folder_another_runner_holds_is_not_trained_twice(tmp_path):
+    """Two runners of one suite on one work dir without a shared storage each queue every run: the one that finds
+    a run's folder locked leaves it to the other (no second training on the same checkpoints, no row)."""
+    import fcntl
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 2048, "evaluations": 1, "checkpoints": 1, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}]}  # fmt: skip
+    suites = _suites_file(tmp_path, {"locked": spec})
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    held = runs / "locked" / ".Pendulum-v1__gr2po__default__seed1__2048.lock"
+    held.parent.mkdir(parents=True)
+    with open(held, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # "the other runner" trains seed 1
+        out = _benchmark("--results-dir", str(results), "--suites-file", str(suites), "run", "locked", "--work-dir",
+                         str(runs), "--jobs", "1", cwd=tmp_path)  # fmt: skip
+    assert [row["seed"] for row in read_rows(results / "locked.csv")] == [2]  # seed 1 left to its holder
+    assert "is being trained by another runner" in out.stdout + out.stderr
+    assert not (runs / "locked" / "Pendulum-v1__gr2po__default__seed1__2048").exists()  # its folder untouched
+    again = _benchmark("--results-dir", str(results), "--suites-file", str(suites), "run", "locked", "--work-dir",
+                       str(runs), "--jobs", "1", cwd=tmp_path)  # fmt: skip  # released: the next runner trains it
+    assert sorted(row["seed"] for row in read_rows(results / "locked.csv")) == [1, 2], again.stdout
 
 
 _POP_ALL = """

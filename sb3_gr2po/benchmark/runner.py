@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import fcntl
 import json
 import os
 import signal
@@ -25,6 +26,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,6 +82,28 @@ def pending_runs(suite: Suite, results_dir: Path, runs: list[Run]) -> list[Run]:
 _PRCTL: Any = None
 with contextlib.suppress(OSError):  # loaded here, in the parent: between fork and exec the child only calls it
     _PRCTL = ctypes.CDLL("libc.so.6", use_errno=True).prctl
+
+
+@contextlib.contextmanager
+def _run_folder_lock(run_dir: Path) -> Iterator[bool]:
+    """
+    Hold a run's folder while its run trains (a non-blocking ``flock`` on ``<run_dir>.lock``), so that a second
+    runner of the same suite and work dir (an in-memory queue of its own) cannot train it at the same time: it
+    would share the checkpoints and delete the other's.
+
+    :return: whether this process holds it (``False``: another process does)
+    """
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(run_dir.with_name(f".{run_dir.name}.lock"), "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
@@ -197,7 +221,12 @@ class SuiteRunner:
         )
         if duplicate:  # two workers enqueued the same run at the same moment: the earlier trial runs it
             raise optuna.TrialPruned(f"{run_id} is run by another trial")
-        row, curve = self._train_in_child(run)
+        with _run_folder_lock(self.run_dir(run)) as held:
+            if not held:  # two runners of one suite on one work dir, without a shared --storage: one trains it
+                message = f"{run_id} is being trained by another runner (its folder is locked): left to it"
+                print(message, file=sys.stderr, flush=True)
+                raise optuna.TrialPruned(message)
+            row, curve = self._train_in_child(run)
         trial.set_user_attr("row", row)
         trial.set_user_attr("curve", curve)
         self._record(run, row, curve, run_hash)

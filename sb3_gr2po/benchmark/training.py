@@ -228,6 +228,9 @@ class RunTrainer:
             if resolved["normalize"] is not None:
                 env = VecNormalize.load(str(folder / "vecnormalize.pkl"), env)
             model = cls.load(state["model"], env=env, device="cpu")
+            # load() reseeds everything with the run's seed (SB3's _setup_model): the env's next reset, numpy,
+            # torch and GR2PO's action noise would replay the first attempt's opening episodes and noise
+            model.set_random_seed(env_seed)
             if hasattr(model, "load_replay_buffer"):
                 if not (folder / "replay_buffer.pkl").exists():  # resumed on an empty buffer, it would learn from nothing
                     raise RuntimeError(
