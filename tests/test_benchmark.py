@@ -69,6 +69,24 @@ def test_config_hash_follows_the_resolved_defaults(tmp_path):
     assert (zoo["n_envs"], zoo["hyperparams"]["batch_size"], zoo["normalize"]) == (1, 32, {"gamma": 0.999})
 
 
+def test_a_zoo_configuration_s_overrides_are_run_and_hashed(tmp_path):
+    """A configuration on RL Zoo's entry that overrides a hyperparameter trains with it and hashes it (the zoo
+    branch used to drop everything but `zoo:`, so the run and its hash ignored the override); what it cannot
+    override is refused, naming it."""
+    path = _suites_file(tmp_path, {})
+    data = yaml.safe_load(path.read_text())
+    data["configs"]["ppo"]["zoo-20-epochs"] = {"like": ["ppo", "zoo"], "hyperparams": {"n_epochs": 20}}
+    data["configs"]["ppo"]["zoo-4-envs"] = {"zoo": "ppo", "n_envs": 4}
+    path.write_text(yaml.safe_dump(data))
+    published = resolve_config("ppo", "zoo", "Hopper-v5", path)
+    overridden = resolve_config("ppo", "zoo-20-epochs", "Hopper-v5", path)
+    assert published["hyperparams"]["n_epochs"] == 5 and overridden["hyperparams"]["n_epochs"] == 20  # the zoo's: 5
+    assert {k for k in published["hyperparams"] if published["hyperparams"][k] != overridden["hyperparams"][k]} == {"n_epochs"}
+    assert config_hash(overridden) != config_hash(published)
+    with pytest.raises(ValueError, match=r"ppo/zoo-4-envs: .* can override only `hyperparams`, got \['n_envs'\]"):
+        resolve_config("ppo", "zoo-4-envs", "Hopper-v5", path)
+
+
 def test_unknown_configuration_fails_when_the_suite_is_read(tmp_path):
     path = _suites_file(
         tmp_path, {"bad": {"envs": ["Pendulum-v1"], "budget": 10, "runs": [{"algo": "gr2po", "config": "nope", "seeds": [1]}]}}
@@ -813,7 +831,8 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     from sb3_gr2po.benchmark.report import SuiteResults, load_table, time_to_reach_table
 
     runs = [
-        {"algo": algo, "config": config, "seeds": [1, 2]} for algo, config in [("gr2po", "default"), ("ppo", "same-sampler")]
+        {"algo": "gr2po", "config": "default", "seeds": [1, 2]},
+        {"algo": "ppo", "config": "same-sampler", "seeds": [1, 2, 3]},
     ]
     suites = _suites_file(tmp_path, {"clock": {"envs": ["Hopper-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}})
     suite = load_suites(suites)["clock"]
@@ -841,8 +860,8 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
         record_run(results, "clock", run_id, row, curve, row["config_hash"])
     table = time_to_reach_table(SuiteResults(suite, results))
     assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
-    # gr2po: the median of 15 s and 12.5 s; ppo: of 25 s and never, so later than the budget
-    assert table[2] == "| Hopper-v5 | 50.0 | 13.8 s (2/2) | > 60.0 s (1/2) |"
+    # gr2po: the median of 15 s and 12.5 s; ppo: of 25 s and never, so later than the budget (its seed 3 not run yet)
+    assert table[2] == "| Hopper-v5 | 50.0 | 13.8 s (2/2) | > 60.0 s (1/2, 1 to run) |"
     load = load_table(SuiteResults(suite, results))
     assert load[2:] == ["| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |"]  # ppo: nothing it can say
 
@@ -862,6 +881,22 @@ def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did()
     np.random.seed(2)
     assert aggregate_table(scores) == first
     assert np.random.random() == after  # the caller's global state is put back
+    # nor on the other entries: b/y's interval is the same alone, after a/x, or after an entry of another shape
+    alone = aggregate_table({"b/y": scores["b/y"]})[2]
+    assert first[3] == alone == aggregate_table({"c/z": rng.normal(0, 1, (3, 4)), "b/y": scores["b/y"]})[3]
+
+
+def test_one_run_per_task_has_no_confidence_interval():
+    """Resampling a single run per task returns that run: the bootstrap's interval is the point, which would read
+    as certainty. The table gives the estimate and says there is no interval."""
+    scores = {
+        "one/seed": np.array([[0.2, 0.4, 0.6, 0.8]]),
+        "two/seeds": np.array([[0.2, 0.4, 0.6, 0.8], [0.3, 0.5, 0.7, 0.9]]),
+    }
+    lines = aggregate_table(scores)
+    assert lines[2] == "| one/seed | 1 | 0.50 [no CI: 1 run] | 0.50 [no CI: 1 run] |"
+    low, high = (float(x) for x in lines[3].split("|")[3].split("[")[1].rstrip("] ").split(","))
+    assert low < 0.55 < high  # with two, a real interval around the IQM of 0.2..0.9
 
 
 def test_the_noise_s_control_cost_is_its_closed_form_and_a_monte_carlo_estimate():

@@ -494,7 +494,14 @@ def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUI
     """
     spec = _config_spec(algo, config, str(source))
     if "zoo" in spec:
+        unsupported = sorted(set(spec) - {"zoo", "hyperparams"})
+        if unsupported:  # they would be dropped: the run and its hash would both ignore them
+            raise ValueError(
+                f"config {algo}/{config}: a `zoo:` configuration takes the zoo's sampler, n_envs and normalisation; "
+                f"it can override only `hyperparams`, got {unsupported}"
+            )
         entry_name, entry = _zoo_entry(spec["zoo"], env_id)
+        entry.update(spec.get("hyperparams", {}))  # overrides of the published entry: run and hashed
         normalize = zoo_normalize(entry.pop("normalize", False))
         if normalize is not None and "gamma" in entry:
             normalize = {**normalize, "gamma": entry["gamma"]}  # as the zoo: VecNormalize uses the agent's γ

@@ -196,24 +196,31 @@ def aggregate_table(scores: dict[str, np.ndarray]) -> list[str]:
         return np.array([metrics.aggregate_iqm(matrix), metrics.aggregate_mean(matrix)])
 
     # rliable's StratifiedBootstrap draws its indices from numpy's *global* generator (np.random.choice),
-    # whatever random_state it is given: seeded here, and put back after, so the page is reproducible.
+    # whatever random_state it is given: seeded here, and put back after, so the page is reproducible. Seeded
+    # again for each entry, so an entry's interval does not depend on which entries were resampled before it.
     global_state = np.random.get_state()
-    np.random.seed(BOOTSTRAP_SEED)
+    point, interval = {}, {}
     try:
-        with warnings.catch_warnings():
-            # arch (rliable's bootstrap) deprecates the RandomState that rliable 1.2 passes it
-            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-            point, interval = rly.get_interval_estimates(
-                scores, aggregates, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
-            )
+        for label, matrix in scores.items():
+            np.random.seed(BOOTSTRAP_SEED)
+            with warnings.catch_warnings():
+                # arch (rliable's bootstrap) deprecates the RandomState that rliable 1.2 passes it
+                warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+                estimate, ci = rly.get_interval_estimates(
+                    {label: matrix}, aggregates, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
+                )
+            point[label], interval[label] = estimate[label], ci[label]
     finally:
         np.random.set_state(global_state)
     lines = ["| algo/config | runs per task | IQM [95 % CI] | mean [95 % CI] |", "|---|---|---|---|"]
     for label in scores:
         (iqm, mean), ci = point[label], interval[label]
+        runs = scores[label].shape[0]
+        if runs < 2:  # resampling one run per task gives back that run: a zero-width "interval" that means nothing
+            lines.append(f"| {label} | {runs} | {iqm:.2f} [no CI: 1 run] | {mean:.2f} [no CI: 1 run] |")
+            continue
         lines.append(
-            f"| {label} | {scores[label].shape[0]} | {iqm:.2f} [{ci[0, 0]:.2f}, {ci[1, 0]:.2f}] "
-            f"| {mean:.2f} [{ci[0, 1]:.2f}, {ci[1, 1]:.2f}] |"
+            f"| {label} | {runs} | {iqm:.2f} [{ci[0, 0]:.2f}, {ci[1, 0]:.2f}] | {mean:.2f} [{ci[0, 1]:.2f}, {ci[1, 1]:.2f}] |"
         )
     return lines
 
@@ -325,6 +332,7 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     """
     suite = results.suite
     learners = [(algo, config) for algo, config in results.labels if algo != "random"]
+    listed = {(algo, config): len(seeds) for algo, config, seeds in suite.entries}
     header = "| env | target return | " + " | ".join(_label(algo, config) for algo, config in learners) + " |"
     lines = [header, "|" + "---|" * (len(learners) + 2)]
     for env in suite.envs:
@@ -346,13 +354,15 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
                 continue
             times = [_time_to_reach(curve, target) for curve in curves[label]]
             reached, total = sum(math.isfinite(t) for t in times), len(times)
+            # while seeds are still to run, say so: "(1/1)" would read as every listed seed
+            unrun = f", {listed[label] - total} to run" if total < listed[label] else ""
             median = float(np.median(times)) if times else math.inf  # inf for each seed that never got there
             if math.isfinite(median):
-                cells.append(f"{_fmt(median)} s ({reached}/{total})")
+                cells.append(f"{_fmt(median)} s ({reached}/{total}{unrun})")
+            elif reached:
+                cells.append(f"> {_fmt(suite.wall_clock_s or 0.0)} s ({reached}/{total}{unrun})")
             else:
-                cells.append(
-                    f"> {_fmt(suite.wall_clock_s or 0.0)} s ({reached}/{total})" if reached else f"not reached (0/{total})"
-                )
+                cells.append(f"not reached (0/{total}{unrun})")
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -489,11 +499,11 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         header += " normalised |"
     lines += [header, "|" + "---|" * (header.count("|") - 1)]
     for env in suite.envs:
-        for algo, config, _ in suite.entries:  # every entry, so one with no rows yet reads "0/N", not nothing
+        for algo, config, listed in suite.entries:  # every entry, so one with no rows yet reads "0/N", not nothing
             if env not in suite.envs_of(algo, config):
                 continue
             rows = results.rows.get((env, algo, config), [])
-            expected = next(len(s) for a, c, s in suite.entries if (a, c) == (algo, config))
+            expected = len(listed)
             if not rows:
                 empty = " |" * (int(timed) + int(normalised is not None))
                 lines.append(f"| {env} | {_label(algo, config)} | 0/{expected} | | | | |" + empty)
