@@ -834,24 +834,26 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
         {"algo": "gr2po", "config": "default", "seeds": [1, 2]},
         {"algo": "ppo", "config": "same-sampler", "seeds": [1, 2, 3]},
     ]
-    suites = _suites_file(tmp_path, {"clock": {"envs": ["Hopper-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}})
+    clock = {"envs": ["Hopper-v5", "Walker2d-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}
+    suites = _suites_file(tmp_path, {"clock": clock})
     suite = load_suites(suites)["clock"]
     results = tmp_path / "results"
     # untrained return 0 everywhere; best mean final return 100 (gr2po) -> target 50
     curves = {
-        ("gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # 50 at 15 s (halfway from 40 to 60)
-        ("gr2po", "default", 2): [(0, 0.0), (15, 60.0), (30, 100.0)],  # at 12.5 s (50/60 of the way to 15 s)
-        ("ppo", "same-sampler", 1): [(0, 0.0), (30, 45.0)],  # never
-        ("ppo", "same-sampler", 2): [(0, 0.0), (20, 40.0), (30, 60.0)],  # at 25 s
+        ("Hopper-v5", "gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # 50 at 15 s (40 -> 60)
+        ("Hopper-v5", "gr2po", "default", 2): [(0, 0.0), (15, 60.0), (30, 100.0)],  # at 12.5 s (50/60 of the way to 15 s)
+        ("Hopper-v5", "ppo", "same-sampler", 1): [(0, 0.0), (30, 45.0)],  # never
+        ("Hopper-v5", "ppo", "same-sampler", 2): [(0, 0.0), (20, 40.0), (30, 60.0)],  # at 25 s
+        ("Walker2d-v5", "gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # ppo: none yet
     }
     # CPU seconds per training second at the end of each run (0.1 before: the check reads the last point):
     # gr2po's seed 2 shared its core; ppo's seed 1 is an older curve (no cpu_s), its seed 2 had 2 threads
     share = {("gr2po", 1): 0.95, ("gr2po", 2): 0.5, ("ppo", 1): None, ("ppo", 2): 0.5}
-    for (algo, config, seed), points in curves.items():
-        row = _row(env="Hopper-v5", algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1])
-        row["config_hash"] = config_hash(resolve_config(algo, config, "Hopper-v5", suites))
+    for (env, algo, config, seed), points in curves.items():
+        row = _row(env=env, algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1], wall_s=60.0)
+        row["config_hash"] = config_hash(resolve_config(algo, config, env, suites))
         row["machine"] = f"x86_64; 2 cores; {2 if (algo, seed) == ('ppo', 2) else 1} thread(s) per run"
-        run_id = Run("clock", "Hopper-v5", algo, config, seed, 1000).run_id
+        run_id = Run("clock", env, algo, config, seed, 1000).run_id
         curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0}
                  for i, (t, r) in enumerate(points)]  # fmt: skip
         if share[algo, seed] is not None:
@@ -862,8 +864,35 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     assert table[0] == "| env | target return | gr2po/default | ppo/same-sampler |"
     # gr2po: the median of 15 s and 12.5 s; ppo: of 25 s and never, so later than the budget (its seed 3 not run yet)
     assert table[2] == "| Hopper-v5 | 50.0 | 13.8 s (2/2) | > 60.0 s (1/2, 1 to run) |"
+    assert table[3] == "| Walker2d-v5 | 50.0 | 15.0 s (1/1, 1 to run) | not run yet (3 to run) |"
     load = load_table(SuiteResults(suite, results))
-    assert load[2:] == ["| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |"]  # ppo: nothing it can say
+    assert load[2:] == ["| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |", "| Walker2d-v5 | gr2po/default | 0.95 | none |"]
+
+
+def test_a_wall_clock_suite_s_rows_of_other_seconds_are_not_its_runs(tmp_path):
+    """A row's key holds a wall-clock run's cap, not its seconds: rows of a suite whose wall_clock_s was changed
+    would pass for its runs. The report leaves them out, and the runner refuses to start (their runs' new rows
+    could never be recorded under the same key) and says what to do."""
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.report import SuiteResults
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 100_000, "wall_clock_s": 60, "evaluations": 1, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2, 3]}]}  # fmt: skip
+    suites = _suites_file(tmp_path, {"clock": spec})
+    suite = load_suites(suites)["clock"]
+    results = tmp_path / "results"
+    current = config_hash(resolve_config("gr2po", "default", "Pendulum-v1", suites))
+    # seed 1: its 60 s (one rollout past); seed 2: 30 s, a run of another budget; seed 3: stopped at its cap
+    for seed, wall_s, fps in [(1, 60.4, 100.0), (2, 30.0, 100.0), (3, 20.0, 5000.0)]:
+        row = _row(env="Pendulum-v1", seed=seed, timesteps=100_000, wall_s=wall_s, fps=fps, config_hash=current)
+        record_run(results, "clock", Run("clock", "Pendulum-v1", "gr2po", "default", seed, 100_000).run_id, row, None, current)
+    read = SuiteResults(suite, results)
+    assert [row["seed"] for row in read.rows[("Pendulum-v1", "gr2po", "default")]] == [1, 3] and read.foreign == 1
+    refused = _benchmark("--results-dir", str(results), "--suites-file", str(suites), "run", "clock", "--work-dir",
+                         str(tmp_path / "runs"), cwd=tmp_path, check=False)  # fmt: skip
+    assert refused.returncode == 2, refused.stdout + refused.stderr
+    assert "suite 'clock' now trains 60 s a run, but its CSV holds runs of 30 s: give the new budget a suite" in refused.stderr
+    assert not (tmp_path / "runs").exists()  # nothing trained
 
 
 def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did():

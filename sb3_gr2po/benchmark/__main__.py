@@ -54,7 +54,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sb3_gr2po.benchmark.runner import SuiteRunner
+    from sb3_gr2po.benchmark.runner import SuiteRunner, pending_runs
 
     suites = load_suites(args.suites_file)
     if args.suite not in suites:
@@ -81,6 +81,11 @@ def _run(args: argparse.Namespace) -> int:
                           if name in ("seeds", "fresh_seeds", "only", "envs") and value)  # fmt: skip
         why = " (an entry that lists a seed runs it with --seeds)" if fresh else ""
         print(f"nothing of suite {suite.name!r} matches {chosen}{why}", file=sys.stderr)
+        return 2
+    try:  # a CSV the suite's budget no longer describes is refused before anything trains
+        pending_runs(suite, Path(args.results_dir), runs)
+    except ValueError as error:
+        print(error, file=sys.stderr)
         return 2
     runner = SuiteRunner(
         suite,

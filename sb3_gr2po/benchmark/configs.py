@@ -116,6 +116,20 @@ class Suite:
         """The transitions a run on ``env`` trains for (its own budget, or the suite's)."""
         return dict(self.env_budgets).get(env, self.budget)
 
+    def made_at_its_budget(self, row: dict[str, Any]) -> bool:
+        """
+        Whether a CSV row was trained for this suite's budget: its transitions (the row's key) and, in a wall-clock
+        suite, its seconds, which the key does not hold (only the cap): a row of another ``wall_clock_s`` is not
+        one of this suite's runs. A wall-clock run stops at the first rollout boundary past its seconds, or at
+        its cap of transitions.
+        """
+        if row["timesteps"] != self.budget_of(row["env"]):
+            return False
+        if self.wall_clock_s is None:
+            return True
+        reached_cap = float(row["fps"]) * float(row["wall_s"]) >= 0.99 * float(row["timesteps"])
+        return reached_cap or self.wall_clock_s - 1.0 <= float(row["wall_s"]) < 1.5 * self.wall_clock_s
+
     @property
     def budget_label(self) -> str:
         """The budget as the report and ``list`` print it: ``1,000,000``, or ``Env-a 50,000, Env-b 200,000``."""

@@ -94,13 +94,13 @@ class SuiteResults:
         #: rows made with an earlier configuration of a current ``(env, algo, config)``, by their hash
         self.stale_rows: dict[tuple[str, str, str, str], list[dict[str, Any]]] = defaultdict(list)
         self.stale = 0
-        self.foreign = 0  # rows of a budget, env or configuration the suite no longer has
+        self.foreign = 0  # rows of a budget (transitions or seconds), env or configuration the suite no longer has
         #: current rows on a seed their entry does not list (``run --fresh-seeds``: a re-check of a reported point)
         self.rechecks: list[dict[str, Any]] = []
         listed = {(algo, config): seeds for algo, config, seeds in suite.entries}
         for row in read_rows(suite_csv(results_dir, suite.name)):
             key = (row["env"], row["algo"], row["config"])
-            if key not in hashes or row["timesteps"] != suite.budget_of(row["env"]):
+            if key not in hashes or not suite.made_at_its_budget(row):
                 self.foreign += 1
             elif row["config_hash"] != hashes[key]:
                 self.stale += 1
@@ -357,7 +357,9 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
             # while seeds are still to run, say so: "(1/1)" would read as every listed seed
             unrun = f", {listed[label] - total} to run" if total < listed[label] else ""
             median = float(np.median(times)) if times else math.inf  # inf for each seed that never got there
-            if math.isfinite(median):
+            if not times:
+                cells.append(f"not run yet ({listed[label]} to run)")
+            elif math.isfinite(median):
                 cells.append(f"{_fmt(median)} s ({reached}/{total}{unrun})")
             elif reached:
                 cells.append(f"> {_fmt(suite.wall_clock_s or 0.0)} s ({reached}/{total}{unrun})")

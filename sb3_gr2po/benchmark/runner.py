@@ -75,7 +75,15 @@ def current_hashes(suite: Suite) -> dict[tuple[str, str, str], str]:
 def pending_runs(suite: Suite, results_dir: Path, runs: list[Run]) -> list[Run]:
     """The runs of ``runs`` that have no row with the current config hash in the suite CSV."""
     hashes = current_hashes(suite)
-    done = {row_key(row) for row in read_rows(suite_csv(results_dir, suite.name))}
+    rows = read_rows(suite_csv(results_dir, suite.name))
+    other_seconds = sorted({f"{row['wall_s']:.0f} s" for row in rows if row["timesteps"] == suite.budget_of(row["env"])
+                            and not suite.made_at_its_budget(row)})  # fmt: skip
+    if other_seconds:  # a run's key cannot tell the two budgets apart: its new row would never be recorded
+        raise ValueError(
+            f"suite {suite.name!r} now trains {suite.wall_clock_s:.0f} s a run, but its CSV holds runs of "
+            f"{', '.join(other_seconds)}: give the new budget a suite of its own (its own CSV)"
+        )
+    done = {row_key(row) for row in rows}
     return [run for run in runs if (*run.key, hashes[(run.env, run.algo, run.config)]) not in done]
 
 
