@@ -885,6 +885,7 @@ def test_a_wall_clock_suite_s_rows_of_other_seconds_are_not_its_runs(tmp_path):
     # seed 1: its 60 s (one rollout past); seed 2: 30 s, a run of another budget; seed 3: stopped at its cap
     for seed, wall_s, fps in [(1, 60.4, 100.0), (2, 30.0, 100.0), (3, 20.0, 5000.0)]:
         row = _row(env="Pendulum-v1", seed=seed, timesteps=100_000, wall_s=wall_s, fps=fps, config_hash=current)
+        row["machine"] = "box B; 1 thread(s) per run" if seed == 3 else "box A; 1 thread(s) per run"
         record_run(results, "clock", Run("clock", "Pendulum-v1", "gr2po", "default", seed, 100_000).run_id, row, None, current)
     read = SuiteResults(suite, results)
     assert [row["seed"] for row in read.rows[("Pendulum-v1", "gr2po", "default")]] == [1, 3] and read.foreign == 1
@@ -893,6 +894,12 @@ def test_a_wall_clock_suite_s_rows_of_other_seconds_are_not_its_runs(tmp_path):
     assert refused.returncode == 2, refused.stdout + refused.stderr
     assert "suite 'clock' now trains 60 s a run, but its CSV holds runs of 30 s: give the new budget a suite" in refused.stderr
     assert not (tmp_path / "runs").exists()  # nothing trained
+    # the two current rows came from two machines: the page says so, since their seconds do not compare
+    from sb3_gr2po.benchmark.report import write_report
+
+    page = write_report([suite], results, tmp_path / "docs" / "benchmark.md").read_text()
+    assert "Rows: 2 current, 1 left out because the suite no longer has their env/configuration/budget." in page
+    assert "**Rows from 2 machines** (`box A; 1 thread(s) per run`: 1; `box B; 1 thread(s) per run`: 1 rows)" in page
 
 
 def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did():

@@ -18,7 +18,7 @@ import math
 import re
 import textwrap
 import warnings
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable
 from functools import cached_property
 from pathlib import Path
@@ -491,6 +491,8 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         + ".",
         "",
     ]
+    if suite.wall_clock_s is not None:
+        lines += _machines_note([row for rows in results.rows.values() for row in rows])
     normalised = results.normalised()
     low, high = (suite.normalize["low"], suite.normalize["high"]) if suite.normalize is not None else (None, None)
     header = "| env | algo/config | seeds | eval return | train return | wall-clock [s] | transitions/s |"
@@ -774,6 +776,23 @@ def zoo_check_section(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
             cells += [interval, within]
             lines.append("| " + " | ".join(cells) + " |")
     return [*lines, ""], rows
+
+
+def _machines_note(rows: list[dict[str, Any]]) -> list[str]:
+    """
+    A wall-clock suite's rows are comparable only on one machine (its seconds buy different work elsewhere), and
+    the runner does not keep another machine's rows out (several machines may share a queue): say which it was,
+    or that there were several, with the rows of each.
+    """
+    machines = Counter(str(row["machine"]) for row in rows)
+    if len(machines) <= 1:
+        return [f"Every row on one machine: `{next(iter(machines))}`.", ""] if machines else []
+    counts = "; ".join(f"`{machine}`: {count}" for machine, count in sorted(machines.items()))
+    return [
+        f"**Rows from {len(machines)} machines** ({counts} rows): seconds of training buy different work on each, so "
+        "the wall-clock comparisons below mix them; compare rows of one machine.",
+        "",
+    ]
 
 
 def _provenance(all_rows: list[dict[str, Any]]) -> list[str]:
