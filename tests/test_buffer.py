@@ -356,6 +356,11 @@ def test_return_lookahead_in_learn_collects_the_extra_steps_once_and_saves(tmp_p
     model.save(tmp_path / "model")
     loaded = GR2PO.load(tmp_path / "model", env=env)
     assert loaded.return_lookahead == 4 and loaded.rollout_buffer.buffer_size == 12
+    # the carried rows are not saved: the loaded model's envs start new episodes, which they could not continue,
+    # so its first rollout collects the H extra steps again (as after any reset), carrying nothing stale
+    counts.clear()
+    loaded.learn(40, callback=Count(), reset_num_timesteps=False)
+    assert counts == [24 + 24, 24 + 40]  # from the 24 it was saved at: 24 (16 + H * N), then 16
 
 
 def test_state_values_are_subtracted_before_the_group_statistics():
