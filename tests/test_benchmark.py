@@ -77,6 +77,7 @@ def test_a_zoo_configuration_s_overrides_are_run_and_hashed(tmp_path):
     data = yaml.safe_load(path.read_text())
     data["configs"]["ppo"]["zoo-20-epochs"] = {"like": ["ppo", "zoo"], "hyperparams": {"n_epochs": 20}}
     data["configs"]["ppo"]["zoo-4-envs"] = {"zoo": "ppo", "n_envs": 4}
+    data["configs"]["ppo"]["zoo-4-envs-as-hyperparam"] = {"zoo": "ppo", "hyperparams": {"n_envs": 4}}
     path.write_text(yaml.safe_dump(data))
     published = resolve_config("ppo", "zoo", "Hopper-v5", path)
     overridden = resolve_config("ppo", "zoo-20-epochs", "Hopper-v5", path)
@@ -85,6 +86,8 @@ def test_a_zoo_configuration_s_overrides_are_run_and_hashed(tmp_path):
     assert config_hash(overridden) != config_hash(published)
     with pytest.raises(ValueError, match=r"ppo/zoo-4-envs: .* can override only `hyperparams`, got \['n_envs'\]"):
         resolve_config("ppo", "zoo-4-envs", "Hopper-v5", path)
+    with pytest.raises(ValueError, match=r"\['n_envs'\] of a `zoo:` configuration are the zoo's entry's"):
+        resolve_config("ppo", "zoo-4-envs-as-hyperparam", "Hopper-v5", path)  # not slipped in as a hyperparameter
 
 
 def test_unknown_configuration_fails_when_the_suite_is_read(tmp_path):
@@ -703,6 +706,24 @@ def test_a_run_whose_folder_another_runner_holds_is_not_trained_twice(tmp_path):
     assert sorted(row["seed"] for row in read_rows(results / "locked.csv")) == [1, 2], again.stdout
 
 
+def test_two_runners_on_one_work_dir_train_each_run_once(tmp_path):
+    """Two runners of one suite on one work dir, no shared storage, started together: each queues both runs and
+    pops them in the same order. Whichever takes a run first trains it; the other finds it locked, or finished
+    since it was queued, and leaves it. Two trainings in all, whatever the timing."""
+    spec = {"envs": ["Pendulum-v1"], "budget": 4096, "evaluations": 1, "checkpoints": 1, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}]}  # fmt: skip
+    suites = _suites_file(tmp_path, {"pair": spec})
+    args = ["--suites-file", str(suites), "--results-dir", str(tmp_path / "results"), "run", "pair"]
+    args += ["--work-dir", str(tmp_path / "runs"), "--jobs", "1", "--no-progress"]
+    runners = [subprocess.Popen([sys.executable, "-m", "sb3_gr2po.benchmark", *args], cwd=tmp_path,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for _ in range(2)]  # fmt: skip
+    outputs = [runner.communicate(timeout=600)[0] for runner in runners]
+    assert [runner.returncode for runner in runners] == [0, 0], outputs
+    trained = [line for output in outputs for line in output.splitlines() if "Pendulum-v1 gr2po/default seed" in line]
+    assert len(trained) == 2 and {line.split(" seed ")[1][0] for line in trained} == {"1", "2"}, outputs
+    assert sorted(row["seed"] for row in read_rows(tmp_path / "results" / "pair.csv")) == [1, 2]
+
+
 _POP_ALL = """
 import json, pathlib, sys, time
 import optuna
@@ -877,29 +898,40 @@ def test_a_wall_clock_suite_s_rows_of_other_seconds_are_not_its_runs(tmp_path):
     from sb3_gr2po.benchmark.report import SuiteResults
 
     spec = {"envs": ["Pendulum-v1"], "budget": 100_000, "wall_clock_s": 60, "evaluations": 1, "eval_episodes": 1,
-            "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2, 3]}]}  # fmt: skip
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2, 3, 4]},
+                     {"algo": "random", "config": "uniform", "seeds": [1]}]}  # fmt: skip
     suites = _suites_file(tmp_path, {"clock": spec})
     suite = load_suites(suites)["clock"]
     results = tmp_path / "results"
     current = config_hash(resolve_config("gr2po", "default", "Pendulum-v1", suites))
-    # seed 1: its 60 s (one rollout past); seed 2: 30 s, a run of another budget; seed 3: stopped at its cap
-    for seed, wall_s, fps in [(1, 60.4, 100.0), (2, 30.0, 100.0), (3, 20.0, 5000.0)]:
+    # seed 1: its 60 s (one rollout past); seed 2: 30 s and seed 4: 100 s, runs of other budgets; seed 3: stopped at
+    # its cap. The random policy is evaluated, never trained: no seconds at all, and a row of the suite all the same.
+    for seed, wall_s, fps in [(1, 60.4, 100.0), (2, 30.0, 100.0), (3, 20.0, 5000.0), (4, 100.0, 100.0)]:
         row = _row(env="Pendulum-v1", seed=seed, timesteps=100_000, wall_s=wall_s, fps=fps, config_hash=current)
         row["machine"] = "box B; 1 thread(s) per run" if seed == 3 else "box A; 1 thread(s) per run"
         record_run(results, "clock", Run("clock", "Pendulum-v1", "gr2po", "default", seed, 100_000).run_id, row, None, current)
+    uniform = config_hash(resolve_config("random", "uniform", "Pendulum-v1", suites))
+    row = _row(env="Pendulum-v1", algo="random", config="uniform", seed=1, timesteps=100_000, wall_s=0.0, fps=0.0)
+    row.update(config_hash=uniform, machine="box A; 1 thread(s) per run")
+    record_run(results, "clock", Run("clock", "Pendulum-v1", "random", "uniform", 1, 100_000).run_id, row, None, uniform)
     read = SuiteResults(suite, results)
-    assert [row["seed"] for row in read.rows[("Pendulum-v1", "gr2po", "default")]] == [1, 3] and read.foreign == 1
+    assert [row["seed"] for row in read.rows[("Pendulum-v1", "gr2po", "default")]] == [1, 3] and read.foreign == 2
+    assert [row["seed"] for row in read.rows[("Pendulum-v1", "random", "uniform")]] == [1]
     refused = _benchmark("--results-dir", str(results), "--suites-file", str(suites), "run", "clock", "--work-dir",
                          str(tmp_path / "runs"), cwd=tmp_path, check=False)  # fmt: skip
     assert refused.returncode == 2, refused.stdout + refused.stderr
-    assert "suite 'clock' now trains 60 s a run, but its CSV holds runs of 30 s: give the new budget a suite" in refused.stderr
+    refusal = "suite 'clock' now trains 60 s a run, but its CSV holds runs of 100 s, 30 s: give the new budget a suite"
+    assert refusal in refused.stderr
     assert not (tmp_path / "runs").exists()  # nothing trained
+    listed = _benchmark("--results-dir", str(results), "--suites-file", str(suites), "list", cwd=tmp_path, check=False)
+    assert listed.returncode == 2 and refusal in listed.stderr  # list says it too, without a traceback
     # the two current rows came from two machines: the page says so, since their seconds do not compare
     from sb3_gr2po.benchmark.report import write_report
 
     page = write_report([suite], results, tmp_path / "docs" / "benchmark.md").read_text()
-    assert "Rows: 2 current, 1 left out because the suite no longer has their env/configuration/budget." in page
-    assert "**Rows from 2 machines** (`box A; 1 thread(s) per run`: 1; `box B; 1 thread(s) per run`: 1 rows)" in page
+    assert "Rows: 3 current, 2 left out because the suite no longer has their env/configuration/budget." in page
+    machines = "(rows: 2 on `box A; 1 thread(s) per run`; 1 on `box B; 1 thread(s) per run`)"
+    assert f"**Rows from 2 machine descriptions** {machines}" in page
 
 
 def test_the_aggregate_table_is_the_same_whatever_numpy_s_global_generator_did():

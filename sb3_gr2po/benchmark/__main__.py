@@ -35,14 +35,20 @@ def _select(runs: list[Run], only: list[str] | None, envs: list[str] | None) -> 
 
 
 def _list(args: argparse.Namespace) -> int:
-    from sb3_gr2po.benchmark.runner import pending_runs
+    from sb3_gr2po.benchmark.runner import OtherSecondsError, pending_runs
 
     suites = load_suites(args.suites_file)
+    refused = 0
     for name, suite in suites.items():
         if args.suite and name != args.suite:
             continue
         runs = suite.runs()
-        pending = pending_runs(suite, Path(args.results_dir), runs)
+        try:
+            pending = pending_runs(suite, Path(args.results_dir), runs)
+        except OtherSecondsError as error:  # the other suites are still listed
+            print(f"{name}: {error}", file=sys.stderr)
+            refused += 1
+            continue
         print(f"{name}: {suite.description}")
         grid = f"{len(suite.envs)} envs x {len(suite.entries)} (algo, config) entries"
         print(f"  {grid}, {suite.budget_label} transitions a run")
@@ -50,11 +56,11 @@ def _list(args: argparse.Namespace) -> int:
             todo = sum(1 for run in pending if (run.algo, run.config) == (algo, config))
             total = len(seeds) * len(suite.envs_of(algo, config))
             print(f"    {algo}/{config}: seeds {list(seeds)}: {total - todo} of {total} finished")
-    return 0
+    return 2 if refused else 0
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sb3_gr2po.benchmark.runner import SuiteRunner, pending_runs
+    from sb3_gr2po.benchmark.runner import OtherSecondsError, SuiteRunner
 
     suites = load_suites(args.suites_file)
     if args.suite not in suites:
@@ -82,11 +88,6 @@ def _run(args: argparse.Namespace) -> int:
         why = " (an entry that lists a seed runs it with --seeds)" if fresh else ""
         print(f"nothing of suite {suite.name!r} matches {chosen}{why}", file=sys.stderr)
         return 2
-    try:  # a CSV the suite's budget no longer describes is refused before anything trains
-        pending_runs(suite, Path(args.results_dir), runs)
-    except ValueError as error:
-        print(error, file=sys.stderr)
-        return 2
     runner = SuiteRunner(
         suite,
         Path(args.results_dir),
@@ -96,7 +97,11 @@ def _run(args: argparse.Namespace) -> int:
         storage=args.storage,
         progress=not args.no_progress,
     )
-    failures = runner.run(runs)
+    try:  # checked before anything trains, after the rows of the other machines sharing the queue are copied in
+        failures = runner.run(runs)
+    except OtherSecondsError as error:
+        print(error, file=sys.stderr)
+        return 2
     if failures:
         print(f"{len(failures)} run(s) failed: {failures}", file=sys.stderr)
         return 1

@@ -120,15 +120,20 @@ class Suite:
         """
         Whether a CSV row was trained for this suite's budget: its transitions (the row's key) and, in a wall-clock
         suite, its seconds, which the key does not hold (only the cap): a row of another ``wall_clock_s`` is not
-        one of this suite's runs. A wall-clock run stops at the first rollout boundary past its seconds, or at
-        its cap of transitions.
+        one of this suite's runs.
+
+        :param row: a row of the suite's CSV (:func:`~sb3_gr2po.benchmark.results.read_rows`)
         """
         if row["timesteps"] != self.budget_of(row["env"]):
             return False
-        if self.wall_clock_s is None:
+        if self.wall_clock_s is None or row["algo"] == "random":  # a random policy is evaluated, never trained
             return True
-        reached_cap = float(row["fps"]) * float(row["wall_s"]) >= 0.99 * float(row["timesteps"])
-        return reached_cap or self.wall_clock_s - 1.0 <= float(row["wall_s"]) < 1.5 * self.wall_clock_s
+        # A run stops at its cap of transitions (fps x seconds reach it; 1 % for rounding of the stored fps), or
+        # at the first rollout boundary past its seconds: at most one rollout late, which is well under half the
+        # budget in any suite here, while an edited wall_clock_s is a factor (900 s against 600 or 1800). The
+        # second of slack is the rounding of the stored seconds.
+        reached_cap = row["fps"] * row["wall_s"] >= 0.99 * row["timesteps"]
+        return reached_cap or self.wall_clock_s - 1.0 <= row["wall_s"] < 1.5 * self.wall_clock_s
 
     @property
     def budget_label(self) -> str:
@@ -513,6 +518,12 @@ def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUI
             raise ValueError(
                 f"config {algo}/{config}: a `zoo:` configuration takes the zoo's sampler, n_envs and normalisation; "
                 f"it can override only `hyperparams`, got {unsupported}"
+            )
+        not_hyperparams = sorted(set(spec.get("hyperparams", {})) & {"n_envs", "normalize", "policy", "n_timesteps"})
+        if not_hyperparams:  # the zoo's keys that are not the algorithm's arguments: the branch below takes them apart
+            raise ValueError(
+                f"config {algo}/{config}: {not_hyperparams} of a `zoo:` configuration are the zoo's entry's, not "
+                "hyperparameters to override (the suite's budget is the run's n_timesteps)"
             )
         entry_name, entry = _zoo_entry(spec["zoo"], env_id)
         entry.update(spec.get("hyperparams", {}))  # overrides of the published entry: run and hashed

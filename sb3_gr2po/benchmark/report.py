@@ -355,10 +355,11 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
             times = [_time_to_reach(curve, target) for curve in curves[label]]
             reached, total = sum(math.isfinite(t) for t in times), len(times)
             # while seeds are still to run, say so: "(1/1)" would read as every listed seed
-            unrun = f", {listed[label] - total} to run" if total < listed[label] else ""
+            finished = len(results.rows.get((env, *label), []))
+            unrun = f", {listed[label] - finished} to run" if finished < listed[label] else ""
             median = float(np.median(times)) if times else math.inf  # inf for each seed that never got there
             if not times:
-                cells.append(f"not run yet ({listed[label]} to run)")
+                cells.append(f"not run yet ({listed[label]} to run)" if not finished else f"no curves ({finished} rows)")
             elif math.isfinite(median):
                 cells.append(f"{_fmt(median)} s ({reached}/{total}{unrun})")
             elif reached:
@@ -782,15 +783,18 @@ def _machines_note(rows: list[dict[str, Any]]) -> list[str]:
     """
     A wall-clock suite's rows are comparable only on one machine (its seconds buy different work elsewhere), and
     the runner does not keep another machine's rows out (several machines may share a queue): say which it was,
-    or that there were several, with the rows of each.
+    or that there were several, with the rows of each. Machines are told apart by the rows' ``machine`` field (CPU
+    model, cores, threads per run): two identical boxes read as one, a box at two thread counts as two.
+
+    :param rows: the suite's current rows
     """
-    machines = Counter(str(row["machine"]) for row in rows)
+    machines = Counter(str(row["machine"]) for row in rows)  # the row's description: CPU, cores, threads per run
     if len(machines) <= 1:
-        return [f"Every row on one machine: `{next(iter(machines))}`.", ""] if machines else []
-    counts = "; ".join(f"`{machine}`: {count}" for machine, count in sorted(machines.items()))
+        return [f"Every row on one machine description: `{next(iter(machines))}`.", ""] if machines else []
+    counts = "; ".join(f"{count} on `{machine}`" for machine, count in sorted(machines.items()))
     return [
-        f"**Rows from {len(machines)} machines** ({counts} rows): seconds of training buy different work on each, so "
-        "the wall-clock comparisons below mix them; compare rows of one machine.",
+        f"**Rows from {len(machines)} machine descriptions** (rows: {counts}): seconds of training buy different "
+        "work on each, so the wall-clock comparisons below mix them; compare rows of one machine.",
         "",
     ]
 

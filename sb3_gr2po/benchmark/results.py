@@ -107,18 +107,26 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
 
 
 @contextmanager
-def locked(path: Path) -> Iterator[None]:
+def locked(path: Path, blocking: bool = True) -> Iterator[bool]:
     """
-    Hold the exclusive lock under which the runner writes a suite's CSV, so that a script rewriting the
-    file (``benchmarks/relabel_rows.py``) never loses a row a concurrent run appends.
+    Hold an exclusive lock on ``path`` (a hidden file beside it): the lock under which the runner writes a suite's
+    CSV, so that a script rewriting the file (``benchmarks/relabel_rows.py``) never loses a row a concurrent run
+    appends; and the lock on a run's folder while the run trains and is recorded, so that a second runner of the
+    suite on the same work dir leaves it alone.
 
-    :param path: the suite's CSV (the lock is a hidden file beside it)
+    :param path: what the lock guards (a suite's CSV, a run's folder)
+    :param blocking: wait for the lock (``True``) or give up at once if another process holds it
+    :return: whether this process holds the lock (always ``True`` when blocking)
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_name(f".{path.name}.lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
         try:
-            yield
+            fcntl.flock(lock, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import fcntl
 import json
 import os
 import signal
@@ -26,7 +25,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +33,7 @@ import optuna
 from optuna.trial import TrialState
 
 from sb3_gr2po.benchmark.configs import Run, Suite, config_hash, resolve_config
-from sb3_gr2po.benchmark.results import read_rows, record_run, row_key, suite_csv
+from sb3_gr2po.benchmark.results import locked, read_rows, record_run, row_key, suite_csv
 from sb3_gr2po.benchmark.training import remove_checkpoints
 from sb3_gr2po.common.optuna_storage import create_study, rdb_storage
 
@@ -72,14 +70,33 @@ def current_hashes(suite: Suite) -> dict[tuple[str, str, str], str]:
     }
 
 
+class OtherSecondsError(ValueError):
+    """A wall-clock suite's CSV holds current rows trained for other seconds than the suite's ``wall_clock_s``."""
+
+
 def pending_runs(suite: Suite, results_dir: Path, runs: list[Run]) -> list[Run]:
-    """The runs of ``runs`` that have no row with the current config hash in the suite CSV."""
+    """
+    The runs of ``runs`` that have no row with the current config hash in the suite CSV.
+
+    :param suite: the suite
+    :param results_dir: where its CSV is
+    :param runs: the runs asked for
+    :raises OtherSecondsError: in a wall-clock suite whose CSV holds rows of its current configurations trained for
+        other seconds (``wall_clock_s`` was edited): their keys are those of the new runs, whose rows could then never
+        be recorded
+    """
     hashes = current_hashes(suite)
     rows = read_rows(suite_csv(results_dir, suite.name))
-    other_seconds = sorted({f"{row['wall_s']:.0f} s" for row in rows if row["timesteps"] == suite.budget_of(row["env"])
-                            and not suite.made_at_its_budget(row)})  # fmt: skip
-    if other_seconds:  # a run's key cannot tell the two budgets apart: its new row would never be recorded
-        raise ValueError(
+    # rows whose keys the suite's runs have now (current configuration, the transitions cap), but not its seconds
+    same_keys = [
+        row
+        for row in rows
+        if hashes.get((row["env"], row["algo"], row["config"])) == row["config_hash"]
+        and row["timesteps"] == suite.budget_of(row["env"])
+    ]
+    other_seconds = sorted({f"{row['wall_s']:.0f} s" for row in same_keys if not suite.made_at_its_budget(row)})
+    if other_seconds:
+        raise OtherSecondsError(
             f"suite {suite.name!r} now trains {suite.wall_clock_s:.0f} s a run, but its CSV holds runs of "
             f"{', '.join(other_seconds)}: give the new budget a suite of its own (its own CSV)"
         )
@@ -90,28 +107,6 @@ def pending_runs(suite: Suite, results_dir: Path, runs: list[Run]) -> list[Run]:
 _PRCTL: Any = None
 with contextlib.suppress(OSError):  # loaded here, in the parent: between fork and exec the child only calls it
     _PRCTL = ctypes.CDLL("libc.so.6", use_errno=True).prctl
-
-
-@contextlib.contextmanager
-def _run_folder_lock(run_dir: Path) -> Iterator[bool]:
-    """
-    Hold a run's folder while its run trains (a non-blocking ``flock`` on ``<run_dir>.lock``), so that a second
-    runner of the same suite and work dir (an in-memory queue of its own) cannot train it at the same time: it
-    would share the checkpoints and delete the other's.
-
-    :return: whether this process holds it (``False``: another process does)
-    """
-    run_dir.parent.mkdir(parents=True, exist_ok=True)
-    with open(run_dir.with_name(f".{run_dir.name}.lock"), "w") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            yield False
-            return
-        try:
-            yield True
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
@@ -161,7 +156,9 @@ class SuiteRunner:
         """
         Enqueue what is pending of ``runs`` and work through the queue.
 
+        :param runs: the runs asked for (those finished already are skipped)
         :return: the ids of the runs that failed
+        :raises OtherSecondsError: before anything trains, as :func:`pending_runs`
         """
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         study = create_study(
@@ -229,16 +226,28 @@ class SuiteRunner:
         )
         if duplicate:  # two workers enqueued the same run at the same moment: the earlier trial runs it
             raise optuna.TrialPruned(f"{run_id} is run by another trial")
-        with _run_folder_lock(self.run_dir(run)) as held:
-            if not held:  # two runners of one suite on one work dir, without a shared --storage: one trains it
+        # Two runners of one suite on one work dir without a shared --storage each queued every run: the folder's
+        # lock, held until the row is written and the checkpoints removed, lets one of them train it; the other
+        # leaves a run it finds locked, or already finished since it was queued.
+        with locked(self.run_dir(run), blocking=False) as held:
+            if not held:
                 message = f"{run_id} is being trained by another runner (its folder is locked): left to it"
+            elif self._finished_row(run, run_hash):
+                message = f"{run_id} was finished by another runner since it was queued"
+            else:
+                message = ""
+            if message:
                 print(message, file=sys.stderr, flush=True)
                 raise optuna.TrialPruned(message)
             row, curve = self._train_in_child(run)
-        trial.set_user_attr("row", row)
-        trial.set_user_attr("curve", curve)
-        self._record(run, row, curve, run_hash)
+            trial.set_user_attr("row", row)
+            trial.set_user_attr("curve", curve)
+            self._record(run, row, curve, run_hash)
         return float(row["eval_return"])
+
+    def _finished_row(self, run: Run, run_hash: str) -> bool:
+        """Whether the suite's CSV holds ``run``'s row with ``run_hash`` (written by another runner)."""
+        return any(row_key(row) == (*run.key, run_hash) for row in read_rows(suite_csv(self.results_dir, self.suite.name)))
 
     # -- one run -----------------------------------------------------------------------------------
     def run_dir(self, run: Run) -> Path:
