@@ -855,7 +855,7 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
         {"algo": "gr2po", "config": "default", "seeds": [1, 2]},
         {"algo": "ppo", "config": "same-sampler", "seeds": [1, 2, 3]},
     ]
-    clock = {"envs": ["Hopper-v5", "Walker2d-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}
+    clock = {"envs": ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"], "budget": 1000, "wall_clock_s": 60, "runs": runs}
     suites = _suites_file(tmp_path, {"clock": clock})
     suite = load_suites(suites)["clock"]
     results = tmp_path / "results"
@@ -866,6 +866,7 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
         ("Hopper-v5", "ppo", "same-sampler", 1): [(0, 0.0), (30, 45.0)],  # never
         ("Hopper-v5", "ppo", "same-sampler", 2): [(0, 0.0), (20, 40.0), (30, 60.0)],  # at 25 s
         ("Walker2d-v5", "gr2po", "default", 1): [(0, 0.0), (10, 40.0), (20, 60.0), (30, 100.0)],  # ppo: none yet
+        ("HalfCheetah-v5", "gr2po", "default", 1): [(0, 50.0), (30, 20.0)],  # ends below where it started
     }
     # CPU seconds per training second at the end of each run (0.1 before: the check reads the last point):
     # gr2po's seed 2 shared its core; ppo's seed 1 is an older curve (no cpu_s), its seed 2 had 2 threads
@@ -886,8 +887,14 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     # gr2po: the median of 15 s and 12.5 s; ppo: of 25 s and never, so later than the budget (its seed 3 not run yet)
     assert table[2] == "| Hopper-v5 | 50.0 | 13.8 s (2/2) | > 60.0 s (1/2, 1 to run) |"
     assert table[3] == "| Walker2d-v5 | 50.0 | 15.0 s (1/1, 1 to run) | not run yet (3 to run) |"
+    assert table[4:] == ["", "No target where no entry's mean final return is above the untrained policies' (their "
+                         "curves' first evaluations): HalfCheetah-v5 (untrained 50.0, best final mean 20.0)."]  # fmt: skip
     load = load_table(SuiteResults(suite, results))
-    assert load[2:] == ["| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |", "| Walker2d-v5 | gr2po/default | 0.95 | none |"]
+    assert load[2:] == [
+        "| Hopper-v5 | gr2po/default | 0.95, 0.50 | seed 2 |",
+        "| Walker2d-v5 | gr2po/default | 0.95 | none |",
+        "| HalfCheetah-v5 | gr2po/default | 0.95 | none |",
+    ]
 
 
 def test_a_wall_clock_suite_s_rows_of_other_seconds_are_not_its_runs(tmp_path):

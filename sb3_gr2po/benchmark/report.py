@@ -328,13 +328,15 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     (algo, config)'s mean final evaluation; per (algo, config) the median over all its seeds of the
     training seconds at which a curve first reaches it (linear between the two evaluations around it), a seed
     that never does counted as later than any that does; and how many seeds got there. A median that falls on
-    such a seed reads "> budget".
+    such a seed reads "> budget". A task where no entry ends above where the untrained policies started has no
+    target: it is named under the table, with both returns.
     """
     suite = results.suite
     learners = [(algo, config) for algo, config in results.labels if algo != "random"]
     listed = {(algo, config): len(seeds) for algo, config, seeds in suite.entries}
     header = "| env | target return | " + " | ".join(_label(algo, config) for algo, config in learners) + " |"
     lines = [header, "|" + "---|" * (len(learners) + 2)]
+    untrained: list[str] = []  # tasks where no entry ends above the untrained policies' return
     for env in suite.envs:
         curves: dict[tuple[str, str], list[list[dict[str, float]]]] = {}
         for label in learners:
@@ -344,7 +346,10 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
             curves[label] = [curve for row in results.rows.get((env, *label), []) if (curve := _run_curve(results, row))]
         starts = [curve[0]["eval_return"] for found in curves.values() for curve in found if curve]
         finals = [np.mean([row["eval_return"] for row in results.rows[(env, *label)]]) for label in learners if curves[label]]
-        if not starts or not finals or max(finals) <= np.mean(starts):
+        if not starts or not finals:
+            continue
+        if max(finals) <= np.mean(starts):  # nothing learned past where it started: no halfway, and the page says so
+            untrained.append(f"{env} (untrained {_fmt(float(np.mean(starts)))}, best final mean {_fmt(max(finals))})")
             continue
         target = float(np.mean(starts) + 0.5 * (max(finals) - np.mean(starts)))
         cells = [env, _fmt(target)]
@@ -367,6 +372,9 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
             else:
                 cells.append(f"not reached (0/{total}{unrun})")
         lines.append("| " + " | ".join(cells) + " |")
+    if untrained:
+        lines += ["", "No target where no entry's mean final return is above the untrained policies' (their curves' "
+                  f"first evaluations): {'; '.join(untrained)}."]  # fmt: skip
     return lines
 
 
