@@ -19,6 +19,10 @@
 # `paper: {source, results: [{env, algo, config, train: [mean, std], eval: [mean, std]}]}`: what the paper
 # reports for some of the suite's cells; the report sets the suite's rows beside them.
 # Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
+# A row's key is (env, algo, config, seed, budget in transitions, config_hash): a suite's evaluation protocol
+# (`evaluations`, `eval_episodes`) is not in it, nor is `wall_clock_s` (the runner checks the seconds of a
+# wall-clock suite's rows, and refuses a CSV of other seconds). Give a new protocol a suite of its own, with its
+# own CSV, rather than edit one with rows.
 
 configs:
   gr2po:
