@@ -897,6 +897,53 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
     ]
 
 
+def test_the_best_entry_for_the_same_seconds_from_hand_made_rows(tmp_path):
+    """The wall-clock question, per task: which entry ends highest for the same seconds and by how much, with
+    Welch's p against the next; nothing is named while a listed seed is missing."""
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.report import SuiteResults, best_entry_table
+
+    runs = [
+        {"algo": "gr2po", "config": "default", "seeds": [1, 2, 3]},
+        {"algo": "ppo", "config": "same-sampler", "seeds": [1, 2, 3]},
+        {"algo": "random", "config": "uniform", "seeds": [1]},  # not a learner: never the best
+    ]
+    clock = {"envs": ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"], "budget": 1000, "wall_clock_s": 60,
+             "runs": runs}  # fmt: skip
+    suites = _suites_file(tmp_path, {"clock": clock})
+    suite = load_suites(suites)["clock"]
+    results = tmp_path / "results"
+    final = {
+        "Hopper-v5": {"gr2po": [100.0, 110.0, 120.0], "ppo": [50.0, 60.0, 70.0], "random": [500.0]},
+        "Walker2d-v5": {"gr2po": [10.0, 20.0, 30.0], "ppo": [0.0, 10.0, 20.0]},  # t = 10 / sqrt(200 / 3), df 4
+        "HalfCheetah-v5": {"gr2po": [10.0, 20.0, 30.0], "ppo": [5.0, 6.0]},  # ppo's seed 3 not run yet
+        "Ant-v5": {"gr2po": [30.0, 31.0, 32.0], "ppo": [10.0, 11.0, 12.0]},  # both below where they started (40)
+    }
+    for env, by_algo in final.items():
+        for algo, returns in by_algo.items():
+            config = {"gr2po": "default", "ppo": "same-sampler", "random": "uniform"}[algo]
+            for seed, value in enumerate(returns, start=1):
+                row = _row(env=env, algo=algo, config=config, seed=seed, timesteps=1000, eval_return=value, wall_s=60.0)
+                row["config_hash"] = config_hash(resolve_config(algo, config, env, suites))
+                start = 40.0 if env == "Ant-v5" else 0.0
+                curve = [
+                    {"timesteps": steps, "wall_s": seconds, "train_return": r, "eval_return": r, "eval_std": 0.0}
+                    for steps, seconds, r in [(0, 0.0, start), (1000, 60.0, value)]
+                ]
+                run_id = Run("clock", env, algo, config, seed, 1000).run_id
+                record_run(results, "clock", run_id, row, None if algo == "random" else curve, row["config_hash"])
+    table = best_entry_table(SuiteResults(suite, results))
+    assert table[2:] == [
+        # 110 - 60 = 50, 110 / 60 = 1.83; t = 50 / sqrt(100 / 3 + 100 / 3) = 6.12 on 4 degrees of freedom: p = 0.0036
+        "| Hopper-v5 | gr2po/default (110 ± 10.0) | ppo/same-sampler (60.0 ± 10.0) | 50.0 | 1.83 | 0.0036 | "
+        "gr2po/default ahead |",
+        "| Walker2d-v5 | gr2po/default (20.0 ± 10.0) | ppo/same-sampler (10.0 ± 10.0) | 10.0 | 2.00 | 0.29 | not separated |",
+        "| HalfCheetah-v5 | | | | | | under way (5 of 6 runs) |",
+        "| Ant-v5 | gr2po/default (31.0 ± 1.0) | ppo/same-sampler (11.0 ± 1.0) | 20.0 | 2.82 | < 0.001 | "
+        "gr2po/default ahead; no entry above the untrained policies (40.0) |",
+    ]
+
+
 def test_a_wall_clock_suite_s_rows_of_other_seconds_are_not_its_runs(tmp_path):
     """A row's key holds a wall-clock run's cap, not its seconds: rows of a suite whose wall_clock_s was changed
     would pass for its runs. The report leaves them out, and the runner refuses to start (their runs' new rows

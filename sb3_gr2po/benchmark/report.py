@@ -338,20 +338,15 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     lines = [header, "|" + "---|" * (len(learners) + 2)]
     untrained: list[str] = []  # tasks where no entry ends above the untrained policies' return
     for env in suite.envs:
-        curves: dict[tuple[str, str], list[list[dict[str, float]]]] = {}
-        for label in learners:
-            if env not in suite.envs_of(*label):  # an entry that does not run on this env
-                curves[label] = []
-                continue
-            curves[label] = [curve for row in results.rows.get((env, *label), []) if (curve := _run_curve(results, row))]
-        starts = [curve[0]["eval_return"] for found in curves.values() for curve in found if curve]
+        curves = _learner_curves(results, env, learners)
+        start = _untrained_return(curves)
         finals = [np.mean([row["eval_return"] for row in results.rows[(env, *label)]]) for label in learners if curves[label]]
-        if not starts or not finals:
+        if start is None or not finals:
             continue
-        if max(finals) <= np.mean(starts):  # nothing learned past where it started: no halfway, and the page says so
-            untrained.append(f"{env} (untrained {_fmt(float(np.mean(starts)))}, best final mean {_fmt(max(finals))})")
+        if max(finals) <= start:  # nothing learned past where it started: no halfway, and the page says so
+            untrained.append(f"{env} (untrained {_fmt(start)}, best final mean {_fmt(max(finals))})")
             continue
-        target = float(np.mean(starts) + 0.5 * (max(finals) - np.mean(starts)))
+        target = float(start + 0.5 * (max(finals) - start))
         cells = [env, _fmt(target)]
         for label in learners:
             if env not in suite.envs_of(*label):
@@ -375,6 +370,58 @@ def time_to_reach_table(results: SuiteResults) -> list[str]:
     if untrained:
         lines += ["", "No target where no entry's mean final return is above the untrained policies' (their curves' "
                   f"first evaluations): {'; '.join(untrained)}."]  # fmt: skip
+    return lines
+
+
+def _learner_curves(
+    results: SuiteResults, env: str, learners: list[tuple[str, str]]
+) -> dict[tuple[str, str], list[list[dict[str, float]]]]:
+    """The learning curves of each (algo, config) on ``env`` (none for an entry that does not run there)."""
+    return {
+        label: [curve for row in results.rows.get((env, *label), []) if (curve := _run_curve(results, row))]
+        if env in results.suite.envs_of(*label)
+        else []
+        for label in learners
+    }
+
+
+def _untrained_return(curves: dict[tuple[str, str], list[list[dict[str, float]]]]) -> float | None:
+    """Where the untrained policies start: the mean of the curves' first evaluations (None without a curve)."""
+    starts = [curve[0]["eval_return"] for found in curves.values() for curve in found if curve]
+    return float(np.mean(starts)) if starts else None
+
+
+def best_entry_table(results: SuiteResults) -> list[str]:
+    """
+    A wall-clock suite's answer: per task, the (algo, config) with the highest mean final eval return for the
+    same seconds, the next best, by how much (the difference and the ratio of the means) and Welch's p between
+    the two: "ahead" where p < 0.05, "not separated" otherwise. Written only once every entry on the task has
+    all its listed seeds ("under way" before, since a best of the seeds in so far is not the answer), and a
+    best that ends no higher than the untrained policies started is said to be so.
+    """
+    suite = results.suite
+    learners = [(algo, config) for algo, config in results.labels if algo != "random"]
+    listed = {(algo, config): len(seeds) for algo, config, seeds in suite.entries}
+    lines = ["| env | best (eval return) | next (eval return) | best − next | best / next | Welch's p | verdict |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for env in suite.envs:
+        entries = [label for label in learners if env in suite.envs_of(*label)]
+        finished = sum(min(len(results.rows.get((env, *label), [])), listed[label]) for label in entries)
+        expected = sum(listed[label] for label in entries)
+        if not entries or finished < expected or len(entries) < 2:
+            lines.append(f"| {env} | | | | | | under way ({finished} of {expected} runs) |")
+            continue
+        returns = {label: [row["eval_return"] for row in results.rows[(env, *label)]] for label in entries}
+        best, after = sorted(entries, key=lambda label: float(np.mean(returns[label])), reverse=True)[:2]
+        first, second = float(np.mean(returns[best])), float(np.mean(returns[after]))
+        p = welch_p(returns[best], returns[after])
+        ratio = f"{first / second:.2f}" if second > 0 < first else "–"  # a ratio of negative returns says nothing
+        verdict = f"{_label(*best)} ahead" if p is not None and p < 0.05 else "not separated"
+        start = _untrained_return(_learner_curves(results, env, entries))
+        if start is not None and first <= start:
+            verdict += f"; no entry above the untrained policies ({_fmt(start)})"
+        cells = [env, f"{_label(*best)} ({_mean_std(returns[best])})", f"{_label(*after)} ({_mean_std(returns[after])})"]
+        lines.append("| " + " | ".join([*cells, _fmt(first - second), ratio, _p(p), verdict]) + " |")
     return lines
 
 
@@ -617,6 +664,12 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         lines.append("")
     if suite.wall_clock_s is not None and results.rows:
         lines += [
+            f"**Best for the same {suite.wall_clock_s:,.0f} s**: per task the entry with the highest mean final eval "
+            'return, the next best, and Welch\'s p between the two ("ahead" where p < 0.05); written once every '
+            "entry on the task has all its seeds.",
+            "",
+            *best_entry_table(results),
+            "",
             "**Time to reach a return** (halfway from the untrained policies' return to the best mean final "
             "return of the task): the median over all seeds of the training seconds at which a seed's curve first "
             "reaches it (linear between the evaluations around it; a seed that never does counts as later than "
