@@ -1206,6 +1206,32 @@ README_COLUMNS = (
 )
 
 
+def test_the_readme_says_where_the_defaults_do_not_carry():
+    """README's "Which configuration": the constructor's defaults against random actions and the task's zoo
+    entry on small-tasks' reported seeds, with each task's budget."""
+    from sb3_gr2po.benchmark.configs import load_suites
+
+    flat = " ".join(README.read_text().split())
+    budget = load_suites()["small-tasks"].budget_of
+
+    def shown(config: str, env: str, algo: str = "gr2po") -> str:
+        values = _evals("small-tasks", algo, config, env, (42, 43, 44, 45, 46))
+        return f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"
+
+    defaults = {env: shown("constructor-defaults", env) for env in ("CartPole-v1", "InvertedPendulum-v5", "Pendulum-v1")}
+    assert f"CartPole-v1 {defaults['CartPole-v1']} at {budget('CartPole-v1') // 1000}k transitions" in flat
+    entry = shown("gymnasium-obs-norm", "InvertedPendulum-v5")
+    assert f"InvertedPendulum-v5 {defaults['InvertedPendulum-v5']} at 100k (its zoo entry {entry})" in flat
+    assert budget("InvertedPendulum-v5") == 100_000 and budget("Pendulum-v1") == 200_000
+    random, entry = shown("uniform", "Pendulum-v1", "random"), shown("pendulum-200k-trial-37", "Pendulum-v1")
+    assert (
+        f"Pendulum-v1 {defaults['Pendulum-v1']} at 200k, no better than random actions ({random}; its zoo entry {entry})"
+        in flat
+    )
+    pendulum = _evals("small-tasks", "gr2po", "constructor-defaults", "Pendulum-v1")
+    assert statistics.mean(pendulum) < statistics.mean(_evals("small-tasks", "random", "uniform", "Pendulum-v1"))
+
+
 def test_the_readmes_learning_summary_is_the_committed_rows():
     """README's "Does it learn?" and "Which configuration": the table's means, and each bullet's ratio and Welch p."""
     from sb3_gr2po.benchmark.report import welch_p
