@@ -248,6 +248,13 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
         for env in envs:
             value = shown(statistics.mean(evals(suite, algo, config, env, seeds)))
             assert value in section, (suite, algo, config, env, seeds, value)
+    ppo = {env: statistics.mean(evals("mujoco-1m", "ppo", "same-sampler", env)) for env in four}
+    gae_state = {env: evals("candidates-1m", "gr2po", "state-baseline-gae", env, (1000,))[0] for env in four}
+    # point 3: "PPO is still 2-5x ahead on Hopper, Walker2d and HalfCheetah (level on Ant)"
+    assert all(2 <= ppo[env] / gae_state[env] < 5 for env in four[:3]) and abs(ppo["Ant-v5"] / gae_state["Ant-v5"] - 1) < 0.1
+    assert "PPO is still 2–5× ahead on Hopper, Walker2d and HalfCheetah (level on Ant)" in section
+    ant_037 = statistics.mean(evals("candidates-1m", "gr2po", "log-std-1", "Ant-v5", (1000, 1001, 1002)))
+    assert f"std 0.37's {shown(ant_037)} on Ant is above the {shown(ppo['Ant-v5'])} of PPO on the same sampler" in section
     cheetah_ppo = evals("mujoco-1m", "ppo", "same-sampler", "HalfCheetah-v5")
     assert f"(its mean {shown(statistics.mean(cheetah_ppo))}, sample std {shown(statistics.stdev(cheetah_ppo))})" in section
     tuning = (1000, 1001, 1002)
@@ -298,6 +305,8 @@ def test_the_diagnosis_numbers_are_the_committed_rows():
     best = {env: max(zoo[env], same[env]) for env in four}
     assert best["Ant-v5"] == same["Ant-v5"] < ours["Ant-v5"]
     assert f"PPO's best there is the same sampler's {shown(best['Ant-v5'])}; RL Zoo's published settings," in section
+    assert over_grpo[0] >= 3 > max(over_grpo[1], over_grpo[3])  # the GRPO goal: met on Hopper, missed on Walker2d and Ant
+    assert f"missed on Walker2d ({over_grpo[1]:.1f}×) and Ant ({over_grpo[3]:.1f}×). Against PPO they" in section
     assert f"seeds 42–44, reach {shown(zoo['Ant-v5'])})" in section
     cheetah = best["HalfCheetah-v5"]
     assert best["HalfCheetah-v5"] == zoo["HalfCheetah-v5"] and best["Hopper-v5"] == same["Hopper-v5"]
@@ -482,6 +491,20 @@ def test_the_observation_normalisation_evidence_is_the_committed_rows():
             for config in ("constructor-policy-obs-norm", "constructor-raw-obs")
         )
         assert f"{normalising} against {raw} on {env}" in section, (env, normalising, raw)
+    means = {
+        (config, env): statistics.mean(_evals("candidates-1m", "gr2po", f"{config}@current", env, tuning))
+        for config in ("constructor-policy-obs-norm", "constructor-raw-obs")
+        for env in ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
+    }
+    ratio = {env: means["constructor-policy-obs-norm", env] / means["constructor-raw-obs", env] for env in README_TASKS}
+    first_three = ", ".join(f"{ratio[env]:.2g}×" for env in README_TASKS[:2]) + f" and {ratio['HalfCheetah-v5']:.2g}×"
+    assert f"{first_three} on the first three, {100 * (1 - ratio['Ant-v5']):.0f} % less on Ant" in section
+    ant = [
+        _evals("candidates-1m", "gr2po", f"{c}@current", "Ant-v5", tuning)
+        for c in ("constructor-policy-obs-norm", "constructor-raw-obs")
+    ]
+    ranges = " and ".join(f"{_shown(min(values))} to {_shown(max(values))}" for values in ant)
+    assert f"the three seeds of each ({ranges}) overlap" in section and min(ant[1]) < max(ant[0])
     import json
 
     cost = json.loads((README.parent / "benchmarks" / "results" / "before_after_obs_norm.json").read_text())
@@ -870,8 +893,8 @@ def test_what_ships_against_grpo_is_the_committed_rows():
     assert f"{ours['Hopper'] / grpo['Hopper']:.2g}× GRPO's on Hopper (p = {p['Hopper']})" in section
     assert f"{ours['Walker2d'] / grpo['Walker2d']:.2g}× on Walker2d (p = {p['Walker2d']})" in section
     random = statistics.mean(_evals("mujoco-1m", "random", "uniform", "HalfCheetah-v5", reported))
-    assert random < grpo["HalfCheetah"] < 0 < ours["HalfCheetah"]  # "below zero, between the untrained policy's and GR2PO's"
-    assert f"untrained policy's {_shown(random)} and GR2PO's {_shown(ours['HalfCheetah'])} (p = {p['HalfCheetah']})" in section
+    assert random < grpo["HalfCheetah"] < 0 < ours["HalfCheetah"]  # "below zero, between random actions' and GR2PO's"
+    assert f"random actions' {_shown(random)} and GR2PO's {_shown(ours['HalfCheetah'])} (p = {p['HalfCheetah']})" in section
     met = {env for env in ours if grpo[env] <= 0 or ours[env] >= 3 * grpo[env]}
     assert met == {"Hopper", "HalfCheetah"}  # "met on Hopper and HalfCheetah and missed on Walker2d and on Ant"
     assert grpo["Ant"] > ours["Ant"] and f"({shown['Ant']} against {_shown(ours['Ant'])}, p = {p['Ant']})" in section
@@ -996,6 +1019,32 @@ def test_the_ablation_prose_numbers_are_the_committed_curves():
     page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     logged, cut = _logged_updates("clip_range=none", 5)
     assert f"of the {logged} updates the six no-clipping curves log" in page and f"the KL stop cut {cut} short" in page
+    # why the ablations run 3M: what ships has not finished learning at 1M (seed 42 of mujoco-1m, then of ablations)
+    at_1m, at_3m = (
+        [_shown(_evals(suite, "gr2po", "shipped", env, (42,))[0]) for env in ABLATION_ENVS]
+        for suite in ("mujoco-1m", "ablations")
+    )
+    assert (
+        f"seed 42: Hopper {at_1m[0]} and Walker2d {at_1m[1]} at 1M in `mujoco-1m`, {at_3m[0]} and {at_3m[1]} at 3M here"
+        in page
+    )
+
+
+def test_the_blas_thread_cost_is_its_json():
+    import json
+
+    blas = json.loads((README.parent / "benchmarks" / "results" / "blas_threads.json").read_text())
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    assert f"N = {blas['command_args']['n_envs']}, 2 cores, took {blas['default_over_limited']:.2f}× as long" in page
+
+
+def test_the_paused_issue_walker2d_run_is_where_the_page_says():
+    import json
+
+    run = "Walker2d-v5__gr2po__paper-minibatch-4096__seed42__10000000"
+    progress = json.loads((README.parent / "benchmarks" / "in-flight" / "issue-walker2d" / run / "progress.json").read_text())
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
+    assert f"paused at {progress['timesteps'] / 1e6:.2f}M of its {progress['budget'] // 1_000_000}M transitions" in page
 
 
 AT = (1_000_000, None)  # the ablation tables' two budgets: 1M off the curves, and the runs' end
@@ -1246,7 +1295,7 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     for env in README_TASKS:
         assert f"| {env} | " + " | ".join(_shown(mean[column, env]) for column in range(len(README_COLUMNS))) + " |" in section
     # against PPO's defaults: ahead on all four, clearly on HalfCheetah and Ant
-    assert all(mean[0, env] > mean[1, env] for env in README_TASKS)
+    assert all(mean[0, env] > mean[1, env] for env in README_TASKS) and "ahead in the mean on all four tasks" in flat
     clear = {env for env in README_TASKS if _welch(runs[0, env], runs[1, env]) < 0.05}
     assert clear == {"HalfCheetah-v5", "Ant-v5"} and "clearly (Welch p < 0.05 at five seeds) on HalfCheetah and Ant" in flat
 
@@ -1257,9 +1306,10 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     assert f"behind on Hopper (56 % of PPO on the same sampler, p = {hopper_p})" in flat
     assert _shown_ratio(mean[2, "Hopper-v5"], mean[4, "Hopper-v5"]) == "56 %"
     assert f"Walker2d ({against('Walker2d-v5', 4)})" in flat
-    cheetah = f"HalfCheetah ({_shown_ratio(mean[2, 'HalfCheetah-v5'], mean[4, 'HalfCheetah-v5'])}, and "
+    cheetah = f"HalfCheetah ({against('HalfCheetah-v5', 4)}, and "
     assert cheetah + f"{_shown_ratio(mean[2, 'HalfCheetah-v5'], mean[5, 'HalfCheetah-v5'])} of RL Zoo's PPO)" in flat
-    assert f"ahead on Ant only ({against('Ant-v5', 4)})" in flat
+    assert f"ahead on Ant only in the mean ({against('Ant-v5', 4)}: not separated at five seeds)" in flat
+    assert _welch(runs[2, "Ant-v5"], runs[4, "Ant-v5"]) >= 0.05
     assert (
         all(mean[2, env] < max(mean[4, env], mean[5, env]) for env in README_TASKS[:3])
         and mean[2, "Ant-v5"] > mean[4, "Ant-v5"]
@@ -1276,6 +1326,8 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     assert f"as it ships, Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M" in flat
     issue = _evals("issue-walker2d", "gr2po", "issue-walker2d", "Walker2d-v5", (42, 43))
     assert f"Walker2d {_shown(issue[0])} and {_shown(issue[1])} at 10M" in flat
+    long_run = (README.parent / "benchmarks" / "results" / "mujoco-long.csv").exists()
+    assert ("(`mujoco-long`) is not run yet" in flat) != long_run
     # which configuration: the constructor's defaults as the README states them
     import inspect
 
