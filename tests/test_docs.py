@@ -1209,6 +1209,25 @@ def wallclock_table() -> list[str] | None:
     return lines
 
 
+def _check_wallclock_pair(section: str) -> None:
+    """While wallclock-15min is under way: the page's GR2PO against PPO on the same sampler, complete on all seeds."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    pairs, ratios, p = [], [], {}
+    for env in WALLCLOCK_ENVS:
+        ours, theirs = _wallclock_rows("gr2po", "shipped", env), _wallclock_rows("ppo", "same-sampler", env)
+        assert ours is not None and theirs is not None, env
+        a, b = ([float(r["eval_return"]) for r in rows] for rows in (ours, theirs))
+        p[env] = welch_p(a, b)
+        shown = (f"{_shown(statistics.mean(v))} ± {_shown(statistics.stdev(v))}" for v in (a, b))
+        pairs.append(f"{env.removesuffix('-v5')} {next(shown)} against {next(shown)} (p = {_shown_p(p[env])})")
+        ratios.append(f"{statistics.mean(map(_reached, ours)) / statistics.mean(map(_reached, theirs)):.2g}×")
+    assert ", ".join(pairs[:3]) + f" and {pairs[3]}" in section
+    assert f"with {', '.join(ratios[:3])} and {ratios[3]} PPO's transitions" in section
+    assert [env for env in WALLCLOCK_ENVS if p[env] < 0.05] == ["Walker2d-v5"]  # "clearly behind on Walker2d", the rest not
+    assert "clearly behind on Walker2d, ahead in the mean on Hopper and HalfCheetah without separating" in section
+
+
 def test_the_wallclock_table_is_the_committed_rows():
     """docs/gr2po.md's wall-clock table is what wallclock_table computes from the rows and curves; while a run is
     missing the page has no table and says how many of the 48 are in."""
@@ -1218,6 +1237,7 @@ def test_the_wallclock_table_is_the_committed_rows():
     if table is None:
         finished = len([r for r in _rows("wallclock-15min") if int(r["seed"]) in ABLATION_SEEDS])
         assert f"under way, {finished} of its 48 runs in" in " ".join(section.split()) and "| task |" not in section
+        _check_wallclock_pair(" ".join(section.split()))
         suites_list = (README.parent / "docs" / "gr2po.md").read_text()  # its "How to replicate" says the same
         assert f"under way: `wallclock-15min` (under way: {finished} of 48 runs)" in suites_list
         return
