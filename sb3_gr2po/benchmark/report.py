@@ -400,15 +400,15 @@ def best_entry_table(results: SuiteResults) -> list[str]:
     best that ends no higher than the untrained policies started is said to be so.
     """
     suite = results.suite
-    learners = [(algo, config) for algo, config in results.labels if algo != "random"]
-    listed = {(algo, config): len(seeds) for algo, config, seeds in suite.entries}
+    # every listed learner, not only those with rows: an entry not run yet anywhere must hold the answer back
+    listed = {(algo, config): len(seeds) for algo, config, seeds in suite.entries if algo != "random"}
     lines = ["| env | best (eval return) | next (eval return) | best − next | best / next | Welch's p | verdict |",
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for env in suite.envs:
-        entries = [label for label in learners if env in suite.envs_of(*label)]
-        finished = sum(min(len(results.rows.get((env, *label), [])), listed[label]) for label in entries)
+        entries = [label for label in listed if env in suite.envs_of(*label)]
+        finished = sum(len(results.rows.get((env, *label), [])) for label in entries)  # listed seeds only
         expected = sum(listed[label] for label in entries)
-        if not entries or finished < expected or len(entries) < 2:
+        if len(entries) < 2 or finished < expected:
             lines.append(f"| {env} | | | | | | under way ({finished} of {expected} runs) |")
             continue
         returns = {label: [row["eval_return"] for row in results.rows[(env, *label)]] for label in entries}
