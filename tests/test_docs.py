@@ -1159,7 +1159,7 @@ def test_the_rollout_length_verdict_and_the_choice_of_n_t_and_eps_are_the_commit
     assert "0.1 spread its Hopper seeds the most at both budgets" in page
 
 
-#: docs/gr2po.md's wall-clock table: (column header, algo, config) per entry of suite wallclock-15min
+#: docs/experiments.md's wall-clock table: (column header, algo, config) per entry of suite wallclock-15min
 WALLCLOCK_ENTRIES = (
     ("GR2PO (`gr2po/shipped`)", "gr2po", "shipped"),
     ("PPO, same sampler (`ppo/same-sampler`)", "ppo", "same-sampler"),
@@ -1167,6 +1167,13 @@ WALLCLOCK_ENTRIES = (
     ("SAC, RL Zoo (`sac/zoo`)", "sac", "zoo"),
 )
 WALLCLOCK_ENVS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
+#: how the page's prose names each entry
+WALLCLOCK_NAMES = {
+    ("gr2po", "shipped"): "GR2PO",
+    ("ppo", "same-sampler"): "PPO on the same sampler",
+    ("ppo", "zoo"): "RL Zoo's PPO",
+    ("sac", "zoo"): "RL Zoo's SAC",
+}
 
 
 def _wallclock_rows(algo: str, config: str, env: str) -> list[dict[str, str]] | None:
@@ -1187,7 +1194,7 @@ def _reached(row: dict[str, str]) -> int:
 
 
 def wallclock_table() -> list[str] | None:
-    """docs/gr2po.md's wall-clock table, as it must read: per task and entry the mean eval return ± sample std
+    """docs/experiments.md's wall-clock table, as it must read: per task and entry the mean eval return ± sample std
     over seeds 42-44 after 900 s of training, Welch's p against GR2PO where it is below 0.05, and the mean
     transitions reached; ``None`` while a run is missing."""
     from sb3_gr2po.benchmark.report import welch_p
@@ -1209,8 +1216,35 @@ def wallclock_table() -> list[str] | None:
     return lines
 
 
+def wallclock_verdicts() -> dict[str, tuple[str, float]] | None:
+    """Per task, the page's answer to "which gives the best policy for the same 15 minutes, and by how much":
+    the entry with the highest mean eval return after 900 s, the next one, the ratio of their means and Welch's
+    p, as the sentence that must state them, with that p; ``None`` while a run is missing."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    verdicts = {}
+    for env in WALLCLOCK_ENVS:
+        values = {}
+        for _, algo, config in WALLCLOCK_ENTRIES:
+            rows = _wallclock_rows(algo, config, env)
+            if rows is None:
+                return None
+            values[algo, config] = [float(r["eval_return"]) for r in rows]
+        best, after = sorted(values, key=lambda entry: statistics.mean(values[entry]), reverse=True)[:2]
+        p = welch_p(values[best], values[after])
+        assert p is not None
+
+        ratio = statistics.mean(values[best]) / statistics.mean(values[after])
+        verdict = "ahead" if p < 0.05 else "not separated at three seeds"
+        first, second = (f"{WALLCLOCK_NAMES[e]} ({_shown(statistics.mean(values[e]))} ± {_shown(statistics.stdev(values[e]))})"
+                         for e in (best, after))  # fmt: skip
+        sentence = f"{env.removesuffix('-v5')}: {first} over {second}, {ratio:.2f}× (p = {_shown_p(p)}, {verdict})"
+        verdicts[env] = (sentence, p)
+    return verdicts
+
+
 def _check_wallclock_pair(section: str) -> None:
-    """While wallclock-15min is under way: the page's GR2PO against PPO on the same sampler, complete on all seeds."""
+    """The page's GR2PO against PPO on the same sampler, the pair complete on all seeds first."""
     from sb3_gr2po.benchmark.report import welch_p
 
     pairs, ratios, p = [], [], {}
@@ -1229,20 +1263,34 @@ def _check_wallclock_pair(section: str) -> None:
 
 
 def test_the_wallclock_table_is_the_committed_rows():
-    """docs/gr2po.md's wall-clock table is what wallclock_table computes from the rows and curves; while a run is
-    missing the page has no table and says how many of the 48 are in."""
+    """docs/experiments.md's wall-clock table and verdict are what wallclock_table and wallclock_verdicts compute
+    from the rows and curves; while a run is missing the page has neither and says how many of the 48 are in.
+    The pair complete first (GR2PO against PPO on the same sampler) is stated either way."""
     page = (README.parent / "docs" / "experiments.md").read_text()
-    section = page[page.index("**Wall-clock**") : page.index("### Choosing N, T and ε")]
-    table = wallclock_table()
-    if table is None:
+    section = " ".join(page[page.index("**Wall-clock**") : page.index("### Choosing N, T and ε")].split())
+    suites_list = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())  # its "How to replicate"
+    _check_wallclock_pair(section)
+    table, verdicts = wallclock_table(), wallclock_verdicts()
+    assert (table is None) == (verdicts is None)
+    if table is None or verdicts is None:
         finished = len([r for r in _rows("wallclock-15min") if int(r["seed"]) in ABLATION_SEEDS])
-        assert f"under way, {finished} of its 48 runs in" in " ".join(section.split()) and "| task |" not in section
-        _check_wallclock_pair(" ".join(section.split()))
-        suites_list = (README.parent / "docs" / "gr2po.md").read_text()  # its "How to replicate" says the same
+        assert f"under way, {finished} of its 48 runs in" in section and "| task |" not in section
         assert f"under way: `wallclock-15min` (under way: {finished} of 48 runs)" in suites_list
         return
     for line in table:
         assert line in section, line
+    for sentence, _ in verdicts.values():
+        assert sentence in section, sentence
+    assert "under way" not in section and "no verdict" not in section
+    assert "`wallclock-15min` (under way" not in suites_list and "complete: `ablations`" in suites_list
+    assert "`wallclock-15min`" in suites_list[suites_list.index("complete: `ablations`") : suites_list.index("paused,")]
+    # the generated page's table says the same: its best, next and verdict per task
+    benchmark = (README.parent / "docs" / "benchmark.md").read_text()
+    best_table = benchmark[benchmark.index("**Best for the same 900 s**") :].split("\n\n")[1].splitlines()
+    for env, (_, p) in verdicts.items():
+        (row,) = (line for line in best_table if line.startswith(f"| {env} |"))
+        verdict = row.split("|")[-2].strip().split(";")[0]  # "<entry> ahead" or "not separated", then any note
+        assert verdict.endswith(" ahead") if p < 0.05 else verdict == "not separated", row
 
 
 def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
