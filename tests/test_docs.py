@@ -1216,10 +1216,10 @@ def wallclock_table() -> list[str] | None:
     return lines
 
 
-def wallclock_verdicts() -> dict[str, tuple[str, float]] | None:
+def wallclock_verdicts() -> dict[str, tuple[str, float, tuple[str, str]]] | None:
     """Per task, the page's answer to "which gives the best policy for the same 15 minutes, and by how much":
     the entry with the highest mean eval return after 900 s, the next one, the ratio of their means and Welch's
-    p, as the sentence that must state them, with that p; ``None`` while a run is missing."""
+    p, as the sentence that must state them, with that p and the best entry; ``None`` while a run is missing."""
     from sb3_gr2po.benchmark.report import welch_p
 
     verdicts = {}
@@ -1239,7 +1239,7 @@ def wallclock_verdicts() -> dict[str, tuple[str, float]] | None:
         first, second = (f"{WALLCLOCK_NAMES[e]} ({_shown(statistics.mean(values[e]))} ± {_shown(statistics.stdev(values[e]))})"
                          for e in (best, after))  # fmt: skip
         sentence = f"{env.removesuffix('-v5')}: {first} over {second}, {ratio:.2f}× (p = {_shown_p(p)}, {verdict})"
-        verdicts[env] = (sentence, p)
+        verdicts[env] = (sentence, p, best)
     return verdicts
 
 
@@ -1279,7 +1279,7 @@ def test_the_wallclock_table_is_the_committed_rows():
         return
     for line in table:
         assert line in section, line
-    for sentence, _ in verdicts.values():
+    for sentence, _, _ in verdicts.values():
         assert sentence in section, sentence
     assert "under way" not in section and "no verdict" not in section
     assert "`wallclock-15min` (under way" not in suites_list and "complete: `ablations`" in suites_list
@@ -1287,10 +1287,67 @@ def test_the_wallclock_table_is_the_committed_rows():
     # the generated page's table says the same: its best, next and verdict per task
     benchmark = (README.parent / "docs" / "benchmark.md").read_text()
     best_table = benchmark[benchmark.index("**Best for the same 900 s**") :].split("\n\n")[1].splitlines()
-    for env, (_, p) in verdicts.items():
+    for env, (_, p, _) in verdicts.items():
         (row,) = (line for line in best_table if line.startswith(f"| {env} |"))
         verdict = row.split("|")[-2].strip().split(";")[0]  # "<entry> ahead" or "not separated", then any note
         assert verdict.endswith(" ahead") if p < 0.05 else verdict == "not separated", row
+    # what the prose adds: the untrained policies' return where no entry ends above it, SAC's few transitions,
+    # and who reaches the halfway return first (the generated page's tables)
+    for env, untrained in re.findall(r"(\w+-v5) \(untrained ([\d,]+), best final mean", benchmark):
+        assert f"on {env.removesuffix('-v5')} no entry ends above the untrained policies' {untrained}" in section
+    sac = [_reached(r) for env in WALLCLOCK_ENVS for r in _wallclock_rows("sac", "zoo", env) or []]
+    assert max(sac) < 100_000 and "reaches fewer than 100,000 transitions in 900 s on every task" in section
+    times = benchmark[benchmark.index("**Time to reach a return**") :].split("\n\n")[1].splitlines()
+    header = [cell.strip() for cell in times[0].split("|")[1:-1]]
+    first, never = [], []
+    for line in times[2:]:
+        cells = dict(zip(header, (cell.strip() for cell in line.split("|")[1:-1]), strict=True))
+        seconds = {entry: float(cell.split(" s ")[0]) for entry, cell in cells.items() if re.match(r"[\d.]+ s \(", cell)}
+        if seconds and min(seconds, key=seconds.__getitem__) == "gr2po/shipped":
+            first.append(cells["env"].removesuffix("-v5"))
+        if cells["gr2po/shipped"].startswith("not reached"):
+            never.append(cells["env"].removesuffix("-v5"))
+    assert (first, never) == (["Hopper", "HalfCheetah"], ["Walker2d"])  # as the page says
+    assert "GR2PO is the first to the halfway return on Hopper and HalfCheetah and never reaches it on Walker2d" in section
+    walker = {entry: statistics.mean(float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or [])
+              for entry in WALLCLOCK_NAMES}  # fmt: skip
+    assert min(walker, key=walker.__getitem__) == ("gr2po", "shipped") and "GR2PO has the lowest mean of the four" in section
+    # "its PPO steps one env on every task, and its SAC, one gradient step per transition": the zoo's entries
+    import rl_zoo3
+    import yaml
+
+    zoo = Path(rl_zoo3.__file__).parent / "hyperparams"
+    ppo, sac = (yaml.safe_load((zoo / f"{algo}.yml").read_text()) for algo in ("ppo", "sac"))
+    for env in WALLCLOCK_ENVS:
+        entry = env.replace("-v5", "-v4")  # the zoo has -v4 entries for these tasks only
+        assert ppo[entry].get("n_envs", 1) == 1 and sac[entry].get("train_freq", 1) == sac[entry].get("gradient_steps", 1) == 1
+    assert "its PPO steps one env on every task, and its SAC, one gradient step per transition on one thread" in section
+
+
+def test_the_readme_states_the_wallclock_verdict():
+    """README's learning section: the wall-clock study's answer, from the same rows as the page's verdict, once
+    all 48 runs are in (before, that it is not finished)."""
+    flat = " ".join(README.read_text().split())
+    verdicts = wallclock_verdicts()
+    if verdicts is None:
+        assert "the equal-wall-clock one (`wallclock-15min`) is not finished" in flat
+        return
+    ours, ppo = (("gr2po", "shipped"), ("ppo", "same-sampler"))
+    for env in ("Hopper-v5", "HalfCheetah-v5"):
+        assert verdicts[env][2] == ours and verdicts[env][1] >= 0.05, env  # "without separating from the next entry"
+    assert verdicts["Walker2d-v5"][2] == ppo and verdicts["Walker2d-v5"][1] < 0.05  # "far ahead"
+    walker = [[float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or []] for entry in (ppo, ours)]
+    from sb3_gr2po.benchmark.report import welch_p
+
+    means = [_shown(statistics.mean(values)) for values in walker]
+    shown = f"({means[0]} against GR2PO's {means[1]}, p = {_shown_p(welch_p(*walker))})"
+    assert (
+        "Given the same 15 minutes a run here (`wallclock-15min`, 3 seeds), GR2PO has the highest mean on Hopper and"
+        f" HalfCheetah without separating from the next entry, PPO on the same sampler is far ahead on Walker2d {shown},"
+        " and on Ant no algorithm ends above the untrained policy" in flat
+    )
+    benchmark = (README.parent / "docs" / "benchmark.md").read_text()
+    assert "Ant-v5 (untrained" in benchmark[benchmark.index("## Suite `wallclock-15min`") :]
 
 
 def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
