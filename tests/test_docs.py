@@ -1559,3 +1559,19 @@ def test_the_speed_and_thread_numbers_are_the_committed_measurements():
     assert f"spread ({_shown(min(rounds))}–{_shown(max(rounds))})" in page
     cartpole = json.loads((results / "cartpole_learning.json").read_text())["eval_mean_return_per_seed"]["return"]
     assert f"GR2PO {', '.join(f'{value:.0f}' for value in cartpole.values())} at 20k transitions" in page
+
+
+def test_the_ant_study_s_progress_is_the_committed_trials():
+    """docs/zoo.md and hyperparams/gr2po.yml say how far Ant-v5's study at 1M has gone: its complete and pruned
+    trials in the committed export (a failed or cut-off one is re-run, so it does not count)."""
+    trials = README.parent / "benchmarks" / "tuning" / "gr2po-Ant-v5-1000000-trials.csv"
+    with open(trials) as file:
+        done = sum(row["state"] in ("COMPLETE", "PRUNED") for row in csv.DictReader(file))
+    if (README.parent / "benchmarks" / "tuning" / "Ant-v5-1000000-best.yml").exists():
+        return  # finished: the entry then says what it was validated at, as the other studies' do
+    zoo = " ".join((README.parent / "docs" / "zoo.md").read_text().split())
+    yml = " ".join(line.lstrip("# ") for line in (README.parent / "hyperparams" / "gr2po.yml").read_text().splitlines())
+    assert f"Ant-v5's study at 1M is paused after {done} of its 40 trials" in zoo
+    assert f"validated default (study paused at {done} of 40 trials)" in zoo
+    assert f"its study at 1M is paused at {done} of 40 trials" in yml
+    assert f"(gr2po-Ant-v5-1000000, paused at {done} of 40" in yml
