@@ -1185,12 +1185,7 @@ def _wallclock_rows(algo: str, config: str, env: str) -> list[dict[str, str]] | 
 
 def _reached(row: dict[str, str]) -> int:
     """The transitions a wall-clock run reached in its seconds: its curve's last point."""
-    from sb3_gr2po.benchmark.results import read_curve
-
-    run = f"{row['env']}__{row['algo']}__{row['config']}__seed{row['seed']}__{row['timesteps']}"
-    return int(
-        read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")[-1]["timesteps"]
-    )
+    return int(_curve(row)[-1]["timesteps"])
 
 
 def wallclock_table() -> list[str] | None:
@@ -1211,15 +1206,24 @@ def wallclock_table() -> list[str] | None:
             p = None if algo == "gr2po" else welch_p(values, [float(r["eval_return"]) for r in base])
             cell = f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"
             cell += f" (p = {_shown_p(p)})" if p is not None and p < 0.05 else ""
-            cells.append(cell + f"; {statistics.mean(_reached(r) for r in rows) / 1e6:.2g}M")
+            cells.append(cell + f"; {statistics.mean(_reached(r) for r in rows) / 1e6:#.2g}M")
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
-def wallclock_verdicts() -> dict[str, tuple[str, float, tuple[str, str]]] | None:
+def _curve(row: dict[str, str]) -> list[dict[str, float]]:
+    """A wall-clock run's learning curve."""
+    from sb3_gr2po.benchmark.results import read_curve
+
+    run = f"{row['env']}__{row['algo']}__{row['config']}__seed{row['seed']}__{row['timesteps']}"
+    return read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")
+
+
+def wallclock_verdicts(last: int = 1) -> dict[str, tuple[str, float, tuple[str, str], tuple[str, str]]] | None:
     """Per task, the page's answer to "which gives the best policy for the same 15 minutes, and by how much":
     the entry with the highest mean eval return after 900 s, the next one, the ratio of their means and Welch's
-    p, as the sentence that must state them, with that p and the best entry; ``None`` while a run is missing."""
+    p, as the sentence that must state them, with that p, the best and the next entry; ``None`` while a run is
+    missing. ``last``: each run's return is the mean of its last ``last`` evaluations (1: the row's)."""
     from sb3_gr2po.benchmark.report import welch_p
 
     verdicts = {}
@@ -1229,7 +1233,10 @@ def wallclock_verdicts() -> dict[str, tuple[str, float, tuple[str, str]]] | None
             rows = _wallclock_rows(algo, config, env)
             if rows is None:
                 return None
-            values[algo, config] = [float(r["eval_return"]) for r in rows]
+            values[algo, config] = [
+                float(r["eval_return"]) if last == 1 else statistics.mean(point["eval_return"] for point in _curve(r)[-last:])
+                for r in rows
+            ]
         best, after = sorted(values, key=lambda entry: statistics.mean(values[entry]), reverse=True)[:2]
         p = welch_p(values[best], values[after])
         assert p is not None
@@ -1239,7 +1246,7 @@ def wallclock_verdicts() -> dict[str, tuple[str, float, tuple[str, str]]] | None
         first, second = (f"{WALLCLOCK_NAMES[e]} ({_shown(statistics.mean(values[e]))} ± {_shown(statistics.stdev(values[e]))})"
                          for e in (best, after))  # fmt: skip
         sentence = f"{env.removesuffix('-v5')}: {first} over {second}, {ratio:.2f}× (p = {_shown_p(p)}, {verdict})"
-        verdicts[env] = (sentence, p, best)
+        verdicts[env] = (sentence, p, best, after)
     return verdicts
 
 
@@ -1266,6 +1273,10 @@ def test_the_wallclock_table_is_the_committed_rows():
     """docs/experiments.md's wall-clock table and verdict are what wallclock_table and wallclock_verdicts compute
     from the rows and curves; while a run is missing the page has neither and says how many of the 48 are in.
     The pair complete first (GR2PO against PPO on the same sampler) is stated either way."""
+    import inspect
+
+    from sb3_gr2po.benchmark.configs import load_suites, resolve_config
+
     page = (README.parent / "docs" / "experiments.md").read_text()
     section = " ".join(page[page.index("**Wall-clock**") : page.index("### Choosing N, T and ε")].split())
     suites_list = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())  # its "How to replicate"
@@ -1279,54 +1290,101 @@ def test_the_wallclock_table_is_the_committed_rows():
         return
     for line in table:
         assert line in section, line
-    for sentence, _, _ in verdicts.values():
+    for sentence, *_ in verdicts.values():
         assert sentence in section, sentence
     assert "under way" not in section and "no verdict" not in section
     assert "`wallclock-15min` (under way" not in suites_list and "complete: `ablations`" in suites_list
     assert "`wallclock-15min`" in suites_list[suites_list.index("complete: `ablations`") : suites_list.index("paused,")]
     # the generated page's table says the same: its best, next and verdict per task
     benchmark = (README.parent / "docs" / "benchmark.md").read_text()
+    benchmark = benchmark[benchmark.index("## Suite `wallclock-15min`") :]
     best_table = benchmark[benchmark.index("**Best for the same 900 s**") :].split("\n\n")[1].splitlines()
-    for env, (_, p, _) in verdicts.items():
+    for env, (_, p, best, after) in verdicts.items():
         (row,) = (line for line in best_table if line.startswith(f"| {env} |"))
-        verdict = row.split("|")[-2].strip().split(";")[0]  # "<entry> ahead" or "not separated", then any note
-        assert verdict.endswith(" ahead") if p < 0.05 else verdict == "not separated", row
-    # what the prose adds: the untrained policies' return where no entry ends above it, SAC's few transitions,
-    # and who reaches the halfway return first (the generated page's tables)
-    for env, untrained in re.findall(r"(\w+-v5) \(untrained ([\d,]+), best final mean", benchmark):
-        assert f"on {env.removesuffix('-v5')} no entry ends above the untrained policies' {untrained}" in section
-    sac = [_reached(r) for env in WALLCLOCK_ENVS for r in _wallclock_rows("sac", "zoo", env) or []]
-    assert max(sac) < 100_000 and "reaches fewer than 100,000 transitions in 900 s on every task" in section
+        cells = [cell.strip() for cell in row.split("|")[1:-1]]
+        assert cells[1].startswith(f"{'/'.join(best)} (") and cells[2].startswith(f"{'/'.join(after)} ("), row
+        assert cells[6].split(";")[0] == (f"{'/'.join(best)} ahead" if p < 0.05 else "not separated"), row
+    # Walker2d: GR2PO last, level with SAC
+    walker = {
+        entry: [float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or []] for entry in WALLCLOCK_NAMES
+    }
+    from sb3_gr2po.benchmark.report import welch_p
+
+    sac = walker["sac", "zoo"]
+    assert min(walker, key=lambda entry: statistics.mean(walker[entry])) == ("gr2po", "shipped")
+    level_p = _shown_p(welch_p(walker["gr2po", "shipped"], sac))
+    level = f"({_shown(statistics.mean(sac))} ± {_shown(statistics.stdev(sac))}, p = {level_p})"
+    assert f"GR2PO's mean is the lowest of the four, level with RL Zoo's SAC {level}" in section
+    # where no entry ends above the untrained policies (the generated page's note under its time-to-reach table)
+    untrained = re.findall(r"(\w+-v5) \(untrained ([\d,]+), best final mean", benchmark)
+    assert untrained == [("Ant-v5", "990")]
+    assert "and on Ant no entry ends above the untrained policies' 990" in section
+    from gymnasium.envs.mujoco.ant_v5 import AntEnv  # "its healthy reward, 1 a step, less its control cost"
+
+    assert inspect.signature(AntEnv.__init__).parameters["healthy_reward"].default == 1.0
+    # the verdicts over each run's last three evaluations: the same best, next and verdict, but on Ant
+    late = wallclock_verdicts(last=3)
+    assert late is not None
+    for env in WALLCLOCK_ENVS:
+        same = (late[env][2], late[env][3], late[env][1] < 0.05) == (
+            verdicts[env][2],
+            verdicts[env][3],
+            verdicts[env][1] < 0.05,
+        )
+        assert same != (env == "Ant-v5"), env
+        assert (late[env][1] < 0.05) == (env == "Walker2d-v5"), env  # "ahead on Walker2d, not separated on the other three"
+    assert (late["Ant-v5"][2], late["Ant-v5"][3]) == (verdicts["Ant-v5"][3], verdicts["Ant-v5"][2])  # "swap places"
+    ant = {entry: statistics.mean(statistics.mean(point["eval_return"] for point in _curve(r)[-3:])
+                                  for r in _wallclock_rows(*entry, "Ant-v5") or []) for entry in WALLCLOCK_NAMES}  # fmt: skip
+    shown = f"(GR2PO {_shown(ant['gr2po', 'shipped'])}, PPO on the same sampler {_shown(ant['ppo', 'same-sampler'])})"
+    assert f"only on Ant do the first two swap places {shown}" in section
+    evaluations = {round(point["wall_s"]) for r in _rows("wallclock-15min") for point in _curve(r)[-3:]}
+    assert evaluations <= set(range(805, 906)) and "the last 90 of its 900 s" in section  # 810, 855, 900 s
+    # who reaches the halfway return first (the generated page's time-to-reach table), and in how many seconds
     times = benchmark[benchmark.index("**Time to reach a return**") :].split("\n\n")[1].splitlines()
     header = [cell.strip() for cell in times[0].split("|")[1:-1]]
-    first, never = [], []
+    first, never, said = [], [], []
     for line in times[2:]:
         cells = dict(zip(header, (cell.strip() for cell in line.split("|")[1:-1]), strict=True))
         seconds = {entry: float(cell.split(" s ")[0]) for entry, cell in cells.items() if re.match(r"[\d.]+ s \(", cell)}
-        if seconds and min(seconds, key=seconds.__getitem__) == "gr2po/shipped":
-            first.append(cells["env"].removesuffix("-v5"))
+        ranked = sorted(seconds, key=seconds.__getitem__)
+        task = cells["env"].removesuffix("-v5")
+        if ranked and ranked[0] == "gr2po/shipped":
+            first.append(task)
+            name = WALLCLOCK_NAMES[tuple(ranked[1].split("/"))]  # type: ignore[index]
+            said.append(f"{task} {cells['gr2po/shipped'].split(' (')[0]} against {name}'s {cells[ranked[1]].split(' (')[0]}")
         if cells["gr2po/shipped"].startswith("not reached"):
-            never.append(cells["env"].removesuffix("-v5"))
+            never.append(task)
     assert (first, never) == (["Hopper", "HalfCheetah"], ["Walker2d"])  # as the page says
     assert "GR2PO is the first to the halfway return on Hopper and HalfCheetah and never reaches it on Walker2d" in section
-    walker = {entry: statistics.mean(float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or [])
-              for entry in WALLCLOCK_NAMES}  # fmt: skip
-    assert min(walker, key=walker.__getitem__) == ("gr2po", "shipped") and "GR2PO has the lowest mean of the four" in section
-    # "its PPO steps one env on every task, and its SAC, one gradient step per transition": the zoo's entries
-    import rl_zoo3
-    import yaml
-
-    zoo = Path(rl_zoo3.__file__).parent / "hyperparams"
-    ppo, sac = (yaml.safe_load((zoo / f"{algo}.yml").read_text()) for algo in ("ppo", "sac"))
+    assert f"{said[0]}, {said[1]}, closer than one 45 s evaluation interval" in section
+    suite = load_suites()["wallclock-15min"]
+    assert suite.wall_clock_s is not None and suite.wall_clock_s / suite.evaluations == 45  # the evaluation interval
+    # "its PPO steps one env on every task, and its SAC, one gradient step per transition on one thread (after
+    # 10,000 random ones)": the zoo's entries as the runner resolves them, and the rows' threads
     for env in WALLCLOCK_ENVS:
-        entry = env.replace("-v5", "-v4")  # the zoo has -v4 entries for these tasks only
-        assert ppo[entry].get("n_envs", 1) == 1 and sac[entry].get("train_freq", 1) == sac[entry].get("gradient_steps", 1) == 1
-    assert "its PPO steps one env on every task, and its SAC, one gradient step per transition on one thread" in section
+        ppo, sac_config = resolve_config("ppo", "zoo", env), resolve_config("sac", "zoo", env)
+        hyper = sac_config["hyperparams"]
+        assert ppo["n_envs"] == 1 and sac_config["n_envs"] == 1, env
+        assert (hyper["train_freq"], hyper["gradient_steps"], hyper["learning_starts"]) == (1, 1, 10_000), env
+    assert {r["machine"].split("; ")[-1] for r in _rows("wallclock-15min")} == {"1 thread(s) per run"}
+    assert (
+        "its PPO steps one env on every task, and its SAC, one gradient step per transition on one thread (after 10,000"
+        in section
+    )
+    means = sorted(statistics.mean(_reached(r) for r in _wallclock_rows("sac", "zoo", env) or []) for env in WALLCLOCK_ENVS)
+    assert f"reaches only {means[0] / 1e6:#.2g}M to {means[-1] / 1e6:#.2g}M transitions in the 900 s" in section
+    # every row had its core (the generated check: none below 0.9)
+    load = benchmark[benchmark.index("**Did each run have its core?**") :].split("\n\n")[1].splitlines()[2:]
+    assert len(load) == 16 and all(line.endswith("| none |") for line in load)
+    assert "Every row in the table had at least 0.9 of its core" in section
 
 
 def test_the_readme_states_the_wallclock_verdict():
     """README's learning section: the wall-clock study's answer, from the same rows as the page's verdict, once
     all 48 runs are in (before, that it is not finished)."""
+    from sb3_gr2po.benchmark.report import welch_p
+
     flat = " ".join(README.read_text().split())
     verdicts = wallclock_verdicts()
     if verdicts is None:
@@ -1337,17 +1395,18 @@ def test_the_readme_states_the_wallclock_verdict():
         assert verdicts[env][2] == ours and verdicts[env][1] >= 0.05, env  # "without separating from the next entry"
     assert verdicts["Walker2d-v5"][2] == ppo and verdicts["Walker2d-v5"][1] < 0.05  # "far ahead"
     walker = [[float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or []] for entry in (ppo, ours)]
-    from sb3_gr2po.benchmark.report import welch_p
-
     means = [_shown(statistics.mean(values)) for values in walker]
     shown = f"({means[0]} against GR2PO's {means[1]}, p = {_shown_p(welch_p(*walker))})"
     assert (
-        "Given the same 15 minutes a run here (`wallclock-15min`, 3 seeds), GR2PO has the highest mean on Hopper and"
-        f" HalfCheetah without separating from the next entry, PPO on the same sampler is far ahead on Walker2d {shown},"
+        "**At equal wall-clock** (15 minutes a run here, `wallclock-15min`, 3 seeds) GR2PO has the highest mean on Hopper"
+        f" and HalfCheetah without separating from the next entry, PPO on the same sampler is far ahead on Walker2d {shown},"
         " and on Ant no algorithm ends above the untrained policy" in flat
     )
     benchmark = (README.parent / "docs" / "benchmark.md").read_text()
-    assert "Ant-v5 (untrained" in benchmark[benchmark.index("## Suite `wallclock-15min`") :]
+    untrained = re.findall(
+        r"(\w+-v5) \(untrained [\d,]+, best final mean", benchmark[benchmark.index("## Suite `wallclock-15min`") :]
+    )
+    assert untrained == ["Ant-v5"]
 
 
 def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
@@ -1564,13 +1623,17 @@ def test_the_speed_and_thread_numbers_are_the_committed_measurements():
 def test_the_ant_study_s_progress_is_the_committed_trials():
     """docs/zoo.md and hyperparams/gr2po.yml say how far Ant-v5's study at 1M has gone: its complete and pruned
     trials in the committed export (a failed or cut-off one is re-run, so it does not count)."""
-    trials = README.parent / "benchmarks" / "tuning" / "gr2po-Ant-v5-1000000-trials.csv"
-    with open(trials) as file:
+    tuning = README.parent / "benchmarks" / "tuning"
+    with open(tuning / "gr2po-Ant-v5-1000000-trials.csv") as file:
         done = sum(row["state"] in ("COMPLETE", "PRUNED") for row in csv.DictReader(file))
-    if (README.parent / "benchmarks" / "tuning" / "Ant-v5-1000000-best.yml").exists():
-        return  # finished: the entry then says what it was validated at, as the other studies' do
+    with open(tuning / "studies.csv") as file:
+        (study,) = (row for row in csv.DictReader(file) if row["study_name"] == "gr2po-Ant-v5-1000000")
+    assert "--max-total-trials 40 " in study["user_attrs_command"]  # the study's 40
     zoo = " ".join((README.parent / "docs" / "zoo.md").read_text().split())
     yml = " ".join(line.lstrip("# ") for line in (README.parent / "hyperparams" / "gr2po.yml").read_text().splitlines())
+    if (tuning / "Ant-v5-1000000-best.yml").exists():  # finished: no page may still call it paused
+        assert "Ant-v5's study at 1M is paused" not in zoo and "gr2po-Ant-v5-1000000, paused" not in yml
+        return
     assert f"Ant-v5's study at 1M is paused after {done} of its 40 trials" in zoo
     assert f"validated default (study paused at {done} of 40 trials)" in zoo
     assert f"its study at 1M is paused at {done} of 40 trials" in yml
