@@ -1219,6 +1219,29 @@ def _curve(row: dict[str, str]) -> list[dict[str, float]]:
     return read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")
 
 
+def _wallclock_values(env: str, last: int = 1) -> dict[tuple[str, str], list[float]] | None:
+    """Per entry of wallclock-15min on a task, each seed's eval return: the row's (``last=1``) or the mean of its
+    curve's last ``last`` evaluations; ``None`` while a run is missing."""
+    values = {}
+    for _, algo, config in WALLCLOCK_ENTRIES:
+        rows = _wallclock_rows(algo, config, env)
+        if rows is None:
+            return None
+        values[algo, config] = [
+            float(r["eval_return"]) if last == 1 else statistics.mean(point["eval_return"] for point in _curve(r)[-last:])
+            for r in rows
+        ]
+    return values
+
+
+def _wallclock_untrained() -> list[tuple[str, str]]:
+    """The tasks of wallclock-15min where no entry ends above the untrained policies, with that return: the
+    generated page's note under its time-to-reach table."""
+    benchmark = (README.parent / "docs" / "benchmark.md").read_text()
+    suite = benchmark[benchmark.index("## Suite `wallclock-15min`") :]
+    return re.findall(r"(\w+-v5) \(untrained ([\d,]+), best final mean", suite)
+
+
 def wallclock_verdicts(last: int = 1) -> dict[str, tuple[str, float, tuple[str, str], tuple[str, str]]] | None:
     """Per task, the page's answer to "which gives the best policy for the same 15 minutes, and by how much":
     the entry with the highest mean eval return after 900 s, the next one, the ratio of their means and Welch's
@@ -1228,15 +1251,9 @@ def wallclock_verdicts(last: int = 1) -> dict[str, tuple[str, float, tuple[str, 
 
     verdicts = {}
     for env in WALLCLOCK_ENVS:
-        values = {}
-        for _, algo, config in WALLCLOCK_ENTRIES:
-            rows = _wallclock_rows(algo, config, env)
-            if rows is None:
-                return None
-            values[algo, config] = [
-                float(r["eval_return"]) if last == 1 else statistics.mean(point["eval_return"] for point in _curve(r)[-last:])
-                for r in rows
-            ]
+        values = _wallclock_values(env, last)
+        if values is None:
+            return None
         best, after = sorted(values, key=lambda entry: statistics.mean(values[entry]), reverse=True)[:2]
         p = welch_p(values[best], values[after])
         assert p is not None
@@ -1305,9 +1322,8 @@ def test_the_wallclock_table_is_the_committed_rows():
         assert cells[1].startswith(f"{'/'.join(best)} (") and cells[2].startswith(f"{'/'.join(after)} ("), row
         assert cells[6].split(";")[0] == (f"{'/'.join(best)} ahead" if p < 0.05 else "not separated"), row
     # Walker2d: GR2PO last, level with SAC
-    walker = {
-        entry: [float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or []] for entry in WALLCLOCK_NAMES
-    }
+    walker = _wallclock_values("Walker2d-v5")
+    assert walker is not None
     from sb3_gr2po.benchmark.report import welch_p
 
     sac = walker["sac", "zoo"]
@@ -1316,8 +1332,7 @@ def test_the_wallclock_table_is_the_committed_rows():
     level = f"({_shown(statistics.mean(sac))} ± {_shown(statistics.stdev(sac))}, p = {level_p})"
     assert f"GR2PO's mean is the lowest of the four, level with RL Zoo's SAC {level}" in section
     # where no entry ends above the untrained policies (the generated page's note under its time-to-reach table)
-    untrained = re.findall(r"(\w+-v5) \(untrained ([\d,]+), best final mean", benchmark)
-    assert untrained == [("Ant-v5", "990")]
+    assert _wallclock_untrained() == [("Ant-v5", "990")]
     assert "and on Ant no entry ends above the untrained policies' 990" in section
     from gymnasium.envs.mujoco.ant_v5 import AntEnv  # "its healthy reward, 1 a step, less its control cost"
 
@@ -1334,9 +1349,10 @@ def test_the_wallclock_table_is_the_committed_rows():
         assert same != (env == "Ant-v5"), env
         assert (late[env][1] < 0.05) == (env == "Walker2d-v5"), env  # "ahead on Walker2d, not separated on the other three"
     assert (late["Ant-v5"][2], late["Ant-v5"][3]) == (verdicts["Ant-v5"][3], verdicts["Ant-v5"][2])  # "swap places"
-    ant = {entry: statistics.mean(statistics.mean(point["eval_return"] for point in _curve(r)[-3:])
-                                  for r in _wallclock_rows(*entry, "Ant-v5") or []) for entry in WALLCLOCK_NAMES}  # fmt: skip
-    shown = f"(GR2PO {_shown(ant['gr2po', 'shipped'])}, PPO on the same sampler {_shown(ant['ppo', 'same-sampler'])})"
+    ant = _wallclock_values("Ant-v5", last=3)
+    assert ant is not None
+    late_means = {entry: _shown(statistics.mean(values)) for entry, values in ant.items()}
+    shown = f"(GR2PO {late_means['gr2po', 'shipped']}, PPO on the same sampler {late_means['ppo', 'same-sampler']})"
     assert f"only on Ant do the first two swap places {shown}" in section
     evaluations = {round(point["wall_s"]) for r in _rows("wallclock-15min") for point in _curve(r)[-3:]}
     assert evaluations <= set(range(805, 906)) and "the last 90 of its 900 s" in section  # 810, 855, 900 s
@@ -1394,7 +1410,9 @@ def test_the_readme_states_the_wallclock_verdict():
     for env in ("Hopper-v5", "HalfCheetah-v5"):
         assert verdicts[env][2] == ours and verdicts[env][1] >= 0.05, env  # "without separating from the next entry"
     assert verdicts["Walker2d-v5"][2] == ppo and verdicts["Walker2d-v5"][1] < 0.05  # "far ahead"
-    walker = [[float(r["eval_return"]) for r in _wallclock_rows(*entry, "Walker2d-v5") or []] for entry in (ppo, ours)]
+    values = _wallclock_values("Walker2d-v5")
+    assert values is not None
+    walker = [values[ppo], values[ours]]
     means = [_shown(statistics.mean(values)) for values in walker]
     shown = f"({means[0]} against GR2PO's {means[1]}, p = {_shown_p(welch_p(*walker))})"
     assert (
@@ -1402,11 +1420,7 @@ def test_the_readme_states_the_wallclock_verdict():
         f" and HalfCheetah without separating from the next entry, PPO on the same sampler is far ahead on Walker2d {shown},"
         " and on Ant no algorithm ends above the untrained policy" in flat
     )
-    benchmark = (README.parent / "docs" / "benchmark.md").read_text()
-    untrained = re.findall(
-        r"(\w+-v5) \(untrained [\d,]+, best final mean", benchmark[benchmark.index("## Suite `wallclock-15min`") :]
-    )
-    assert untrained == ["Ant-v5"]
+    assert [env for env, _ in _wallclock_untrained()] == ["Ant-v5"]
 
 
 def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
