@@ -345,6 +345,10 @@ configs:
     halfcheetah-1m-trial-41: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 41}}
     halfcheetah-1m-trial-28: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 28}}
     halfcheetah-1m-trial-38: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 38}}
+    # Ant (study in progress: 40 trials counted when finished): its best complete trials, validated while the study's
+    # last trials run: 15 (2,024 on its tuning seed) and 20 (1,546).
+    ant-1m-trial-15: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 15}}
+    ant-1m-trial-20: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 20}}
     hopper-1m-trial-32:
       # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
       # CSV before `trial:` existed (its log_std_init differs from the trial's in the 16th digit); its
@@ -551,7 +555,7 @@ suites:
     description: >-
       Tuning results on fresh seeds (2000-2002, neither tuning nor reported ones), at the budget they
       were tuned at, before they may ship (issue 9, item 4).
-    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
     budget: 1000000
     runs:
       - {algo: gr2po, config: default, seeds: [2000, 2001, 2002]}  # what a trial must beat to ship
@@ -571,6 +575,8 @@ suites:
       - {algo: gr2po, config: halfcheetah-1m-trial-41, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
       - {algo: gr2po, config: halfcheetah-1m-trial-28, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
       - {algo: gr2po, config: halfcheetah-1m-trial-38, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
+      - {algo: gr2po, config: ant-1m-trial-15, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
+      - {algo: gr2po, config: ant-1m-trial-20, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
 
   validation-small:
     description: >-
