@@ -9,7 +9,7 @@
 # suite mujoco-1m), CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other
 # validated entries are the setting their study ran under, which none of its trials beat on the fresh seeds
 # (InvertedPendulum-v5: small-tasks; Walker2d-v5: mujoco-1m, the benchmark's gr2po/default), or gr2po/default without
-# a finished study (Ant-v5: mujoco-1m; its study at 1M is paused at 35 of 40 trials). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's
+# a validated trial (Ant-v5: mujoco-1m; its 40-trial study at 1M is finished, its best trials not yet validated). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's
 # envs, not measured).
 # The entries that say "tuned at" come from early Optuna studies (TPE sampler seed 0, 4 evaluations x 10 episodes
 # per trial, 8-16 trials, small budgets, no VecNormalize) and have not been validated on held-out seeds. All trials
@@ -232,8 +232,8 @@ Pusher-v5:
 
 # validated at 1M transitions: eval 1381 +- 152 (mean +- sample std over seeds 42-46) as the benchmark's
 # gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): 0.1.0's constructor defaults on
-# 16 EnvPool envs with observation normalisation. NOT TUNED: its study at 1M (gr2po-Ant-v5-1000000, paused at 35 of 40
-# trials) replaces it once the study's best trial holds on fresh seeds.
+# 16 EnvPool envs with observation normalisation. NOT TUNED: its study at 1M (gr2po-Ant-v5-1000000, 40
+# trials, finished) replaces it once the study's best trial holds on fresh seeds.
 Ant-v5:
   n_envs: 16
   n_timesteps: !!float 1e6

@@ -345,10 +345,15 @@ configs:
     halfcheetah-1m-trial-41: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 41}}
     halfcheetah-1m-trial-28: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 28}}
     halfcheetah-1m-trial-38: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-HalfCheetah-v5-1000000-trials.csv, number: 38}}
-    # Ant (study in progress: 40 trials counted when finished): its best complete trials, validated while the study's
-    # last trials run: 15 (2,024 on its tuning seed) and 20 (1,546).
+    # Ant (43 trials: 32 complete, 8 pruned, 3 failed by the heartbeat and re-run): the study's five best complete
+    # trials, 15 (2,024 on its tuning seed), 32 (1,787), 42 (1,757), 39 (1,628) and 35 (1,586); 20 (1,546), the sixth,
+    # was queued while the study ran, before 42 and 39 finished, and is kept.
     ant-1m-trial-15: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 15}}
     ant-1m-trial-20: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 20}}
+    ant-1m-trial-32: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 32}}
+    ant-1m-trial-42: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 42}}
+    ant-1m-trial-39: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 39}}
+    ant-1m-trial-35: {like: [gr2po, default], trial: {file: ../../benchmarks/tuning/gr2po-Ant-v5-1000000-trials.csv, number: 35}}
     hopper-1m-trial-32:
       # gr2po-Hopper-v5-1000000, trial 32: 2,345 on the zoo's evaluation of the tuning seed. Typed from the
       # CSV before `trial:` existed (its log_std_init differs from the trial's in the 16th digit); its
@@ -577,6 +582,10 @@ suites:
       - {algo: gr2po, config: halfcheetah-1m-trial-38, seeds: [2000, 2001, 2002], envs: [HalfCheetah-v5]}
       - {algo: gr2po, config: ant-1m-trial-15, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
       - {algo: gr2po, config: ant-1m-trial-20, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
+      - {algo: gr2po, config: ant-1m-trial-32, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
+      - {algo: gr2po, config: ant-1m-trial-42, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
+      - {algo: gr2po, config: ant-1m-trial-39, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
+      - {algo: gr2po, config: ant-1m-trial-35, seeds: [2000, 2001, 2002], envs: [Ant-v5]}
 
   validation-small:
     description: >-
