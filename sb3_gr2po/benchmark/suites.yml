@@ -519,6 +519,7 @@ suites:
       # the studies' trials chosen on validation-1m's fresh seeds, reported here on the benchmark's 42-46
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [42, 43, 44, 45, 46], envs: [Hopper-v5]}
       - {algo: gr2po, config: halfcheetah-1m-trial-35, seeds: [42, 43, 44, 45, 46], envs: [HalfCheetah-v5]}
+      - {algo: gr2po, config: ant-1m-trial-32, seeds: [42, 43, 44, 45, 46], envs: [Ant-v5]}
       # the constructor's defaults as they ship (item 7), on EnvPool with the constructor's N = 4, and GRPO under them
       - {algo: gr2po, config: shipped, seeds: [42, 43, 44, 45, 46]}
       - {algo: grpo, config: shipped, seeds: [42, 43, 44, 45, 46]}
@@ -529,6 +530,7 @@ suites:
       - [gr2po/default, grpo/default]
       - [gr2po/hopper-1m-trial-38, gr2po/default]
       - [gr2po/halfcheetah-1m-trial-35, gr2po/default]
+      - [gr2po/ant-1m-trial-32, gr2po/default]
       - [gr2po/shipped, ppo/same-sampler]
       - [gr2po/shipped, grpo/shipped]
       - [gr2po/shipped, gr2po/default]
