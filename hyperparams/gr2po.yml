@@ -5,12 +5,11 @@
 # episodes, frozen normalisation), n_timesteps is that budget, and tests/test_hyperparams.py checks both, and the
 # entry against the benchmark's configuration. TUNED and VALIDATED entries are a trial of a 40-trial study
 # (benchmarks/tuning/tune.sh: TPE with the study's own seed, median pruner on 10 evaluations, tuning seeds >= 1000)
-# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5 and HalfCheetah-v5 (1M transitions, EnvPool,
-# suite mujoco-1m), CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The other
-# validated entries are the setting their study ran under, which none of its trials beat on the fresh seeds
-# (InvertedPendulum-v5: small-tasks; Walker2d-v5: mujoco-1m, the benchmark's gr2po/default), or gr2po/default without
-# a validated trial (Ant-v5: mujoco-1m; its 40-trial study at 1M is finished, its best trials not yet validated). The locomotion entries hold on EnvPool (without it the zoo falls back to gymnasium's
-# envs, not measured).
+# chosen among the study's five best on fresh seeds 2000-2002: Hopper-v5, HalfCheetah-v5 and Ant-v5 (1M transitions,
+# EnvPool, suite mujoco-1m), CartPole-v1 (50k) and Pendulum-v1 (200k; both on gymnasium's envs, suite small-tasks). The
+# other validated entries are the setting their study ran under, which none of its trials beat on the fresh seeds
+# (InvertedPendulum-v5: small-tasks; Walker2d-v5: mujoco-1m, the benchmark's gr2po/default). The locomotion entries
+# hold on EnvPool (without it the zoo falls back to gymnasium's envs, not measured).
 # The entries that say "tuned at" come from early Optuna studies (TPE sampler seed 0, 4 evaluations x 10 episodes
 # per trial, 8-16 trials, small budgets, no VecNormalize) and have not been validated on held-out seeds. All trials
 # are in benchmarks/tuning/gr2po-ENV-BUDGET-trials.csv, each env's report CSV and best trial (converted by the zoo
@@ -230,26 +229,28 @@ Pusher-v5:
   gamma: 0.9998943813187566
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-1.159)"
 
-# validated at 1M transitions: eval 1381 +- 152 (mean +- sample std over seeds 42-46) as the benchmark's
-# gr2po/default (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md): 0.1.0's constructor defaults on
-# 16 EnvPool envs with observation normalisation. NOT TUNED: its study at 1M (gr2po-Ant-v5-1000000, 40
-# trials, finished) replaces it once the study's best trial holds on fresh seeds.
+# validated at 1M transitions: eval 1292 +- 405 (mean +- sample std over seeds 42-46) as the benchmark's
+# gr2po/ant-1m-trial-32 (mujoco-1m: benchmarks/results/mujoco-1m.csv, docs/benchmark.md); the default there
+# 1381 +- 152 (level: Welch p = 0.66), PPO on the same sampler 587 +- 195, RL Zoo's PPO 344 +- 66. TUNED:
+# trial 32 of the study gr2po-Ant-v5-1000000 (benchmarks/tuning/, 1M transitions a trial, 40 trials and 3 failed and
+# re-run, on EnvPool), chosen among its five best and its sixth on fresh seeds 2000-2002 (validation-1m: 1630, 1466, 1342;
+# the default there 1253, 1063, 1281).
 Ant-v5:
-  n_envs: 16
+  n_envs: 256
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   envpool: true
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  # 0.1.0's constructor defaults, written out (they are no longer the constructor's)
-  learning_rate: 3.0e-4
-  n_steps: 256
-  batch_size: 1024
-  n_epochs: 10
-  gamma: 0.99
-  clip_range: 0.2
-  advantage_clip: 3.0
-  ent_coef: 0.0
-  target_kl: null
+  n_steps: 64
+  batch_size: 512
+  n_epochs: 5
+  learning_rate: 0.0006598426720733428
+  clip_range: 0.3
+  advantage_clip: 2.0
+  ent_coef: 2.2331642142416414e-07
+  target_kl: 0.05
+  gamma: 0.9948260768109013
+  policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.ReLU, log_std_init=-1.2248576649508303)"
 
 # NOT TUNED, NOT VALIDATED (too slow to measure on 2 cores): the Walker2d-v5 and Ant-v5 entries' configuration
 # (0.1.0's constructor defaults on 16 EnvPool envs with observation normalisation) at the zoo's usual 10M budget.

@@ -437,6 +437,56 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     zoo = statistics.mean(_evals("mujoco-1m", "ppo", "zoo", "HalfCheetah-v5", (42, 43, 44)))
     assert f"it gives {_shown(statistics.mean(reported))} ± {_shown(statistics.stdev(reported))}," in text
     assert f"{_shown_percent(statistics.mean(reported) / zoo)} of RL Zoo's PPO ({_shown(zoo)})" in text
+    # Ant's study and its validation: its five best complete trials and trial 20, the sixth, queued while it ran
+    from sb3_gr2po.benchmark.report import welch_p
+
+    ant_trials, counts, best = _study("Ant-v5")
+    assert f"The Ant study at 1M ({counts[0]} trials: {counts[1]} complete, {counts[2]} pruned, {counts[3]} failed" in text
+    assert counts[1] + counts[2] >= 40  # the study's 40, counted as tune.sh counts them
+    five = [_shown(float(t["value"])) for t in best]
+    assert f"its best trial scored {five[0]} on its tuning seed and its five best {five[-1]} to {five[0]}" in text
+    keys = ("n_envs", "n_steps_pow", "n_minibatches", "n_epochs", "clip_range", "advantage_clip", "net_arch", "activation_fn")
+    shared = {key: {t[f"params_{key}"] for t in best} for key in keys}
+    common = ("256", "6", "32", "5", "0.3", "2.0", "paper", "relu")  # N, log2 T, minibatches, epochs, ε, c, actor
+    assert shared == {key: {value} for key, value in zip(keys, common, strict=True)}
+    assert "All five share N = 256, the largest group the search space offers, T = 64, 32 minibatches" in text
+    assert "On Ant-v5 a tuning study points the other way: its five best trials all have N = 256 and T = 64" in text
+    stds = [math.exp(float(t["params_log_std_init"])) for t in best]
+    assert f"less initial noise than the default (std {min(stds):.2f} to {max(stds):.2f} against 0.37)" in text
+    candidates = [t["number"] for t in best]
+    assert "20" not in candidates and "20 (the sixth" in text
+    means = {n: statistics.mean(validated("Ant", n)) for n in [*candidates, "20"]}
+    ranked = sorted(means, key=lambda n: -means[n])
+    first = validated("Ant", ranked[0])
+    assert f"trial {ranked[0]} is the best ({', '.join(map(_shown, first))}: mean {_shown(means[ranked[0]])} ± " \
+        f"{_shown(statistics.stdev(first))}), then " + ", ".join(f"{n} ({_shown(means[n])})" for n in ranked[1:-1]) + \
+        f" and {ranked[-1]} ({_shown(means[ranked[-1]])})" in text  # fmt: skip
+    default = validated("Ant", "default")
+    shown_default = (
+        f"{_shown(statistics.mean(default))} ± {_shown(statistics.stdev(default))} ({', '.join(map(_shown, default))})"
+    )
+    assert f"against the default's {shown_default}" in text
+    tuned = {t["number"]: float(t["value"]) for t in ant_trials if t["number"] in means}
+    assert all(tuned[n] > means[n] for n in means) and "every trial's value on its tuning seed was above" in text
+    assert f"trial 15's {_shown(tuned['15'])} became " + ", ".join(map(_shown, validated("Ant", "15")[:2])) + \
+        f" and {_shown(validated('Ant', '15')[2])}" in text  # fmt: skip
+    assert ranked[0] == "32" and means["32"] > statistics.mean(default)  # the one that ships
+    reported = _evals("mujoco-1m", "gr2po", "ant-1m-trial-32@current", "Ant-v5", (42, 43, 44, 45, 46))
+    ours = _evals("mujoco-1m", "gr2po", "default@current", "Ant-v5")
+    p = welch_p(reported, ours)
+    assert f"it gives {_shown(statistics.mean(reported))} ± {_shown(statistics.stdev(reported))}" in text
+    assert f"the default's {_shown(statistics.mean(ours))} ± {_shown(statistics.stdev(ours))} on the same seeds " \
+        f"(Welch p = {_shown_p(p)}" in text  # fmt: skip
+    ppo = statistics.mean(_evals("mujoco-1m", "ppo", "same-sampler", "Ant-v5"))
+    assert f"{statistics.mean(reported) / ppo:.1f}× PPO on the same sampler ({_shown(ppo)})" in text
+    assert p > 0.05 and statistics.mean(reported) < statistics.mean(ours)  # level, lower mean
+    spread = statistics.stdev(reported) / statistics.stdev(ours)
+    assert f"here with a lower mean and {spread:.1f}× the default's spread" in text
+    zoo = statistics.mean(_evals("mujoco-1m", "ppo", "zoo", "Ant-v5", (42, 43, 44)))
+    assert f"against the default's {_shown(statistics.mean(ours))} on the reported seeds (PPO: {_shown(ppo)} same " \
+        f"sampler, {_shown(zoo)} zoo)" in text  # fmt: skip
+    trial = next(t for t in ant_trials if t["number"] == "32")
+    assert f"initial std {math.exp(float(trial['params_log_std_init'])):.2f}) ships as Ant-v5's entry" in text
 
 
 def test_the_p_values_the_docs_cite_are_welch_s_on_the_rows():
@@ -1542,7 +1592,7 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     # the zoo's entries against the defaults on EnvPool, on the same seeds
     entries = {
         "HalfCheetah-v5": "halfcheetah-1m-trial-35@current",
-        "Ant-v5": "default@current",
+        "Ant-v5": "ant-1m-trial-32@current",
         "Hopper-v5": "hopper-1m-trial-38@current",
         "Walker2d-v5": "default@current",
     }
@@ -1652,3 +1702,32 @@ def test_the_ant_study_s_progress_is_the_committed_trials():
     assert f"validated default (study paused at {done} of 40 trials)" in zoo
     assert f"its study at 1M is paused at {done} of 40 trials" in yml
     assert f"(gr2po-Ant-v5-1000000, paused at {done} of 40" in yml
+
+
+def test_the_zoo_check_sentence_is_the_committed_check():
+    """docs/zoo.md's sentence on the zoo check: how many entries on seed 3000 landed in their claim's 95 % prediction
+    interval, Walker2d-v5's miss, and that Ant-v5's check was of the entry before the tuned one."""
+    import json
+
+    from sb3_gr2po.benchmark.report import _VALIDATED, prediction_interval
+    from zoo_plugins.experiment_manager import entry_comments
+
+    zoo = " ".join((README.parent / "docs" / "zoo.md").read_text().split())
+    results = json.loads((README.parent / "benchmarks" / "results" / "zoo_check.json").read_text())["results"]
+    within = {}
+    for env, seeds in results.items():
+        row = seeds["3000"]
+        claim = _VALIDATED.match(row["entry_comment"])
+        if claim is not None:
+            low, high = prediction_interval(float(claim[2]), float(claim[3]), int(claim[5]) - int(claim[4]) + 1)
+            within[env] = (low <= row["eval_return"] <= high, low, high)
+    hits = sum(inside for inside, _, _ in within.values())
+    words = {6: "six", 7: "seven"}
+    assert f"On seed 3000 {words[hits]} of the {words[len(within)]} entries checked so far do" in zoo
+    _, low, high = within["Walker2d-v5"]
+    assert not within["Walker2d-v5"][0]
+    walker = results["Walker2d-v5"]["3000"]["eval_return"]
+    assert f"Walker2d-v5's does not ({walker:.0f} against {low:.0f} to {high:.0f}" in zoo
+    ant = results["Ant-v5"]["3000"]
+    assert "gr2po/default" in ant["entry_comment"] and "gr2po/default" not in entry_comments()["Ant-v5"]
+    assert f"Ant-v5's check ({_shown(ant['eval_return'])}) was of its previous entry, the default" in zoo
