@@ -422,17 +422,22 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     assert f"({counts[0]} trials: {counts[1]} complete, {counts[2]} pruned, {counts[3]} failed" in text
     five = [_shown(float(t["value"])) for t in best]
     assert f"its best trial scored {five[0]} on its tuning seed and its five best {five[-1]} to {five[0]}" in text
-    means = {t["number"]: statistics.mean(validated("HalfCheetah", t["number"])) for t in best}
-    ranked = sorted(means, key=lambda n: -means[n])
-    first = validated("HalfCheetah", ranked[0])
-    assert ranked[0] == "35" and f"trial 35 is the best ({', '.join(map(_shown, first))}: mean {_shown(means['35'])} ± " \
-        f"{_shown(statistics.stdev(first))}), then " + ", ".join(f"{n} ({_shown(means[n])})" for n in ranked[1:-1]) + \
-        f" and {ranked[-1]} ({_shown(means[ranked[-1]])})" in text  # fmt: skip
-    default = validated("HalfCheetah", "default")
-    shown_default = (
-        f"{_shown(statistics.mean(default))} ± {_shown(statistics.stdev(default))} ({', '.join(map(_shown, default))})"
-    )
-    assert f"against the default's {shown_default}" in text
+
+    def ranking(env: str, numbers: list[str]) -> tuple[dict[str, float], list[str], list[float]]:
+        """The trials' means on the fresh seeds, best first as the page cites them, and the default's values there."""
+        means = {n: statistics.mean(validated(env, n)) for n in numbers}
+        ranked = sorted(means, key=lambda n: -means[n])
+        first = validated(env, ranked[0])
+        assert f"trial {ranked[0]} is the best ({', '.join(map(_shown, first))}: mean {_shown(means[ranked[0]])} ± " \
+            f"{_shown(statistics.stdev(first))}), then " + ", ".join(f"{n} ({_shown(means[n])})" for n in ranked[1:-1]) + \
+            f" and {ranked[-1]} ({_shown(means[ranked[-1]])})" in text, env  # fmt: skip
+        default = validated(env, "default")
+        shown = f"{_shown(statistics.mean(default))} ± {_shown(statistics.stdev(default))} ({', '.join(map(_shown, default))})"
+        assert f"against the default's {shown}" in text, env
+        return means, ranked, default
+
+    means, ranked, _ = ranking("HalfCheetah", [t["number"] for t in best])
+    assert ranked[0] == "35"
     reported = _evals("mujoco-1m", "gr2po", "halfcheetah-1m-trial-35@current", "HalfCheetah-v5", (42, 43, 44, 45, 46))
     zoo = statistics.mean(_evals("mujoco-1m", "ppo", "zoo", "HalfCheetah-v5", (42, 43, 44)))
     assert f"it gives {_shown(statistics.mean(reported))} ± {_shown(statistics.stdev(reported))}," in text
@@ -455,17 +460,7 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     assert f"less initial noise than the default (std {min(stds):.2f} to {max(stds):.2f} against 0.37)" in text
     candidates = [t["number"] for t in best]
     assert "20" not in candidates and "20 (the sixth" in text
-    means = {n: statistics.mean(validated("Ant", n)) for n in [*candidates, "20"]}
-    ranked = sorted(means, key=lambda n: -means[n])
-    first = validated("Ant", ranked[0])
-    assert f"trial {ranked[0]} is the best ({', '.join(map(_shown, first))}: mean {_shown(means[ranked[0]])} ± " \
-        f"{_shown(statistics.stdev(first))}), then " + ", ".join(f"{n} ({_shown(means[n])})" for n in ranked[1:-1]) + \
-        f" and {ranked[-1]} ({_shown(means[ranked[-1]])})" in text  # fmt: skip
-    default = validated("Ant", "default")
-    shown_default = (
-        f"{_shown(statistics.mean(default))} ± {_shown(statistics.stdev(default))} ({', '.join(map(_shown, default))})"
-    )
-    assert f"against the default's {shown_default}" in text
+    means, ranked, default = ranking("Ant", [*candidates, "20"])
     tuned = {t["number"]: float(t["value"]) for t in ant_trials if t["number"] in means}
     assert all(tuned[n] > means[n] for n in means) and "every trial's value on its tuning seed was above" in text
     assert f"trial 15's {_shown(tuned['15'])} became " + ", ".join(map(_shown, validated("Ant", "15")[:2])) + \
