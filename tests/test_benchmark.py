@@ -233,9 +233,15 @@ def test_a_run_made_again_with_another_configuration_keeps_the_earlier_curve(tmp
 def test_suite_order_is_seed_major():
     suite = load_suites()["mujoco-1m"]
     runs = suite.runs()
-    # 4 tasks x (random, gr2po, grpo, ppo, zoo, gr2po and grpo as shipped) + a Hopper-only trial and a HalfCheetah-only one
-    assert len(runs) == 4 * (5 + 5 + 5 + 5 + 3 + 5 + 5) + 5 + 5
-    for config, env in (("hopper-1m-trial-38", "Hopper-v5"), ("halfcheetah-1m-trial-35", "HalfCheetah-v5")):
+    # 4 tasks x (random, gr2po, grpo, ppo, zoo, gr2po and grpo as shipped) + a Hopper-only, a HalfCheetah-only and an
+    # Ant-only trial
+    assert len(runs) == 4 * (5 + 5 + 5 + 5 + 3 + 5 + 5) + 5 + 5 + 5
+    trials = (
+        ("hopper-1m-trial-38", "Hopper-v5"),
+        ("halfcheetah-1m-trial-35", "HalfCheetah-v5"),
+        ("ant-1m-trial-32", "Ant-v5"),
+    )
+    for config, env in trials:
         assert sum(run.config == config for run in runs) == 5 and {r.env for r in runs if r.config == config} == {env}
     seeds = [run.seed for run in runs]
     assert seeds == sorted(seeds)  # all of seed 42 first, so a partial suite compares like with like
