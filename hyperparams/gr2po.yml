@@ -252,7 +252,7 @@ Ant-v5:
   gamma: 0.9948260768109013
   policy_kwargs: "dict(net_arch=[256, 256, 128], activation_fn=nn.ReLU, log_std_init=-1.2248576649508303)"
 
-# NOT TUNED, NOT VALIDATED (too slow to measure on 2 cores): the Walker2d-v5 and Ant-v5 entries' configuration
+# NOT TUNED, NOT VALIDATED (too slow to measure on 2 cores): the Walker2d-v5 entry's configuration (once Ant-v5's too)
 # (0.1.0's constructor defaults on 16 EnvPool envs with observation normalisation) at the zoo's usual 10M budget.
 Humanoid-v5:
   n_envs: 16
