@@ -11,7 +11,8 @@ saved model is evaluated as the benchmark evaluates (``sb3_gr2po.benchmark.train
 env seeded ``SEED + 10000``, the run's ``vecnormalize.pkl`` loaded and frozen, deterministic actions, 10
 episodes. The benchmark runner builds its runs itself; this is the check that the zoo's path (its EnvPool
 wrapper, its VecNormalize, its yml parsing) gives the same policy quality. The entry's comment line is kept
-next to the numbers. Each finished (env, seed) is written at once; a second call skips those done.
+next to the numbers. Each finished (env, seed) is written at once; a second call skips those done, unless the
+entry's comment has changed since: then the old row moves to ``superseded`` and the new entry is checked.
 """
 
 from __future__ import annotations
@@ -114,7 +115,10 @@ def main(argv: list[str] | None = None) -> None:
         for seed in args.seeds:
             done = data["results"].setdefault(env_id, {})
             if str(seed) in done:
-                continue
+                if done[str(seed)]["entry_comment"] == comments[env_id]:
+                    continue
+                # the entry changed since this row: its check is of an entry that no longer ships; kept, not lost
+                data.setdefault("superseded", {}).setdefault(env_id, {}).setdefault(str(seed), []).append(done.pop(str(seed)))
             with tempfile.TemporaryDirectory() as tmp:
                 run_dir, wall_s = train_with_the_zoo(env_id, seed, Path(tmp), args.timesteps)
                 mean, std, timesteps = evaluate_run(run_dir, env_id, seed)

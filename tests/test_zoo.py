@@ -493,6 +493,15 @@ def test_zoo_check_trains_the_shipped_entry_with_the_zoo_and_evaluates_it_as_the
     assert f"eval {row['eval_return']:.1f}" in first.stdout
     again = run(command, tmp_path)  # done: nothing is trained again, the row stays
     assert again.stdout == "" and json.loads(out_json.read_text())["results"]["CartPole-v1"]["3000"] == row
+    # a row of an entry that has changed since (another comment) is checked again; the old row is kept aside
+    data = json.loads(out_json.read_text())
+    stale = {**row, "entry_comment": "validated at 50k transitions: an earlier entry"}
+    data["results"]["CartPole-v1"]["3000"] = stale
+    out_json.write_text(json.dumps(data))
+    rechecked = run(command, tmp_path)
+    data = json.loads(out_json.read_text())
+    assert "eval" in rechecked.stdout and data["results"]["CartPole-v1"]["3000"]["entry_comment"] == row["entry_comment"]
+    assert data["superseded"] == {"CartPole-v1": {"3000": [stale]}}
     refused = run([*command[:4], "--seeds", "43"], tmp_path, check=False)
     assert refused.returncode == 2 and "--seeds must be fresh" in refused.stderr
     unknown = run([sys.executable, str(script), "--envs", "CartPole-v1,Humanoid-v4", "--seeds", "3000"], tmp_path, check=False)
