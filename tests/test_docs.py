@@ -1726,3 +1726,21 @@ def test_the_zoo_check_sentence_is_the_committed_check():
     ant = results["Ant-v5"]["3000"]
     assert "gr2po/default" in ant["entry_comment"] and "gr2po/default" not in entry_comments()["Ant-v5"]
     assert f"Ant-v5's check ({_shown(ant['eval_return'])}) was of its previous entry, the default" in zoo
+
+
+def test_the_zoo_page_s_reported_seed_comparisons_are_the_rows():
+    """docs/zoo.md's HalfCheetah-v5 and Ant-v5 sentences: the shipped trial's mean ± std on seeds 42-46 (mujoco-1m)
+    against the default's there, and Welch's p between them."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    zoo = " ".join((README.parent / "docs" / "zoo.md").read_text().split())
+    pairs = {}
+    for env, trial in (("HalfCheetah-v5", "halfcheetah-1m-trial-35"), ("Ant-v5", "ant-1m-trial-32")):
+        ours = _evals("mujoco-1m", "gr2po", f"{trial}@current", env, REPORTED)
+        default = _evals("mujoco-1m", "gr2po", "default@current", env, REPORTED)
+        shown = [f"{_shown(statistics.mean(v))} ± {_shown(statistics.stdev(v))}" for v in (ours, default)]
+        pairs[env] = (*shown, _shown_p(welch_p(ours, default)))
+    cheetah, default, _ = pairs["HalfCheetah-v5"]
+    assert f"(HalfCheetah's, {cheetah}, is level with the default's {default} there" in zoo
+    ant, default, p = pairs["Ant-v5"]
+    assert f"(config `ant-1m-trial-32`): {ant} against the default's {default} there (Welch p = {p}): level" in zoo
