@@ -1701,14 +1701,15 @@ def test_the_ant_study_s_progress_is_the_committed_trials():
 
 def test_the_zoo_check_sentence_is_the_committed_check():
     """docs/zoo.md's sentence on the zoo check: how many entries on seed 3000 landed in their claim's 95 % prediction
-    interval, Walker2d-v5's miss, and that Ant-v5's check was of the entry before the tuned one."""
+    interval, Walker2d-v5's miss, and Ant-v5's check of its tuned entry beside the one of the entry before it."""
     import json
 
     from sb3_gr2po.benchmark.report import _VALIDATED, prediction_interval
     from zoo_plugins.experiment_manager import entry_comments
 
     zoo = " ".join((README.parent / "docs" / "zoo.md").read_text().split())
-    results = json.loads((README.parent / "benchmarks" / "results" / "zoo_check.json").read_text())["results"]
+    check = json.loads((README.parent / "benchmarks" / "results" / "zoo_check.json").read_text())
+    results = check["results"]
     within = {}
     for env, seeds in results.items():
         row = seeds["3000"]
@@ -1724,8 +1725,13 @@ def test_the_zoo_check_sentence_is_the_committed_check():
     walker = results["Walker2d-v5"]["3000"]["eval_return"]
     assert f"Walker2d-v5's does not ({walker:.0f} against {low:.0f} to {high:.0f}" in zoo
     ant = results["Ant-v5"]["3000"]
-    assert "gr2po/default" in ant["entry_comment"] and "gr2po/default" not in entry_comments()["Ant-v5"]
-    assert f"Ant-v5's check ({_shown(ant['eval_return'])}) was of its previous entry, the default" in zoo
+    assert ant["entry_comment"] == entry_comments()["Ant-v5"] and "gr2po/ant-1m-trial-32" in ant["entry_comment"]
+    (previous,) = check["superseded"]["Ant-v5"]["3000"]
+    assert "gr2po/default" in previous["entry_comment"]
+    assert (
+        f"Ant-v5's row is of its tuned entry ({_shown(ant['eval_return'])}); its previous entry, the default, gave"
+        f" {_shown(previous['eval_return'])} on the same seed" in zoo
+    )
 
 
 def test_the_zoo_page_s_reported_seed_comparisons_are_the_rows():
