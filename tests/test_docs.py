@@ -1485,6 +1485,31 @@ def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
     )
 
 
+def _assert_mujoco_long_progress(flat: str) -> None:
+    """The README's state of `mujoco-long`: not run, under way with the finished runs each entry has in the rows,
+    or complete (then neither phrase stands)."""
+    from collections import Counter
+
+    from sb3_gr2po.benchmark.configs import load_suites
+
+    path = README.parent / "benchmarks" / "results" / "mujoco-long.csv"
+    if not path.exists():
+        assert "(`mujoco-long`) is not run yet" in flat
+        return
+    planned = Counter((run.algo, run.config) for run in load_suites()["mujoco-long"].runs())
+    done = Counter(key for key in ((r["algo"], r["config"]) for r in _rows("mujoco-long")) if key in planned)
+    assert "(`mujoco-long`) is not run yet" not in flat
+    if done == planned:
+        assert "(`mujoco-long`) is under way" not in flat
+        return
+    gr2po, ppo = ("gr2po", "shipped"), ("ppo", "same-sampler")
+    assert set(planned) == {gr2po, ppo}
+    assert (
+        f"(`mujoco-long`) is under way: GR2PO as it ships has finished {done[gr2po]} of its {planned[gr2po]} runs"
+        f" and PPO on the same sampler {done[ppo]} of {planned[ppo]}" in flat
+    )
+
+
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
 REPORTED = (42, 43, 44, 45, 46)
 #: the README's learning table: (suite, algo, config, seeds) per column
@@ -1569,8 +1594,7 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     assert f"as it ships, Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M" in flat
     issue = _evals("issue-walker2d", "gr2po", "issue-walker2d", "Walker2d-v5", (42, 43))
     assert f"Walker2d {_shown(issue[0])} and {_shown(issue[1])} at 10M" in flat
-    long_run = (README.parent / "benchmarks" / "results" / "mujoco-long.csv").exists()
-    assert ("(`mujoco-long`) is not run yet" in flat) != long_run
+    _assert_mujoco_long_progress(flat)
     # which configuration: the constructor's defaults as the README states them
     import inspect
 
