@@ -1508,6 +1508,19 @@ def _assert_mujoco_long_progress(flat: str) -> None:
         f"(`mujoco-long`) is under way: GR2PO as it ships has finished {done[gr2po]} of its {planned[gr2po]} runs"
         f" and PPO on the same sampler {done[ppo]} of {planned[ppo]}" in flat
     )
+    # seed 42 at 10M beside the same seed at 3M, and Walker2d's flat evaluations after 1.5M
+    (hopper, walker), (hopper_3m, walker_3m) = (
+        [_evals(suite, "gr2po", "shipped", env, (42,))[0] for env in ("Hopper-v5", "Walker2d-v5")]
+        for suite in ("mujoco-long", "ablations")
+    )
+    assert hopper <= hopper_3m and walker <= walker_3m
+    assert (
+        f"on seed 42 what ships is no higher at 10M than at 3M (Hopper {_shown(hopper)} against {_shown(hopper_3m)},"
+        f" Walker2d {_shown(walker)} against {_shown(walker_3m)} in `ablations`" in flat
+    )
+    with open(README.parent / "benchmarks/results/curves/mujoco-long/Walker2d-v5__gr2po__shipped__seed42__10000000.csv") as f:
+        later = [float(r["eval_return"]) for r in csv.DictReader(f) if int(r["timesteps"]) >= 1_500_000]
+    assert f"Walker2d's evaluations stay between {_shown(min(later))} and {_shown(max(later))} from 1.5M on" in flat
 
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
