@@ -1515,12 +1515,18 @@ def _assert_mujoco_long_progress(flat: str) -> None:
     )
     assert hopper <= hopper_3m and walker <= walker_3m
     assert (
-        f"on seed 42 what ships is no higher at 10M than at 3M (Hopper {_shown(hopper)} against {_shown(hopper_3m)},"
+        f"what ships is no higher at 10M than at 3M on the same seed (Hopper {_shown(hopper)} against {_shown(hopper_3m)},"
         f" Walker2d {_shown(walker)} against {_shown(walker_3m)} in `ablations`" in flat
     )
     with open(README.parent / "benchmarks/results/curves/mujoco-long/Walker2d-v5__gr2po__shipped__seed42__10000000.csv") as f:
         later = [float(r["eval_return"]) for r in csv.DictReader(f) if int(r["timesteps"]) >= 1_500_000]
     assert f"Walker2d's evaluations stay between {_shown(min(later))} and {_shown(max(later))} from 1.5M on" in flat
+    with open(
+        README.parent / "benchmarks/results/curves/mujoco-long/HalfCheetah-v5__gr2po__shipped__seed42__10000000.csv"
+    ) as f:
+        cheetah = {int(r["timesteps"]): float(r["eval_return"]) for r in csv.DictReader(f)}
+    final = _evals("mujoco-long", "gr2po", "shipped", "HalfCheetah-v5", (42,))[0]
+    assert f"on HalfCheetah it goes on from {_shown(cheetah[1_000_000])} at 1M to {_shown(final)} at 10M" in flat
 
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
