@@ -1527,6 +1527,11 @@ def _assert_mujoco_long_progress(flat: str) -> None:
         cheetah = {int(r["timesteps"]): float(r["eval_return"]) for r in csv.DictReader(f)}
     final = _evals("mujoco-long", "gr2po", "shipped", "HalfCheetah-v5", (42,))[0]
     assert f"on HalfCheetah it goes on from {_shown(cheetah[1_000_000])} at 1M to {_shown(final)} at 10M" in flat
+    with open(README.parent / "benchmarks/results/curves/mujoco-long/Ant-v5__gr2po__shipped__seed42__10000000.csv") as f:
+        ant = [float(r["eval_return"]) for r in csv.DictReader(f)]  # ant[0]: the untrained policy
+    ant_final = _evals("mujoco-long", "gr2po", "shipped", "Ant-v5", (42,))[0]
+    assert max(ant[1:]) < ant[0]
+    assert f"on Ant it ends at {_shown(ant_final)}, below the untrained policy's {_shown(ant[0])}" in flat
 
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
