@@ -1256,12 +1256,12 @@ def wallclock_table() -> list[str] | None:
     return lines
 
 
-def _curve(row: dict[str, str]) -> list[dict[str, float]]:
-    """A wall-clock run's learning curve."""
+def _curve(row: dict[str, str], suite: str = "wallclock-15min") -> list[dict[str, float]]:
+    """A run's learning curve (``row``: its env, algo, config, seed and budget as ``timesteps``)."""
     from sb3_gr2po.benchmark.results import read_curve
 
     run = f"{row['env']}__{row['algo']}__{row['config']}__seed{row['seed']}__{row['timesteps']}"
-    return read_curve(README.parent / "benchmarks" / "results" / "curves" / "wallclock-15min" / f"{run}.csv")
+    return read_curve(README.parent / "benchmarks" / "results" / "curves" / suite / f"{run}.csv")
 
 
 def _wallclock_values(env: str, last: int = 1) -> dict[tuple[str, str], list[float]] | None:
@@ -1518,17 +1518,17 @@ def _assert_mujoco_long_progress(flat: str) -> None:
         f"what ships is no higher at 10M than at 3M on the same seed (Hopper {_shown(hopper)} against {_shown(hopper_3m)},"
         f" Walker2d {_shown(walker)} against {_shown(walker_3m)} in `ablations`" in flat
     )
-    with open(README.parent / "benchmarks/results/curves/mujoco-long/Walker2d-v5__gr2po__shipped__seed42__10000000.csv") as f:
-        later = [float(r["eval_return"]) for r in csv.DictReader(f) if int(r["timesteps"]) >= 1_500_000]
+
+    def long_curve(env: str) -> list[dict[str, float]]:
+        row = {"env": env, "algo": "gr2po", "config": "shipped", "seed": "42", "timesteps": "10000000"}
+        return _curve(row, "mujoco-long")
+
+    later = [p["eval_return"] for p in long_curve("Walker2d-v5") if p["timesteps"] >= 1_500_000]
     assert f"Walker2d's evaluations stay between {_shown(min(later))} and {_shown(max(later))} from 1.5M on" in flat
-    with open(
-        README.parent / "benchmarks/results/curves/mujoco-long/HalfCheetah-v5__gr2po__shipped__seed42__10000000.csv"
-    ) as f:
-        cheetah = {int(r["timesteps"]): float(r["eval_return"]) for r in csv.DictReader(f)}
+    cheetah = {int(p["timesteps"]): p["eval_return"] for p in long_curve("HalfCheetah-v5")}
     final = _evals("mujoco-long", "gr2po", "shipped", "HalfCheetah-v5", (42,))[0]
     assert f"on HalfCheetah it goes on from {_shown(cheetah[1_000_000])} at 1M to {_shown(final)} at 10M" in flat
-    with open(README.parent / "benchmarks/results/curves/mujoco-long/Ant-v5__gr2po__shipped__seed42__10000000.csv") as f:
-        ant = [float(r["eval_return"]) for r in csv.DictReader(f)]  # ant[0]: the untrained policy
+    ant = [p["eval_return"] for p in long_curve("Ant-v5")]  # ant[0]: the untrained policy
     ant_final = _evals("mujoco-long", "gr2po", "shipped", "Ant-v5", (42,))[0]
     assert max(ant[1:]) < ant[0]
     assert f"on Ant it ends at {_shown(ant_final)}, below the untrained policy's {_shown(ant[0])}" in flat
