@@ -311,10 +311,9 @@ def test_smoke_suite_end_to_end(tmp_path):
     _benchmark("--results-dir", str(results), "report", "--out", str(out), cwd=tmp_path)
     page = out.read_text()
     gr2po = [row["eval_return"] for row in rows if row["algo"] == "gr2po"]
-    expected = f"{np.mean(gr2po):.0f} ± {np.std(gr2po, ddof=1):.1f}" if abs(np.std(gr2po, ddof=1)) < 100 else None
+    shown = [f"{v:.0f}" if abs(v) >= 100 else f"{v:.1f}" for v in (np.mean(gr2po), np.std(gr2po, ddof=1))]  # the page's
     assert "| Pendulum-v1 | gr2po/default | 2/2 |" in page
-    if expected is not None:
-        assert expected in page
+    assert f"{shown[0]} ± {shown[1]}" in page
     figure = out.parent / "img" / "benchmark-smoke.png"
     first = (page, figure.read_bytes())
     _benchmark("--results-dir", str(results), "report", "--out", str(out), cwd=tmp_path)

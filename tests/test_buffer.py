@@ -52,9 +52,14 @@ def test_returns_and_advantages_match_reference(seed, gamma):
 
     expected_returns = reference_returns(rewards.tolist(), starts.tolist(), gamma)
     np.testing.assert_allclose(buffer.returns, expected_returns, rtol=1e-5, atol=1e-5)
-    expected_adv = reference_clip(reference_zscores(expected_returns, 1e-8), 1.5)
-    np.testing.assert_allclose(buffer.advantages, expected_adv, rtol=1e-4, atol=1e-5)
+    zscores = np.asarray(reference_zscores(expected_returns, 1e-8))
+    np.testing.assert_allclose(buffer.advantages, reference_clip(zscores.tolist(), 1.5), rtol=1e-4, atol=1e-5)
     assert np.abs(buffer.advantages).max() <= 1.5
+    # what the logger reports of them: the truncated fraction, σ_t and the mean return
+    returns = np.asarray(expected_returns)
+    assert buffer.advantage_clip_fraction == pytest.approx(np.mean(np.abs(zscores) > 1.5), abs=1e-12)
+    np.testing.assert_allclose(buffer.return_std, returns.std(axis=1, ddof=1), rtol=1e-5, atol=1e-5)
+    assert buffer.return_mean == pytest.approx(returns.mean(), rel=1e-5, abs=1e-5)
 
 
 def test_hand_computed_small_case():
@@ -73,6 +78,30 @@ def test_hand_computed_small_case():
     # two samples: z = ±(d/2) / (|d|/sqrt(2)) = ±1/sqrt(2)
     z = 1 / np.sqrt(2)
     np.testing.assert_allclose(buffer.advantages, [[-z, z], [-z, z], [-z, z]], rtol=1e-6)
+
+
+def test_hand_computed_three_envs_with_a_large_delta():
+    """Three envs, two steps, δ = 0.5 (large against σ, so its place in eq. (5) shows), env 2 resets before step 1.
+    Worked by hand; dropping δ, sqrt(var + δ) or max(σ, δ) in place of σ + δ, or ddof=0 all give other numbers."""
+    buffer = GroupReturnRolloutBuffer(
+        2, spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (1,)), device="cpu", n_envs=3, gamma=0.5, normalize_eps=0.5,
+        advantage_clip=0.9,
+    )  # fmt: skip
+    rewards = np.array([[1.0, 2.0, 6.0], [2.0, 0.0, 4.0]], np.float32)
+    starts = np.array([[1, 1, 1], [0, 0, 1]], np.float32)
+    for t in range(2):
+        buffer.add(np.zeros((3, 1), np.float32), np.zeros((3, 1), np.float32), rewards[t], starts[t])
+    buffer.compute_returns_and_advantage()
+    # G1 = r1 = [2, 0, 4]; G0 = [1 + .5 * 2, 2 + .5 * 0, 6 (masked)] = [2, 2, 6]
+    np.testing.assert_allclose(buffer.returns, [[2.0, 2.0, 6.0], [2.0, 0.0, 4.0]])
+    # t = 0: mean 10/3, deviations [-4/3, -4/3, 8/3], sample variance (16 + 16 + 64) / 9 / 2 = 16/3, σ0 = 4/sqrt(3)
+    # t = 1: mean 2, deviations [0, -2, 2], sample variance 8 / 2 = 4, σ1 = 2
+    sigma0, sigma1 = 4 / np.sqrt(3), 2.0
+    np.testing.assert_allclose(buffer.return_std, [sigma0, sigma1], rtol=1e-6)
+    z0 = np.array([-4 / 3, -4 / 3, 8 / 3]) / (sigma0 + 0.5)  # [-0.4746, -0.4746, 0.9492]: the last one truncated
+    z1 = np.array([0.0, -2.0, 2.0]) / (sigma1 + 0.5)  # [0, -0.8, 0.8]
+    np.testing.assert_allclose(buffer.advantages, [[z0[0], z0[1], 0.9], [z1[0], z1[1], z1[2]]], rtol=1e-6)
+    assert z0[2] > 0.9  # the truncation at c = 0.9 bit
 
 
 def test_flat_group_gives_zero_finite_advantages():
@@ -197,7 +226,7 @@ class Snapshot(BaseCallback):
 
 def test_real_rollout_with_episode_ends_matches_reference():
     env = make_vec_env("Pendulum-v1", n_envs=6, seed=3, wrapper_class=ShortEpisodes)
-    model = GR2PO("MlpPolicy", env, n_steps=40, batch_size=60, n_epochs=1, gamma=0.97, advantage_clip=2.0, seed=3)
+    model = GR2PO("MlpPolicy", env, n_steps=40, batch_size=60, n_epochs=1, gamma=0.97, advantage_clip=1.0, seed=3)
     snapshot = Snapshot()
     model.learn(240 * 2, callback=snapshot)
     assert len(snapshot.snapshots) == 2
@@ -206,8 +235,9 @@ def test_real_rollout_with_episode_ends_matches_reference():
         assert snap["episode_starts"][1:].sum() > 10
         expected_returns = reference_returns(snap["rewards"].tolist(), snap["episode_starts"].tolist(), 0.97)
         np.testing.assert_allclose(snap["returns"], expected_returns, rtol=1e-5, atol=1e-4)
-        expected = reference_clip(reference_zscores(expected_returns, 1e-8), 2.0)
-        np.testing.assert_allclose(snap["advantages"], expected, rtol=1e-4, atol=1e-4)
+        zscores = np.asarray(reference_zscores(expected_returns, 1e-8))
+        assert np.sum(np.abs(zscores) > 1.0) >= 10  # the truncation at c = 1 bites (N = 6 bounds |z| by 5/sqrt(6))
+        np.testing.assert_allclose(snap["advantages"], reference_clip(zscores.tolist(), 1.0), rtol=1e-4, atol=1e-4)
         # the stored log-probs are the behaviour policy's (checked against SB3's distribution below)
         assert np.all(np.isfinite(snap["log_probs"])) and np.all(snap["log_probs"] != 0)
 
@@ -241,8 +271,12 @@ def test_the_rollout_is_flattened_once(monkeypatch):
     model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, n_epochs=3)
     model.learn(64)  # 2 rollouts, 3 epochs each
     assert len(calls) == 2
-    flat = model.rollout_buffer.flat_tensors()
-    np.testing.assert_array_equal(flat.advantages.numpy(), model.rollout_buffer.advantages.reshape(-1))
+    # the minibatches' advantages are this rollout's, eqs. (4)-(6) of its returns (not the buffer's array read back)
+    buffer = model.rollout_buffer
+    expected = reference_clip(reference_zscores(buffer.returns.tolist(), model.normalize_eps), model.advantage_clip)
+    np.testing.assert_allclose(
+        buffer.flat_tensors().advantages.numpy(), np.asarray(expected).reshape(-1), rtol=1e-4, atol=1e-5
+    )
 
 
 def _reference_by_episode_step(values, starts, steps_before):

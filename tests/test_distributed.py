@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import pickle
@@ -84,7 +85,9 @@ def test_the_halves_advantages_differ_from_each_halfs_own_zscore(two_ranks):
     data = synthetic_rollout()
     returns = discounted_returns(data["rewards"].astype(np.float64), episode_ends_from_starts(data["episode_starts"]), 0.99)
     local, _ = group_zscore(returns[:, :4], 1e-8)
-    assert np.abs(np.clip(local, -3, 3) - two_ranks[0]["plain_advantages"]).max() > 0.1
+    clip = inspect.signature(GR2PO.__init__).parameters["advantage_clip"].default  # the worker's: it sets none
+    assert clip is not None
+    assert np.abs(np.clip(local, -clip, clip) - two_ranks[0]["plain_advantages"]).max() > 0.1
 
 
 def test_the_policy_s_observation_statistics_are_those_of_the_whole_group(two_ranks):

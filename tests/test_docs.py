@@ -1,6 +1,7 @@
 """The README's quick start runs as written, also in the environment the README's own install makes."""
 
 import csv
+import itertools
 import math
 import re
 import statistics
@@ -1202,6 +1203,25 @@ def test_the_rollout_length_verdict_and_the_choice_of_n_t_and_eps_are_the_commit
     for at in AT:
         assert max(names, key=lambda c: statistics.stdev(clips[c, "Hopper-v5", at])) == "clip_range=0.1", at
     assert "0.1 spread its Hopper seeds the most at both budgets" in page
+    # the three clips against each other: the shipped 0.3 has the highest mean everywhere and separates from neither;
+    # of the twelve pairwise comparisons only 0.1 against 0.2 on Walker2d at 3M falls below 0.05
+    columns = [(env, at) for env in ABLATION_ENVS for at in AT]
+    assert all(max(names[:3], key=lambda c: statistics.mean(clips[c, env, at])) == "shipped" for env, at in columns)
+    assert "ε = 0.3 has the highest mean of the three clips in all four columns" in page
+    pairs = {(a, b, env, at): _welch(clips[a, env, at], clips[b, env, at]) for a, b in itertools.combinations(names[:3], 2)
+             for env, at in columns}  # fmt: skip
+    below = [key for key, p in pairs.items() if p < 0.05]
+    assert below == [("clip_range=0.1", "clip_range=0.2", "Walker2d-v5", None)]
+    walker = {c: _shown(statistics.mean(clips[c, "Walker2d-v5", None])) for c in names[:3]}
+    assert (
+        f"one of the twelve pairwise comparisons (three pairs, two tasks, two budgets) falls below 0.05: on Walker2d at"
+        f" 3M ε = 0.2 is behind 0.1 ({walker['clip_range=0.2']} against {walker['clip_range=0.1']},"
+        f" p = {_shown_p(pairs[below[0]])}), while the shipped 0.3 separates from neither"
+        f" (p = {_shown_p(pairs['clip_range=0.2', 'shipped', 'Walker2d-v5', None])} against 0.2,"
+        f" {_shown_p(pairs['clip_range=0.1', 'shipped', 'Walker2d-v5', None])} against 0.1)" in page
+    )
+    # chance: at least one of 12 independent tests below 0.05 has probability 1 - 0.95^12 = 0.46
+    assert round(1 - 0.95**12, 1) == 0.5 and "what chance alone gives about half the time" in page
 
 
 #: docs/experiments.md's wall-clock table: (column header, algo, config) per entry of suite wallclock-15min
@@ -1532,6 +1552,14 @@ def _assert_mujoco_long_progress(flat: str) -> None:
     ant_final = _evals("mujoco-long", "gr2po", "shipped", "Ant-v5", (42,))[0]
     assert max(ant[1:]) < ant[0]
     assert f"on Ant it ends at {_shown(ant_final)}, below the untrained policy's {_shown(ant[0])}" in flat
+    # not every seed stalls: Hopper's seed 43 goes on past its 3M value
+    hopper_43, hopper_43_3m = (
+        _evals(suite, "gr2po", "shipped", "Hopper-v5", (43,))[0] for suite in ("mujoco-long", "ablations")
+    )
+    assert hopper_43 > 1.5 * hopper_43_3m
+    assert (
+        f"Hopper's seed 43 does keep learning: {_shown(hopper_43_3m)} at 3M (`ablations`), {_shown(hopper_43)} at 10M" in flat
+    )
 
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")

@@ -89,11 +89,12 @@ def test_gr2po_trains_under_vec_normalize_with_episode_stats():
 
 @pytest.mark.parametrize("env_id", ["Hopper-v5", "Walker2d-v5", "InvertedPendulum-v5", "Reacher-v5"])
 def test_random_policy_reward_scale_matches_gymnasium(env_id):
-    """Mean random-policy episode return: EnvPool vs gymnasium within 4 standard errors (and 25 %)."""
+    """Mean random-policy episode return: EnvPool vs gymnasium within 4 standard errors and within 25 %."""
     a = random_policy_returns(make_envpool_vec_env(env_id, 8, seed=0), 200, 0)
     b = random_policy_returns(make_vec_env(env_id, 8, seed=0), 200, 0)
     standard_error = np.sqrt(a.var() / len(a) + b.var() / len(b))
-    assert abs(a.mean() - b.mean()) <= max(4 * standard_error, 0.25 * abs(b.mean())), (a.mean(), b.mean())
+    assert abs(a.mean() - b.mean()) <= 4 * standard_error, (a.mean(), b.mean(), standard_error)
+    assert abs(a.mean() - b.mean()) <= 0.25 * abs(b.mean()), (a.mean(), b.mean())
 
 
 @pytest.mark.slow

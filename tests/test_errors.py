@@ -91,7 +91,7 @@ def test_non_finite_rollout_raises_before_any_update(what):
     step = 5  # refused on the step that returned it, before a NaN observation picks an action
     with pytest.raises(ValueError, match=f"non-finite {what} from env index 1 at rollout step {step}"):
         model.learn(64)
-    assert all(th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=False))
+    assert all(th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
 
 
 @pytest.mark.parametrize(

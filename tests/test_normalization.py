@@ -93,7 +93,7 @@ def test_gr2po_updates_the_statistics_after_each_update_from_that_rollout():
     np.testing.assert_allclose(normalizer.running_mean.numpy(), seen.mean(axis=0), rtol=1e-9)
     np.testing.assert_allclose(normalizer.running_var.numpy(), seen.var(axis=0), rtol=1e-9)
     assert seen[:, 2].std() > 1.0  # the angular velocity: far from unit scale, so the test is not vacuous
-    # predicting (evaluation) changes nothing, and the statistics travel with save/load
+    # predicting (evaluation) leaves the statistics as they are
     model.predict(env.reset(), deterministic=True)
     assert float(normalizer.count) == 384
 

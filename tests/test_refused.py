@@ -83,7 +83,9 @@ def _state(subject: Any) -> Any:
             else (env.obs_rms.mean.copy(), env.obs_rms.var.copy(), env.obs_rms.count, env.ret_rms.var.copy())
         )
         return copy.deepcopy((subject.policy.state_dict(), subject.policy.optimizer.state_dict())), stats
-    return None
+    if isinstance(subject, Path):  # a saved model a refused load or export must leave as it was, byte for byte
+        return subject.read_bytes()
+    return None  # an env or nothing: the error itself is the check
 
 
 def _equal(a: Any, b: Any) -> bool:

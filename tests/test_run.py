@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 import torch as th
-from reference import reference_clip, reference_gae_constant_baseline, reference_returns, reference_zscores
+from reference import (
+    reference_clip,
+    reference_gae_constant_baseline,
+    reference_gae_index_baseline,
+    reference_returns,
+    reference_zscores,
+)
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
@@ -122,8 +128,8 @@ def _trained_weights(seed):
 
 def test_same_seed_bitwise_identical_weights():
     first, second, other = _trained_weights(7), _trained_weights(7), _trained_weights(8)
-    assert all(th.equal(a, b) for a, b in zip(first, second, strict=False))
-    assert not all(th.equal(a, b) for a, b in zip(first, other, strict=False))
+    assert all(th.equal(a, b) for a, b in zip(first, second, strict=True))
+    assert not all(th.equal(a, b) for a, b in zip(first, other, strict=True))
 
 
 def test_torch_sampling_path_matches_seeding_too():
@@ -134,7 +140,7 @@ def test_torch_sampling_path_matches_seeding_too():
         model.learn(64)
         return [p.detach().clone() for p in model.policy.parameters()]
 
-    assert all(th.equal(a, b) for a, b in zip(weights(), weights(), strict=False))
+    assert all(th.equal(a, b) for a, b in zip(weights(), weights(), strict=True))
 
 
 def test_no_clipping_ablation_and_schedules():
@@ -195,7 +201,7 @@ def test_dummy_vec_env_of_gym_envs():
     assert action.shape == ()
 
 
-@pytest.mark.parametrize("estimator", ["return", "reward", "gae_group"])
+@pytest.mark.parametrize("estimator", ["return", "reward", "gae_group", "gae_group_index"])
 def test_every_estimator_is_the_one_the_update_uses(estimator):
     """The advantages train() saw are the named estimator's (the naive reference), not another's."""
     model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=3, advantage_estimator=estimator, seed=0, **SMALL)
@@ -206,6 +212,7 @@ def test_every_estimator_is_the_one_the_update_uses(estimator):
         "return": lambda: reference_returns(rewards, starts, model.gamma),
         "reward": lambda: rewards,
         "gae_group": lambda: reference_gae_constant_baseline(rewards, starts, model.gamma, model.gae_lambda),
+        "gae_group_index": lambda: reference_gae_index_baseline(rewards, starts, model.gamma, model.gae_lambda),
     }[estimator]()
     expected = reference_clip(reference_zscores(signal, model.normalize_eps), model.advantage_clip)
     np.testing.assert_allclose(buffer.advantages, np.array(expected), rtol=1e-5, atol=1e-5)

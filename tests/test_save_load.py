@@ -32,8 +32,9 @@ def test_save_load_identical_deterministic_actions(tmp_path, env_id):
 def test_get_set_parameters():
     a = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, batch_size=16, seed=0)
     b = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, batch_size=16, seed=1)
+    assert not all(th.equal(p, q) for p, q in zip(a.policy.parameters(), b.policy.parameters(), strict=True))
     b.set_parameters(a.get_parameters())
-    for p, q in zip(a.policy.parameters(), b.policy.parameters(), strict=False):
+    for p, q in zip(a.policy.parameters(), b.policy.parameters(), strict=True):
         assert th.equal(p, q)
     assert set(a.get_parameters()) == {"policy", "policy.optimizer"}
 

@@ -74,17 +74,40 @@ def test_shaped_box_actions_learn():
     assert after > max(before, -44.0) / 2, (before, after)
 
 
+class VectorShapedReward(gym.Wrapper):
+    """SimpleMultiObsEnv pays -0.1 a step until the goal: a flat group. Here the reward also reads the dict's
+    vector, so the envs' returns differ and the advantages carry a signal."""
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, float(reward) - float(np.abs(obs["vec"]).sum()), terminated, truncated, info
+
+
 def test_dict_observations():
-    model = GR2PO("MultiInputPolicy", vec(lambda: SimpleMultiObsEnv(random_start=True)), **SMALL)
+    model = GR2PO("MultiInputPolicy", vec(lambda: VectorShapedReward(SimpleMultiObsEnv(random_start=True))), **SMALL)
     model.learn(64)
     assert isinstance(model.rollout_buffer.observations, dict)
     assert model.rollout_buffer.observations["vec"].shape[:2] == (16, 2)
+    _assert_the_advantages_are_the_rollouts(model)
+
+
+def _assert_the_advantages_are_the_rollouts(model) -> None:
+    """Eqs. (3)-(7) of the buffer's own rewards and episode starts, by the naive reference: the observation space
+    changes the storage, not the math."""
+    from reference import reference_clip, reference_returns, reference_zscores
+
+    buffer = model.rollout_buffer
+    returns = reference_returns(buffer.rewards.tolist(), buffer.episode_starts.tolist(), model.gamma)
+    expected = reference_clip(reference_zscores(returns, model.normalize_eps), model.advantage_clip)
+    np.testing.assert_allclose(buffer.advantages, np.array(expected), rtol=1e-5, atol=1e-5)
+    assert np.abs(buffer.advantages).max() > 0.1  # a real signal, not a flat group's zeros
 
 
 def test_image_observations_cnn_policy():
     model = GR2PO("CnnPolicy", vec(TinyImageEnv), policy_kwargs=dict(features_extractor_kwargs=dict(features_dim=16)), **SMALL)
     model.learn(32)
     assert model.rollout_buffer.observations.dtype == np.uint8
+    _assert_the_advantages_are_the_rollouts(model)
 
 
 def test_gsde_and_squashed_gsde():
