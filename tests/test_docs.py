@@ -187,6 +187,11 @@ def _shown_ratio(value: float, reference: float) -> str:
     return _shown_percent(value / reference) if value < reference else f"{value / reference:.2g}×"
 
 
+def _sci(value: float) -> str:
+    """A hyperparameter as the page prints it: two significant digits, the exponent unpadded ("8.8e-5")."""
+    return re.sub(r"e([+-])0*(\d)", r"e\1\2", f"{value:.1e}").replace("e+", "e")
+
+
 def _shown_p(p: float | None) -> str:
     """A Welch p as the page prints it: two significant digits (three where two would round it up to the 0.05
     threshold), or the exponent below 0.001."""
@@ -437,8 +442,29 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
         assert f"against the default's {shown}" in text, env
         return means, ranked, default
 
+    keys = ("clip_range", "advantage_clip", "n_epochs", "target_kl", "activation_fn")
+    assert {key: {t[f"params_{key}"] for t in best} for key in keys} == {
+        key: {value} for key, value in zip(keys, ("0.4", "2.0", "20", "0.1", "tanh"), strict=True)
+    }
+    gammas = [1 - float(t["params_one_minus_gamma"]) for t in best]
+    stds = [math.exp(float(t["params_log_std_init"])) for t in best]
+    assert max(stds) < 0.37  # the default's 0.37 (log-std -1)
+    assert (
+        "All five share a ratio clip of 0.4, an advantage clip of 2, 20 epochs, target_kl 0.1,"
+        f" γ between {min(gammas):.3f} and {max(gammas):.3f}, a tanh actor and less initial noise than the default"
+        f" (std {min(stds):.2f} to {max(stds):.2f})" in text
+    )
     means, ranked, _ = ranking("HalfCheetah", [t["number"] for t in best])
     assert ranked[0] == "35"
+    t35 = next(t for t in best if t["number"] == "35")
+    assert (t35["params_net_arch"], t35["params_activation_fn"]) == ("paper", "tanh")  # the 256-256-128 tanh actor
+    assert (
+        f"Trial 35 (T = {2 ** int(t35['params_n_steps_pow'])}, minibatch {t35['user_attrs_batch_size']},"
+        f" {t35['params_n_epochs']} epochs, lr {_sci(float(t35['params_learning_rate']))},"
+        f" ratio clip {t35['params_clip_range']}, advantage clip {float(t35['params_advantage_clip']):g},"
+        f" target_kl {t35['params_target_kl']}, γ = {float(t35['user_attrs_gamma']):.3f}, the 256-256-128 tanh actor,"
+        f" initial std {math.exp(float(t35['params_log_std_init'])):.2f}) ships" in text
+    )
     reported = _evals("mujoco-1m", "gr2po", "halfcheetah-1m-trial-35@current", "HalfCheetah-v5", (42, 43, 44, 45, 46))
     zoo = statistics.mean(_evals("mujoco-1m", "ppo", "zoo", "HalfCheetah-v5", (42, 43, 44)))
     assert f"it gives {_shown(statistics.mean(reported))} ± {_shown(statistics.stdev(reported))}," in text
@@ -459,8 +485,25 @@ def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     assert "On Ant-v5 a tuning study points the other way: its five best trials all have N = 256 and T = 64" in text
     stds = [math.exp(float(t["params_log_std_init"])) for t in best]
     assert f"less initial noise than the default (std {min(stds):.2f} to {max(stds):.2f} against 0.37)" in text
+    rates = [float(t["params_learning_rate"]) for t in best]
+    gammas = [float(t["user_attrs_gamma"]) for t in best]
+    assert (
+        f"they differ in the learning rate ({_sci(min(rates))} to {_sci(max(rates))}) and γ ({min(gammas):.3f} to"
+        f" {max(gammas):.4f})" in text
+    )
     candidates = [t["number"] for t in best]
     assert "20" not in candidates and "20 (the sixth" in text
+    t20 = next(t for t in ant_trials if t["number"] == "20")
+    assert float(t20["value"]) < float(best[-1]["value"]) and f"trial 20 (the sixth, {_shown(float(t20['value']))} on" in text
+    t32 = next(t for t in best if t["number"] == "32")
+    assert (
+        f"Trial 32 (N = {t32['params_n_envs']}, T = {2 ** int(t32['params_n_steps_pow'])}, {t32['params_n_minibatches']}"
+        f" minibatches of {t32['user_attrs_batch_size']}, {t32['params_n_epochs']} epochs,"
+        f" lr {_sci(float(t32['params_learning_rate']))}, ratio clip {t32['params_clip_range']},"
+        f" advantage clip {float(t32['params_advantage_clip']):g}, entropy {_sci(float(t32['params_ent_coef']))},"
+        f" target_kl {t32['params_target_kl']}, γ = {float(t32['user_attrs_gamma']):.4f}, the 256-256-128 ReLU actor,"
+        f" initial std {math.exp(float(t32['params_log_std_init'])):.2f}) ships" in text
+    )
     means, ranked, default = ranking("Ant", [*candidates, "20"])
     tuned = {t["number"]: float(t["value"]) for t in ant_trials if t["number"] in means}
     assert all(tuned[n] > means[n] for n in means) and "every trial's value on its tuning seed was above" in text
@@ -576,6 +619,14 @@ def test_the_paper_budget_numbers_are_the_committed_run():
     assert f"eval return {_shown(curve[2_000_000])} at 2M, {_shown(curve[4_000_000])} at 4M" in section
     later = [value for timesteps, value in curve.items() if 4_000_000 < timesteps < 20_000_000]
     assert f"between {_shown(min(later))} and {_shown(max(later))} after 4M, and {_shown(curve[20_000_000])} at 20M" in section
+    # docs/gr2po.md's suites list repeats it ("stalls near 500") beside the issue's setting at 10M
+    assert all(abs(value - 500) <= 60 for value in later) and abs(curve[20_000_000] - 500) <= 60
+    issue = _evals("issue-walker2d", "gr2po", "issue-walker2d", "Walker2d-v5", (42, 43))
+    suites = " ".join((root / "docs" / "gr2po.md").read_text().split())
+    assert (
+        "`gr2po/paper`, which stalls near 500 on Walker2d here, where the issue's setting (T = 512, minibatches of 4,096,"
+        f" std 1) reaches {_shown(issue[0])} and {_shown(issue[1])} at 10M" in suites
+    )
 
     stds = json.loads((root / "benchmarks" / "results" / "action_std.json").read_text())["runs"]
     paper = stds[run.name]

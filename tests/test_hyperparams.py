@@ -103,3 +103,78 @@ def test_validated_entries_are_the_benchmark_configuration_and_state_its_rows():
                        and 42 <= int(row["seed"]) <= 46]  # fmt: skip
         assert len(returns) == 5, env_id
         assert (mean, std) == (f"{statistics.mean(returns):.0f}", f"{statistics.stdev(returns):.0f}"), env_id
+
+
+def test_validated_comments_further_numbers_are_the_rows():
+    """Beyond the first line's mean +- std: each validated comment's fresh-seed values, its comparisons with the
+    default, PPO and RL Zoo, their Welch p and Walker2d's zoo check are the committed rows (as the yml prints them)."""
+    import json
+    import statistics
+
+    from test_docs import README, _evals, _study, _welch
+
+    from sb3_gr2po.benchmark.report import _p, prediction_interval
+
+    fresh, reported = (2000, 2001, 2002), (42, 43, 44, 45, 46)
+    comments = entry_comments()
+
+    def values(suite: str, algo: str, config: str, env: str, seeds: tuple[int, ...]) -> list[float]:
+        return _evals(suite, algo, config, env, seeds)
+
+    def listed(xs: list[float]) -> str:
+        return ", ".join(f"{x:.0f}" for x in xs)
+
+    def mean_std(xs: list[float]) -> str:
+        return f"{statistics.mean(xs):.0f} +- {statistics.stdev(xs):.0f}"
+
+    for env, trial in (("Hopper-v5", "hopper-1m-trial-38"), ("HalfCheetah-v5", "halfcheetah-1m-trial-35"),
+                       ("Ant-v5", "ant-1m-trial-32")):  # fmt: skip
+        text, default = comments[env], values("validation-1m", "gr2po", "default", env, fresh)
+        there = f"{statistics.mean(default):.0f}" if env == "Hopper-v5" else listed(default)
+        assert (
+            f"(validation-1m: {listed(values('validation-1m', 'gr2po', trial, env, fresh))}; the default there {there})"
+            in text
+        )
+        if env == "Hopper-v5":
+            continue
+        shipped, base = (values("mujoco-1m", "gr2po", f"{c}@current", env, reported) for c in (trial, "default"))
+        assert f"the default there {mean_std(base)} (level: Welch p = {_p(_welch(shipped, base))})" in text, env
+        assert _welch(shipped, base) >= 0.05, env  # "level"
+        ppo, zoo = (
+            values("mujoco-1m", "ppo", "same-sampler", env, reported),
+            values("mujoco-1m", "ppo", "zoo", env, (42, 43, 44)),
+        )
+        assert f"PPO on the same sampler {mean_std(ppo)}, RL Zoo's PPO {mean_std(zoo)}" in text, env
+    # Walker2d: the study's five best on the fresh seeds against the setting that ships, and the zoo check
+    text = comments["Walker2d-v5"]
+    trials = [t["number"] for t in _study("Walker2d-v5")[2]]  # the study's five best complete trials
+    means = sorted((statistics.mean(values("validation-1m", "gr2po", f"walker2d-1m-trial-{n}", "Walker2d-v5", fresh))
+                    for n in trials), reverse=True)  # fmt: skip
+    default = values("validation-1m", "gr2po", "default", "Walker2d-v5", fresh)
+    shown = ", ".join(f"{m:.0f}" for m in means[:-1]) + f" and {means[-1]:.0f}"
+    assert (
+        f"its five best trials give means of {shown}, this setting {statistics.mean(default):.0f} ({listed(default)})" in text
+    )
+    assert max(means) < statistics.mean(default)  # "found nothing better"
+    check = json.loads((README.parent / "benchmarks" / "results" / "zoo_check.json").read_text())["results"]["Walker2d-v5"]
+    zoo = check["3000"]["eval_return"]
+    claim = re.match(r"validated at 1M transitions: eval (\d+) \+- (\d+) ", text)  # the first line, as zoo.md reads it
+    assert claim is not None
+    low, high = prediction_interval(float(claim[1]), float(claim[2]), len(reported))
+    assert not low <= zoo <= high
+    assert f"fresh seed 3000 (benchmarks/zoo_check.py): {zoo:.0f}, outside the 95 % prediction interval of the first line" \
+        f" ({low:.0f} to {high:.0f})" in text  # fmt: skip
+    # the small tasks
+    text = comments["Pendulum-v1"]
+    zoo_ppo = values("small-tasks", "ppo", "zoo", "Pendulum-v1", reported)
+    raw = values("small-tasks", "gr2po", "constructor-raw-obs", "Pendulum-v1", reported)
+    assert f"RL Zoo's PPO there {mean_std(zoo_ppo)}, the constructor's defaults with raw observations" in text
+    assert f"(constructor-raw-obs) {mean_std(raw)}" in text
+    assert (
+        f"(validation-small: {listed(values('validation-small', 'gr2po', 'pendulum-200k-trial-37', 'Pendulum-v1', fresh))})"
+        in text
+    )
+    text = comments["CartPole-v1"]
+    trial = values("validation-small", "gr2po", "cartpole-50k-trial-26", "CartPole-v1", fresh)
+    raw = values("validation-small", "gr2po", "constructor-raw-obs", "CartPole-v1", fresh)
+    assert set(trial) == {500.0} and f"(validation-small: 500 on each; its setting, raw observations, {listed(raw)})" in text
