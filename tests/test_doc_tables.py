@@ -282,3 +282,66 @@ def test_the_share_of_raw_stepping_against_ppo_is_the_csv():
         f" {min(gr2po):.0%} and {max(gr2po):.0%}".replace("%", " %")
         in page
     )
+
+
+def test_the_mujoco_versions_paragraph_is_the_json_and_the_rows():
+    """docs/envpool.md's "The `mujoco` package across the rows": the versions the rows record, and the trajectory
+    comparison of benchmarks/mujoco_versions.py."""
+    import collections
+
+    page = _page("docs/envpool.md")
+    seen: dict[tuple[str, str, str, str], set[str]] = collections.defaultdict(set)
+    for path in RESULTS.glob("*.csv"):
+        with open(path) as handle:
+            for row in csv.DictReader(handle):
+                found = re.search(r"mujoco=(\S+)", row.get("versions") or "")
+                if found:
+                    seen[path.stem, row["algo"], row["config"], row["env"]].add(found[1])
+    versions = sorted(set().union(*seen.values()))
+    assert versions == ["4.0.1", "4.1.0", "4.2.0"]
+    assert "`mujoco` 4.0.1, 4.1.0 or 4.2.0 (each row's `versions` column says which; some entries mix them)" in page
+    assert any(len(v) > 1 for v in seen.values())
+    report = json.loads((RESULTS / "mujoco_versions.json").read_text())
+    assert report["reference"] == "4.2.0" and report["steps"] == 1000 and "sequence of 1,000 uniform random actions" in page
+    newer, older = report["versions"]["4.1.0"], report["versions"]["4.0.1"]
+    assert len(newer) == 6 and all(task["bitwise_equal"] for task in newer.values())
+    assert "4.1.0 gives bitwise the trajectories of 4.2.0 on all six" in page
+    equal = [env for env, task in older.items() if task["bitwise_equal"]]
+    assert equal == ["InvertedPendulum-v5", "Humanoid-v5"] and "and 4.0.1 on InvertedPendulum and Humanoid" in page
+    parted = {env: task for env, task in older.items() if not task["bitwise_equal"]}
+    first = max(task["first_step_difference"] for task in parted.values())
+    assert f"after the first step by at most {first:.1e}" in page
+    calm, chaotic = ("Hopper-v5", "Walker2d-v5"), ("HalfCheetah-v5", "Ant-v5")
+    assert set(parted) == {*calm, *chaotic}
+    assert all(parted[env]["max_difference"] < 1e-12 for env in calm) and "below 1e-12 over the 1,000 steps" in page
+    steps = [parted[env]["first_step_above"]["0.01"] for env in chaotic]
+    assert f"on HalfCheetah and Ant (above 0.01 after {steps[0]} and {steps[1]} steps)" in page
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped (not - or _), spaces to hyphens."""
+    text = re.sub(r"[`*]", "", heading.strip().lower())
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def test_every_relative_link_and_anchor_in_the_docs_resolves():
+    """README.md, benchmarks/README.md and docs/*.md: each relative link names a committed file, each #anchor a heading."""
+    root = RESULTS.parents[1]
+    pages = [root / "README.md", root / "benchmarks" / "README.md", *sorted((root / "docs").glob("*.md"))]
+    assert _slug("## Fidelity: EnvPool's v5 tasks vs gymnasium's".lstrip("# ")) == "fidelity-envpools-v5-tasks-vs-gymnasiums"
+    broken = []
+    for page in pages:
+        text = re.sub(r"```.*?```", "", page.read_text(), flags=re.DOTALL)  # code blocks hold no links
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"[a-z]+:", target):  # http(s), mailto
+                continue
+            path, _, anchor = target.partition("#")
+            file = (page.parent / path).resolve() if path else page
+            if not file.exists():
+                broken.append(f"{page.relative_to(root)}: {target} (no such file)")
+                continue
+            if anchor and file.suffix == ".md":
+                headings = {_slug(line.lstrip("#")) for line in file.read_text().splitlines() if line.startswith("#")}
+                if anchor not in headings:
+                    broken.append(f"{page.relative_to(root)}: {target} (no such heading)")
+    assert not broken, "\n".join(broken)
