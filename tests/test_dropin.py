@@ -92,12 +92,12 @@ def test_load_with_another_group_size_then_learn(tmp_path):
     model = GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=6))
     model.learn(96, reset_num_timesteps=False)
     assert model.rollout_buffer.n_envs == 6 and model.rollout_buffer.advantages.shape == (16, 6)
-    assert model.batch_size == 32  # the saved value, still within the new rollout of 96
+    assert model.batch_size == 96  # batch_size=None follows the rollout: the whole new one of 16 x 6
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
 
 
 def test_load_with_a_smaller_group_predicts_and_learn_says_why_not(tmp_path):
-    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=4, n_steps=16).save(tmp_path / "m.zip")  # batch_size 64
+    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=4, n_steps=16, batch_size=64).save(tmp_path / "m.zip")  # a chosen 64
     model = GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=2))  # evaluating: fine
     assert model.predict(np.zeros((2, 3), np.float32))[0].shape == (2, 1)
     with pytest.raises(ValueError, match=r"batch_size must be an integer in \[1, 32\], got 64"):

@@ -253,3 +253,28 @@ def test_the_docs_list_every_refusal():
     for row in ROWS:
         if row.error is not SystemExit:
             assert row.fragment in section, f"docs/gr2po.md does not list {row.id}: {row.fragment!r}"
+
+
+@pytest.mark.parametrize("where", ["weight", "normalizer"])
+def test_a_non_finite_policy_is_refused_before_the_env_is_stepped(where):
+    """A NaN set from outside (here as set_parameters or a callback would) never reaches the env as an action."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    steps = []
+
+    class Counting(DummyVecEnv):
+        def step_async(self, actions):
+            steps.append(actions.copy())
+            super().step_async(actions)
+
+    model = GR2PO("MlpPolicy", Counting([lambda: gym.make("Pendulum-v1")] * 2), normalize_observations=True, **SMALL)
+    model.learn(32)
+    taken = len(steps)
+    with th.no_grad():
+        if where == "weight":
+            model.policy.action_net.weight[0, 0] = float("nan")
+        else:
+            next(b for name, b in model.policy.named_buffers() if "running_mean" in name)[0] = float("inf")
+    with pytest.raises(ValueError, match=r"the policy's \S+ holds NaN or inf .* the env was not stepped"):
+        model.learn(32, reset_num_timesteps=False)
+    assert len(steps) == taken and all(np.isfinite(a).all() for a in steps)

@@ -67,3 +67,67 @@ def test_a_failed_save_leaves_the_previous_file_whole(tmp_path, monkeypatch):
     monkeypatch.undo()
     model.save(tmp_path / "no_suffix")  # SB3's convention: .zip is appended
     assert GR2PO.load(tmp_path / "no_suffix.zip").n_steps == 16
+
+
+def test_batch_size_none_follows_the_rollout_of_the_loaded_env(tmp_path):
+    """PPO users load a model into another number of envs: batch_size=None (the default) is worked out again for the
+    new rollout, a number given at construction or to load() is kept and must fit it."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    def envs(n: int):
+        return make_vec_env("Pendulum-v1", n_envs=n, seed=0)
+
+    GR2PO("MlpPolicy", envs(4), n_steps=8, seed=0).save(tmp_path / "adaptive")  # 32 = the whole 8 x 4 rollout
+    for n, expected in ((2, 16), (3, 24)):
+        model = GR2PO.load(tmp_path / "adaptive", env=envs(n))
+        model.learn(8 * n)
+        assert model.batch_size == expected, n
+    model = GR2PO.load(tmp_path / "adaptive", env=envs(2), batch_size=8)  # load()'s own number decides
+    model.learn(16)
+    assert model.batch_size == 8
+    model = GR2PO.load(tmp_path / "adaptive", env=envs(3), batch_size=None)
+    model.learn(24)
+    assert model.batch_size == 24
+    GR2PO("MlpPolicy", envs(4), n_steps=8, batch_size=16, seed=0).save(tmp_path / "fixed")
+    model = GR2PO.load(tmp_path / "fixed", env=envs(2))
+    model.learn(16)
+    assert model.batch_size == 16  # a chosen number stays
+    GR2PO("MlpPolicy", envs(4), n_steps=8, batch_size=32, seed=0).save(tmp_path / "too-big")
+    with pytest.raises(ValueError, match=r"batch_size must be an integer in \[1, 16\], got 32"):
+        GR2PO.load(tmp_path / "too-big", env=envs(2)).learn(16)
+
+
+def test_load_refuses_a_normalize_observations_the_saved_policy_contradicts(tmp_path):
+    """The file's policy decides whether it normalises; load() accepts the same value (RL Zoo's --trained-agent
+    passes the yml's) or "auto", and refuses the other rather than report what the policy does not do."""
+    from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
+
+    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, normalize_observations=True).save(tmp_path / "norm")
+    for asked in (True, "auto"):
+        model = GR2PO.load(tmp_path / "norm", normalize_observations=asked)
+        assert model.normalize_observations is True
+        assert isinstance(model.policy.features_extractor, NormalizingFlattenExtractor)
+    with pytest.raises(ValueError, match="normalize_observations=False contradicts the saved policy"):
+        GR2PO.load(tmp_path / "norm", normalize_observations=False)
+    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, normalize_observations=False).save(tmp_path / "raw")
+    with pytest.raises(ValueError, match="normalize_observations=True contradicts the saved policy"):
+        GR2PO.load(tmp_path / "raw", normalize_observations=True)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_save_writes_the_permissions_of_a_plain_open(tmp_path, umask):
+    """The atomic save's temporary file must not keep mkstemp's 0600, nor need the process's umask changed."""
+    import os
+    import stat
+
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8)
+    previous = os.umask(umask)
+    try:
+        model.save(tmp_path / "model")
+        (tmp_path / "plain").write_bytes(b"")
+        assert os.umask(umask) == umask  # save left the umask as it found it
+    finally:
+        os.umask(previous)
+    mode = stat.S_IMODE((tmp_path / "model.zip").stat().st_mode)
+    assert mode == stat.S_IMODE((tmp_path / "plain").stat().st_mode) == 0o666 & ~umask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.zip", "plain"]  # no temporary file left behind

@@ -61,11 +61,18 @@ class DistributedGR2PO(GR2PO):
             kwargs["verbose"] = 0  # rank 0 speaks for the group
             kwargs["tensorboard_log"] = None
         env = kwargs.get("env", args[1] if len(args) > 1 else None)
+        adaptive = False
         if kwargs.get("batch_size") is None and isinstance(env, VecEnv):
+            adaptive = True
             # Each rank's share is GR2PO's default for its own rollout, so the group's is a multiple of the world size.
             n_steps = kwargs.get("n_steps", args[3] if len(args) > 3 else _DEFAULT_N_STEPS)
             kwargs["batch_size"] = self.group.world_size * self.default_batch_size(n_steps * env.num_envs)
         super().__init__(*args, **kwargs)
+        if adaptive:
+            self._adaptive_batch_size = True  # as GR2PO's batch_size=None: learn() works it out again after a load()
+
+    def _group_default_batch_size(self) -> int:
+        return self.group.world_size * self.default_batch_size(self.n_steps * self.n_envs)
 
     def _excluded_save_params(self) -> list[str]:
         # a saved file is a plain GR2PO model: nothing of this process's share of the group goes in it
@@ -73,7 +80,7 @@ class DistributedGR2PO(GR2PO):
 
     def _setup_model(self) -> None:
         batch_size = self.batch_size
-        if batch_size % self.group.world_size != 0:
+        if batch_size is not None and batch_size % self.group.world_size != 0:  # None: load(batch_size=None), learn() decides
             raise ValueError(
                 f"batch_size (the whole group's minibatch) must be a multiple of the world size {self.group.world_size} "
                 f"so that every rank draws an equal share, got {batch_size}"

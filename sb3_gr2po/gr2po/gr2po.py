@@ -6,7 +6,7 @@ import copy
 import io
 import os
 import pathlib
-import tempfile
+import secrets
 import warnings
 from collections.abc import Callable, Iterable
 from contextlib import AbstractContextManager, nullcontext
@@ -52,10 +52,16 @@ BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "g
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def _new_temporary_file(directory: pathlib.Path, name: str) -> str:
+    """A new empty file beside ``name`` with the permissions of a plain ``open`` (0666 less the umask, which the
+    kernel applies: reading the umask would mean setting it, for every thread of the process)."""
+    while True:
+        path = directory / f".{name}.{secrets.token_hex(6)}.zip"
+        try:
+            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            continue
+        return str(path)
 
 
 def _fits_float32(values: np.ndarray | dict[str, np.ndarray]) -> bool:
@@ -354,6 +360,7 @@ class GR2PO(OnPolicyAlgorithm):
             _init_setup_model=False,
             supported_action_spaces=(spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary),
         )
+        adaptive = _init_setup_model and batch_size is None
         if _init_setup_model and self.env is not None:
             rollout_size = n_steps * self.env.num_envs * self.group.world_size  # the whole group's rollout
             if batch_size is None:
@@ -368,6 +375,9 @@ class GR2PO(OnPolicyAlgorithm):
                     stacklevel=2,
                 )
         self.batch_size: int = batch_size  # type: ignore[assignment]  # None only until load() sets the saved one
+        # batch_size=None follows the rollout: worked out again by learn() for the env and group a load() brings
+        # (load() builds the model with _init_setup_model=False: the file's value, or load()'s own batch_size, decides)
+        self._adaptive_batch_size = adaptive
         self.n_epochs = n_epochs
         self.clip_range = clip_range
         self.advantage_clip = advantage_clip
@@ -388,6 +398,10 @@ class GR2PO(OnPolicyAlgorithm):
 
         if _init_setup_model:
             self._setup_model()
+
+    def _group_default_batch_size(self) -> int:
+        """What ``batch_size=None`` is for this model's rollout (the whole group's)."""
+        return self.default_batch_size(self.n_steps * self.n_envs * self.group.world_size)
 
     @staticmethod
     def default_batch_size(rollout_size: int) -> int:
@@ -424,9 +438,7 @@ class GR2PO(OnPolicyAlgorithm):
         if final.suffix == "":
             final = final.with_suffix(".zip")  # SB3's open_path convention
         final.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=".zip")
-        os.close(fd)
-        os.chmod(tmp_name, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
+        tmp_name = _new_temporary_file(final.parent, final.name)  # not mkstemp: its 0600 would survive the rename
         try:
             super().save(tmp_name, exclude=exclude, include=include)
             os.replace(tmp_name, final)
@@ -474,6 +486,46 @@ class GR2PO(OnPolicyAlgorithm):
         if self.baseline is not None:  # the state_baseline option's regressor and its optimizer
             state_dicts = [*state_dicts, "baseline", "baseline.optimizer"]
         return state_dicts, variables
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfGR2PO],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfGR2PO:
+        """
+        SB3's ``load``; a ``batch_size`` given here replaces the file's, ``None`` making it follow the rollout again
+        (as at construction: :meth:`default_batch_size` of the new ``n_steps * n_envs``).
+
+        :param path: the saved model (``.zip``)
+        :param env: the env to learn or predict with (``n_envs`` may differ from the saved model's)
+        :param device: where to put the policy
+        :param custom_objects: objects to use instead of the saved ones (SB3's meaning)
+        :param print_system_info: print the system info of the save and of this machine
+        :param force_reset: reset the env before the next ``learn`` (SB3's default)
+        :param kwargs: attributes to set on the loaded model, checked as at construction (``normalize_observations``
+            only if it agrees with the file: the saved policy decides it)
+        :return: the loaded model
+        :raises ValueError: for a ``normalize_observations`` that contradicts the saved policy
+        """
+        if "batch_size" in kwargs:
+            kwargs["_adaptive_batch_size"] = kwargs["batch_size"] is None
+        # the saved policy decides whether it normalises (its statistics are in the file); RL Zoo's --trained-agent
+        # passes the yml's hyperparameters here, so a value that agrees with the file (or "auto") is accepted
+        asked = kwargs.pop("normalize_observations", "auto")
+        model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        if asked != "auto" and bool(asked) != model.normalize_observations:
+            raise ValueError(
+                f"normalize_observations={asked!r} contradicts the saved policy, which was built with "
+                f"normalize_observations={model.normalize_observations} (its normaliser's statistics, if any, are in "
+                "the file): load without it"
+            )
+        return model
 
     def _excluded_save_params(self) -> list[str]:
         # The rollout's numpy noise generator: reseeded from ``seed`` at load (``_setup_model``), as
@@ -598,6 +650,7 @@ class GR2PO(OnPolicyAlgorithm):
         assert self._last_obs is not None, "No previous observation was provided"
         assert n_rollout_steps == rollout_buffer.trained_steps, "the rollout buffer was made for another n_steps"
         self.policy.set_training_mode(False)
+        self._refuse_non_finite_policy()
         n_rollout_steps = rollout_buffer.start_rollout()
         if self.use_sde:
             self.policy.reset_noise(env.num_envs)
@@ -696,6 +749,20 @@ class GR2PO(OnPolicyAlgorithm):
         """
         super().set_random_seed(seed)
         self._action_noise_rng = np.random.default_rng(seed)
+
+    def _refuse_non_finite_policy(self) -> None:
+        """
+        ``train`` undoes an update that leaves a non-finite weight, so one here came from outside (``load``,
+        ``set_parameters``, a callback): refused before such a policy samples actions for the env.
+
+        :raises ValueError: naming the first non-finite parameter or buffer (e.g. the normaliser's statistics)
+        """
+        for name, tensor in (*self.policy.named_parameters(), *self.policy.named_buffers()):
+            if tensor.is_floating_point() and not bool(th.isfinite(tensor).all()):
+                raise ValueError(
+                    f"the policy's {name} holds NaN or inf (set by load(), set_parameters() or a callback: GR2PO's "
+                    "own updates undo any that would): refused before it sampled an action, the env was not stepped"
+                )
 
     def _refuse_non_finite(
         self,
@@ -797,8 +864,8 @@ class GR2PO(OnPolicyAlgorithm):
                     entropy_losses.append(entropy_loss.detach())
                     if clip_range is not None:
                         clip_fractions.append(th.mean((th.abs(ratio - 1) > clip_range).float()))
-                # The only host sync of the minibatch, and only when early stopping is on (on the whole
-                # group's KL, so that every process stops at the same minibatch).
+                # A host sync only when early stopping is on (on the whole group's KL, so that every process stops
+                # at the same minibatch); the finite check after backward() is the minibatch's other one.
                 if self.target_kl is not None and (group_kl := self.group.mean(approx_kl_div).item()) > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
@@ -904,8 +971,12 @@ class GR2PO(OnPolicyAlgorithm):
         :return: the trained model
         """
         self._check_group(self.env, self.group.world_size)
-        # a loaded model may have a new group
-        check_int("batch_size", self.batch_size, 1, self.n_steps * self.n_envs * self.group.world_size)
+        # a loaded model may have a new group: batch_size=None adapts to it, a number must fit it
+        rollout_size = self.n_steps * self.n_envs * self.group.world_size
+        if self.batch_size is None or self._adaptive_batch_size:
+            self._adaptive_batch_size = True
+            self.batch_size = self._group_default_batch_size()
+        check_int("batch_size", self.batch_size, 1, rollout_size)
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
