@@ -74,7 +74,7 @@ def _saved(tmp_path: Path) -> Path:
 
 
 def _state(subject: Any) -> Any:
-    """Everything that must not change: weights, optimizer state, VecNormalize statistics."""
+    """Everything that must not change: weights, optimizer state, VecNormalize statistics, the update count."""
     if isinstance(subject, GR2PO):
         env = subject.get_vec_normalize_env()
         stats = (
@@ -82,7 +82,8 @@ def _state(subject: Any) -> Any:
             if env is None
             else (env.obs_rms.mean.copy(), env.obs_rms.var.copy(), env.obs_rms.count, env.ret_rms.var.copy())
         )
-        return copy.deepcopy((subject.policy.state_dict(), subject.policy.optimizer.state_dict())), stats
+        state = copy.deepcopy((subject.policy.state_dict(), subject.policy.optimizer.state_dict()))
+        return state, stats, subject._n_updates  # an undone update is not counted (train/n_updates)
     if isinstance(subject, Path):  # a saved model a refused load or export must leave as it was, byte for byte
         return subject.read_bytes()
     return None  # an env or nothing: the error itself is the check

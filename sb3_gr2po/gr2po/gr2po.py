@@ -824,7 +824,7 @@ class GR2PO(OnPolicyAlgorithm):
         check_schedule("learning_rate", self.lr_schedule, progress_remaining=progress)
         check_schedule("clip_range", self.clip_range, allow_none=True, progress_remaining=progress)
         # What the update may be undone to: a non-finite loss or gradient must not reach the weights.
-        before = (copy.deepcopy(self.policy.state_dict()), copy.deepcopy(self.policy.optimizer.state_dict()))
+        before = (copy.deepcopy(self.policy.state_dict()), copy.deepcopy(self.policy.optimizer.state_dict()), self._n_updates)
         self._update_learning_rate(self.policy.optimizer)
         clip_range = None if self.clip_range is None else self.clip_range(progress)  # type: ignore[operator]
 
@@ -940,10 +940,11 @@ class GR2PO(OnPolicyAlgorithm):
         if clip_range is not None:
             self.logger.record("train/clip_range", clip_range)
 
-    def _undo_update(self, before: tuple[dict[str, Any], dict[str, Any]], reason: str) -> None:
-        """:raises ValueError: after restoring the weights and optimizer state of before the update."""
+    def _undo_update(self, before: tuple[dict[str, Any], dict[str, Any], int], reason: str) -> None:
+        """:raises ValueError: after restoring the weights, optimizer state and update count of before the update."""
         self.policy.load_state_dict(before[0])
         self.policy.optimizer.load_state_dict(before[1])
+        self._n_updates = before[2]
         raise ValueError(
             f"{reason} in the update after {self.num_timesteps} transitions: the update was undone, the weights "
             f"and optimizer state are those of before it. Check learning_rate, ent_coef, max_grad_norm and the "
