@@ -182,7 +182,9 @@ class GR2PO(OnPolicyAlgorithm):
     Group Relative Return Policy Optimization (GR2PO): PPO's clipped surrogate on critic-free
     advantages. The ``N`` parallel envs of the VecEnv form the group: at every rollout time index,
     each env's Monte-Carlo return is z-scored against the other envs' (eqs. 3-5), truncated to
-    ``[-c, c]`` (eq. 7), and the actor alone is trained (eq. 8). There is no value network.
+    ``[-c, c]`` (eq. 7), and the actor alone is trained (eq. 8). There is no value network, so nothing
+    bootstraps: an episode cut by a time limit ends its return as a terminated one does, and the rollout's last
+    steps see a zero tail (``docs/gr2po.md``; ``return_lookahead`` is an option beyond the paper).
 
     Paper: P. Wang, Q. Zhang, S. Shen and J. Ma, "GR2PO: Group Relative Return Policy Optimization
     for Continuous Robot Control" (HKUST); equation numbers are the paper's ("Methodology").
@@ -199,7 +201,8 @@ class GR2PO(OnPolicyAlgorithm):
     :param batch_size: minibatch size, in ``[1, n_steps * n_envs]``; ``None`` (default) adapts it to
         the rollout: the largest divisor of ``n_steps * n_envs`` that is at most 4096 (the whole
         default 1024 x 4 rollout, one minibatch per epoch; 4096 for a 1024 x 16 one; see
-        :meth:`default_batch_size` for rollouts without a good divisor). A
+        :meth:`default_batch_size` for rollouts without a good divisor), worked out again when a
+        ``load()`` brings another number of envs. A
         ``batch_size`` that does not divide the rollout is allowed, with a warning (as PPO): the
         last minibatch of each epoch is then smaller.
     :param n_epochs: passes over the rollout per update
