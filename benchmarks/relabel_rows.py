@@ -34,7 +34,7 @@ def _relabel(path: Path, algo: str, old: str, new: str) -> int:
         fields = list(reader.fieldnames or [])
         rows = list(reader)
     curves = path.parent / "curves" / path.stem
-    moved = 0
+    moves: list[tuple[dict[str, str], Path, Path]] = []  # (row, its curve, the curve's new path): checked, then done
     for row in rows:
         if row["algo"] != algo or row["config"] != old:
             continue
@@ -52,11 +52,18 @@ def _relabel(path: Path, algo: str, old: str, new: str) -> int:
             and (other["env"], other["seed"], other["timesteps"]) == (row["env"], row["seed"], row["timesteps"])
             for other in rows
         )
-        curve = stale if stale.exists() or later else curves / f"{old_id}.csv"
+        same_run = ("env", "seed", "timesteps", "config_hash")
+        if (
+            any(other["config"] == new and all(other[k] == row[k] for k in same_run) for other in rows)
+            or (curves / f"{new_id}.csv").exists()
+        ):
+            raise SystemExit(f"{path}: {new_id} ({row['config_hash']}) is there already: relabelling would duplicate it")
+        moves.append((row, stale if stale.exists() or later else curves / f"{old_id}.csv", curves / f"{new_id}.csv"))
+    for row, curve, target in moves:
         if curve.exists():
-            curve.rename(curves / f"{new_id}.csv")
+            curve.rename(target)
         row["config"] = new
-        moved += 1
+    moved = len(moves)
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=fields, lineterminator="\n")
     writer.writeheader()

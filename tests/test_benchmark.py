@@ -625,7 +625,11 @@ def test_a_reported_point_can_be_re_run_on_a_fresh_seed(tmp_path):
         (["--fresh-seeds", "1", "--only", "gr2po/default"],
          "nothing of suite 'recheck' matches --fresh-seeds [1] --only ['gr2po/default'] (an entry that lists a seed runs it "
          "with --seeds)"),
-        (["--only", "gr2po/nope"], "nothing of suite 'recheck' matches --only ['gr2po/nope']"),
+        (["--only", "gr2po/nope"], "suite 'recheck' has no --only gr2po/nope (its entries: gr2po/default gr2po/short)"),
+        # one typo among good filters is refused too, before anything trains (it would drop silently)
+        (["--only", "gr2po/default", "ppo/zooo", "--envs", "Pendulum-v1", "Pendulum-v0"],
+         "suite 'recheck' has no --only ppo/zooo (its entries: gr2po/default gr2po/short); --envs Pendulum-v0 (its envs:"
+         " Pendulum-v1)"),
     ]  # fmt: skip
     for extra, message in refusals:
         refused = _benchmark(*common, *extra, cwd=tmp_path, check=False)
@@ -1466,3 +1470,106 @@ def test_a_suite_s_figures_group_its_entries(tmp_path, monkeypatch):
     )
     with pytest.raises(ValueError, match=r"figure 'a/b': a figure's name is part of its file name"):
         load_suites(named)
+
+
+def test_a_run_whose_checkpoint_is_missing_refuses_to_start_over(tmp_path, monkeypatch):
+    """state.json names a checkpoint folder that a commit left out: the run must say so, not retrain from zero
+    (a state of another configuration is still started over: its checkpoint is not this run's)."""
+    import json
+    import shutil
+
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.training import MissingCheckpointError, RunTrainer
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 16384, "evaluations": 1, "checkpoints": 4, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"lost": spec}))["lost"]
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
+    spy.kill_after = 1
+    run, run_dir = Run("lost", "Pendulum-v1", "gr2po", "default", 3, 16384), tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        RunTrainer(suite, run, run_dir).train()
+    spy.kill_after = None
+    state = json.loads((run_dir / "state.json").read_text())
+    shutil.rmtree(run_dir / state["folder"])
+    missing = rf"names the checkpoint {state['folder']}\S* \(4096 transitions\), which is missing"
+    with pytest.raises(MissingCheckpointError, match=missing):
+        RunTrainer(suite, run, run_dir).train()
+    assert (run_dir / "state.json").exists() and not list(run_dir.glob("checkpoint-*"))  # nothing overwritten
+    (run_dir / "state.json").write_text(json.dumps({**state, "config_hash": "another"}))
+    assert RunTrainer(suite, run, run_dir)._load_state() is None  # another configuration: started over
+
+
+def test_a_torn_last_line_is_cut_when_the_next_row_is_recorded_and_any_other_is_named(tmp_path):
+    """An append killed part-way leaves an unterminated line: the next record_run cuts it (its run is not in the
+    file, so it is recorded again), while a reader names a short line anywhere else instead of a float() error."""
+    from sb3_gr2po.benchmark.results import read_rows, record_run, suite_csv
+
+    path = suite_csv(tmp_path, "s")
+    assert record_run(tmp_path, "s", "a", _row(seed=42), None, current_hash="abc")
+    whole = path.read_bytes()
+    torn = _row(seed=43)
+    path.write_bytes(whole + ",".join(str(torn[f]) for f in FIELDS).encode()[:40])  # cut off mid-row, no newline
+    with pytest.raises(ValueError, match=r"s\.csv, line 3: \d+ of the schema's \d+ fields: a line cut off"):
+        read_rows(path)
+    with pytest.warns(UserWarning, match="cut a torn last line of 40 bytes"):
+        assert record_run(tmp_path, "s", "b", _row(seed=44), None, current_hash="abc")
+    assert [row["seed"] for row in read_rows(path)] == [42, 44]
+    assert record_run(tmp_path, "s", "c", torn, None, current_hash="abc")  # the torn run's row, recorded again
+    assert [row["seed"] for row in read_rows(path)] == [42, 44, 43] and path.read_bytes().endswith(b"\n")
+
+
+def test_the_report_refuses_a_run_recorded_twice(tmp_path):
+    """The runner appends a run once; a merge of two machines' CSVs can repeat it, and a mean would count it twice."""
+    from sb3_gr2po.benchmark.configs import config_hash
+    from sb3_gr2po.benchmark.report import SuiteResults
+    from sb3_gr2po.benchmark.results import record_run, suite_csv
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 1000, "runs": [{"algo": "gr2po", "config": "default", "seeds": [1, 2]}]}
+    suite = load_suites(_suites_file(tmp_path, {"twice": spec}))["twice"]
+    current = config_hash(resolve_config("gr2po", "default", "Pendulum-v1"))
+    for seed in (1, 2):
+        row = _row(env="Pendulum-v1", seed=seed, config_hash=current, eval_return=float(seed))
+        assert record_run(tmp_path, "twice", f"run{seed}", row, None, current_hash=current)
+    assert [row["eval_return"] for row in SuiteResults(suite, tmp_path).rows["Pendulum-v1", "gr2po", "default"]] == [1.0, 2.0]
+    path = suite_csv(tmp_path, "twice")
+    path.write_text(path.read_text() + path.read_text().splitlines()[-1] + "\n")  # seed 2 again, as a merge would
+    twice = r"1 run\(s\) recorded more than once, e\.g\. \('Pendulum-v1', 'gr2po', 'default', 2,"
+    with pytest.raises(ValueError, match=twice):
+        SuiteResults(suite, tmp_path)
+
+
+def test_a_resumed_row_names_every_commit_and_version_it_trained_under(tmp_path, monkeypatch):
+    """A run killed under one commit and resumed under another was trained by both: the row says so, in order."""
+    import json
+
+    from sb3_gr2po.benchmark import training
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 16384, "evaluations": 1, "checkpoints": 4, "eval_episodes": 1,
+            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"commits": spec}))["commits"]
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
+    run, run_dir = Run("commits", "Pendulum-v1", "gr2po", "default", 3, 16384), tmp_path / "run"
+    monkeypatch.setattr(training, "git_sha", lambda: "aaa")
+    monkeypatch.setattr(training, "versions", lambda: "mujoco=1")
+    spy.kill_after = 2
+    with pytest.raises(KeyboardInterrupt):
+        RunTrainer(suite, run, run_dir).train()
+    assert json.loads((run_dir / "state.json").read_text())["attempts"] == [{"git_sha": "aaa", "versions": "mujoco=1"}]
+    spy.kill_after = None
+    monkeypatch.setattr(training, "git_sha", lambda: "bbb")
+    row = RunTrainer(suite, run, run_dir).train()
+    assert (row["git_sha"], row["versions"]) == ("aaa>bbb", "mujoco=1")
+    # an older runner's state kept no attempts: its part is said to be unknown
+    older = tmp_path / "older"
+    spy.entries.clear()
+    spy.kill_after = 1
+    with pytest.raises(KeyboardInterrupt):
+        RunTrainer(suite, run, older).train()
+    spy.kill_after = None
+    state = json.loads((older / "state.json").read_text())
+    del state["attempts"]
+    (older / "state.json").write_text(json.dumps(state))
+    assert RunTrainer(suite, run, older).train()["git_sha"] == "unknown>bbb"

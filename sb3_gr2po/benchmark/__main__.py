@@ -20,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from sb3_gr2po.benchmark.configs import SUITES_FILE, Run, load_suites
+from sb3_gr2po.benchmark.configs import SUITES_FILE, Run, Suite, load_suites
 from sb3_gr2po.benchmark.results import read_rows, suite_csv, write_atomic
 from sb3_gr2po.common.mujoco_warnings import route_mujoco_warnings
 
@@ -34,10 +34,28 @@ def _select(runs: list[Run], only: list[str] | None, envs: list[str] | None) -> 
     return runs
 
 
+def _unknown_filters(suite: Suite, only: list[str] | None, envs: list[str] | None) -> str:
+    """What of ``--only`` / ``--envs`` names nothing of the suite (a typo would drop silently), as one message."""
+    entries = {(algo, config) for algo, config, _ in suite.entries}
+    algos = {algo for algo, _ in entries}
+    wrong_only = [item for item in only or []
+                  if (tuple(item.split("/", 1)) not in entries if "/" in item else item not in algos)]  # fmt: skip
+    wrong_envs = [env for env in envs or [] if env not in suite.envs]
+    parts = []
+    if wrong_only:
+        parts.append(f"--only {' '.join(wrong_only)} (its entries: {' '.join(sorted(f'{a}/{c}' for a, c in entries))})")
+    if wrong_envs:
+        parts.append(f"--envs {' '.join(wrong_envs)} (its envs: {' '.join(suite.envs)})")
+    return "; ".join(parts)
+
+
 def _list(args: argparse.Namespace) -> int:
     from sb3_gr2po.benchmark.runner import OtherSecondsError, pending_runs
 
     suites = load_suites(args.suites_file)
+    if args.suite and args.suite not in suites:
+        print(f"unknown suite {args.suite!r}; known: {sorted(suites)}", file=sys.stderr)
+        return 2
     refused = 0
     for name, suite in suites.items():
         if args.suite and name != args.suite:
@@ -73,6 +91,10 @@ def _run(args: argparse.Namespace) -> int:
         print(f"--threads must be >= 1, got {args.threads}", file=sys.stderr)
         return 2
     suite = suites[args.suite]
+    unknown = _unknown_filters(suite, args.only, args.envs)
+    if unknown:
+        print(f"suite {suite.name!r} has no {unknown}", file=sys.stderr)
+        return 2
     unlisted = sorted(set(args.seeds or []) - set(suite.seeds))
     if unlisted:
         print(f"--seeds {unlisted}: not among suite {suite.name!r}'s seeds {list(suite.seeds)}; "
@@ -133,6 +155,10 @@ def _report(args: argparse.Namespace) -> int:
 
     suites = load_suites(args.suites_file)
     results_dir = Path(args.results_dir)
+    unknown = sorted(set(args.suites or []) - set(suites))
+    if unknown:
+        print(f"unknown suite(s) {unknown}; known: {sorted(suites)}", file=sys.stderr)
+        return 2
     names = args.suites or [name for name in suites if read_rows(suite_csv(results_dir, name))]
     path = write_report([suites[name] for name in names], results_dir, Path(args.out))
     print(f"wrote {path}")

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from sb3_gr2po.benchmark.configs import Figure, Suite
-from sb3_gr2po.benchmark.results import curve_csv, read_curve, read_rows, suite_csv, write_atomic
+from sb3_gr2po.benchmark.results import curve_csv, read_curve, read_rows, row_key, suite_csv, write_atomic
 from sb3_gr2po.benchmark.training import EVAL_ENVS
 
 BOOTSTRAP_REPS = 2000
@@ -98,7 +98,16 @@ class SuiteResults:
         #: current rows on a seed their entry does not list (``run --fresh-seeds``: a re-check of a reported point)
         self.rechecks: list[dict[str, Any]] = []
         listed = {(algo, config): seeds for algo, config, seeds in suite.entries}
-        for row in read_rows(suite_csv(results_dir, suite.name)):
+        all_rows = read_rows(suite_csv(results_dir, suite.name))
+        counts = Counter(row_key(row) for row in all_rows)
+        duplicated = sorted(key for key, count in counts.items() if count > 1)
+        if duplicated:  # the runner never appends one twice: a merge of two machines' CSVs or a hand edit did
+            raise ValueError(
+                f"{suite_csv(results_dir, suite.name)}: {len(duplicated)} run(s) recorded more than once, e.g. "
+                f"{duplicated[0]} ({counts[duplicated[0]]} rows); keep one row per run (env, algo, config, seed, "
+                "budget, config_hash) before reporting: a mean over duplicates would count a seed twice"
+            )
+        for row in all_rows:
             key = (row["env"], row["algo"], row["config"])
             if key not in hashes or not suite.made_at_its_budget(row):
                 self.foreign += 1

@@ -15,6 +15,7 @@ import fcntl
 import io
 import os
 import tempfile
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -103,7 +104,34 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
         reader = csv.DictReader(file)
         if tuple(reader.fieldnames or ()) != FIELDS:
             raise ValueError(f"{path}: columns {reader.fieldnames} are not the benchmark schema {list(FIELDS)}")
-        return [_parse(row) for row in reader]
+        rows = []
+        for row in reader:
+            if None in row or None in row.values():  # extra fields, or missing ones
+                raise ValueError(
+                    f"{path}, line {reader.line_num}: {len(row) - (None in row) - sum(v is None for v in row.values())} "
+                    f"of the schema's {len(FIELDS)} fields: a line cut off or edited by hand (the runner repairs a torn "
+                    "last line when it next records a row; fix any other by hand)"
+                )
+            rows.append(_parse(row))
+        return rows
+
+
+def _repair_torn_tail(path: Path) -> None:
+    """Cut an unterminated last line (an append killed part-way: a power cut, a full disk); the caller holds the lock.
+    The row it began is not in the file, so its run is not finished: the runner records it again."""
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with open(path, "rb+") as file:
+        file.seek(-1, os.SEEK_END)
+        if file.read(1) == b"\n":
+            return
+        file.seek(0)
+        data = file.read()
+        keep = data.rfind(b"\n") + 1
+        file.truncate(keep)
+        file.flush()
+        os.fsync(file.fileno())
+    warnings.warn(f"{path}: cut a torn last line of {len(data) - keep} bytes (an interrupted append)", stacklevel=3)
 
 
 @contextmanager
@@ -160,6 +188,7 @@ def record_run(
         raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
     path = suite_csv(results_dir, suite)
     with locked(path):
+        _repair_torn_tail(path)
         rows = read_rows(path)
         if any(row_key(existing) == row_key(row) for existing in rows):
             return False

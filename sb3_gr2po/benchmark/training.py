@@ -22,6 +22,7 @@ import platform
 import shutil
 import subprocess
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +68,10 @@ def make_train_env(resolved: dict[str, Any], env_id: str, seed: int, threads: in
 
         return make_envpool_vec_env(env_id, resolved["n_envs"], seed=seed, num_threads=threads)
     return make_vec_env(env_id, n_envs=resolved["n_envs"], seed=seed)
+
+
+class MissingCheckpointError(RuntimeError):
+    """A run's ``state.json`` names a checkpoint that is not there (e.g. a commit that left it out)."""
 
 
 def make_eval_env(env_id: str, seed: int, train_env: VecEnv) -> VecEnv:
@@ -167,6 +172,7 @@ class RunTrainer:
             self.checkpoint_every = self.wall_clock_s / suite.checkpoints
         self.next_eval, self.next_checkpoint = self.eval_every, self.checkpoint_every
         self.curve: list[dict[str, Any]] = []
+        self.attempts: list[dict[str, str]] = []  # the earlier attempts' git_sha and versions (a resumed run)
         self.wall_before = 0.0  # training seconds of earlier, interrupted attempts
         self.excluded = 0.0  # seconds spent evaluating/checkpointing in this attempt
         self.started = time.monotonic()
@@ -199,9 +205,15 @@ class RunTrainer:
         if not self.state_path.exists():
             return None
         state = json.loads(self.state_path.read_text())
-        model = checkpointed_model(self.run_dir, state)
-        if state.get("config_hash") != self.config_hash or not model.exists():
+        if state.get("config_hash") != self.config_hash:  # another configuration: its checkpoint is not this run's
             return None
+        model = checkpointed_model(self.run_dir, state)
+        if not model.exists():  # never start over silently: the transitions trained so far would be lost
+            raise MissingCheckpointError(
+                f"{self.state_path} names the checkpoint {model.relative_to(self.run_dir)} ({state.get('timesteps')} "
+                "transitions), which is missing: restore it (e.g. `git checkout -- <run dir>` or `git add` it where it "
+                "was left uncommitted), or delete state.json to start the run over"
+            )
         state["model"] = str(model)
         return state
 
@@ -243,6 +255,8 @@ class RunTrainer:
                     f"{folder}: the model ({model.num_timesteps}) and the state ({state['timesteps']}) disagree"
                 )
             self.curve = state["curve"]
+            # the code and versions of the earlier attempts ("unknown": an older runner's state did not keep them)
+            self.attempts = state.get("attempts") or [{"git_sha": "unknown", "versions": "unknown"}]
             self.wall_before = float(state["wall_s"])
             self.cpu_before = None if state.get("cpu_s") is None else float(state["cpu_s"])
             resumed_at = model.num_timesteps if self.wall_clock_s is None else self.wall_before
@@ -354,6 +368,7 @@ class RunTrainer:
         state = {"config_hash": self.config_hash, "timesteps": int(timesteps), "wall_s": wall_s, "curve": self.curve}
         state["cpu_s"] = cpu_s
         state["folder"] = folder.name
+        state["attempts"] = self._attempts()
         write_atomic(self.state_path, json.dumps(state).encode())
         sync_folder(self.run_dir, files=False)  # the new folder's entry and the state's rename, before the old one goes
         remove_checkpoints(self.run_dir, keep=folder.name)
@@ -393,10 +408,16 @@ class RunTrainer:
             "eval_std": round(evaluation[1], 3),
             "wall_s": round(wall_s, 1),
             "fps": round(timesteps / wall_s, 1) if wall_s > 0 else 0.0,
-            "git_sha": git_sha(),
-            "versions": versions(),
+            # every attempt's, in order, where a resumed run changed commit or versions ("a>b")
+            "git_sha": ">".join(_changes(attempt["git_sha"] for attempt in self._attempts())),
+            "versions": " > ".join(_changes(attempt["versions"] for attempt in self._attempts())),
             "machine": machine(self.threads),
         }
+
+    def _attempts(self) -> list[dict[str, str]]:
+        """The earlier attempts' code and versions, then this one's unless the same as the last."""
+        current = {"git_sha": git_sha(), "versions": versions()}
+        return self.attempts if self.attempts and self.attempts[-1] == current else [*self.attempts, current]
 
 
 def action_std(model: BaseAlgorithm) -> list[float] | None:
@@ -431,6 +452,15 @@ def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
             shutil.rmtree(folder, ignore_errors=True)
     for name in (OLDER_CHECKPOINT_MODEL, "vecnormalize.pkl", "replay_buffer.pkl"):
         (run_dir / name).unlink(missing_ok=True)
+
+
+def _changes(values: Iterable[str]) -> list[str]:
+    """``values`` without a repeat of the one before (the commits or versions a run went through, in order)."""
+    changes: list[str] = []
+    for value in values:
+        if not changes or changes[-1] != value:
+            changes.append(value)
+    return changes
 
 
 def git_sha() -> str:
