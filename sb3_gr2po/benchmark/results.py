@@ -14,12 +14,13 @@ import csv
 import fcntl
 import io
 import os
-import tempfile
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from sb3_gr2po.common.files import write_atomic  # re-exported: the benchmark's modules import it from here
 
 FIELDS = (
     "env",
@@ -46,24 +47,6 @@ CURVE_FIELDS = ("timesteps", "wall_s", "train_return", "eval_return", "eval_std"
 OPTIONAL_CURVE_FIELDS = ("action_std", "gradient_steps", "cpu_s")
 _INTS = {"seed", "timesteps"}
 _FLOATS = {"train_return", "eval_return", "eval_std", "wall_s", "fps"}
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then move it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o666 & ~mask)  # as an ordinary open() would, not mkstemp's 0600
-    try:
-        with os.fdopen(fd, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def suite_csv(results_dir: Path, suite: str) -> Path:

@@ -37,6 +37,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_gr2po.benchmark.configs import Run, Suite, algorithm_class, config_hash, parse_policy_kwargs, resolve_config
 from sb3_gr2po.benchmark.results import CURVE_FIELDS, write_atomic
+from sb3_gr2po.common.files import sync_directory
 
 EVAL_ENVS = 5
 EVAL_SEED_OFFSET = 10_000
@@ -438,11 +439,7 @@ def sync_folder(folder: Path, files: bool = True) -> None:
         if path.is_file():
             with open(path, "rb") as file:
                 os.fsync(file.fileno())
-    descriptor = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
+    sync_directory(folder)
 
 
 def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:

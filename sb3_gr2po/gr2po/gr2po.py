@@ -6,7 +6,6 @@ import copy
 import io
 import os
 import pathlib
-import secrets
 import warnings
 from collections.abc import Callable, Iterable
 from contextlib import AbstractContextManager, nullcontext
@@ -34,6 +33,7 @@ from sb3_gr2po.common.buffers import (
     check_return_arguments,
     index_observations,
 )
+from sb3_gr2po.common.files import new_temporary_file
 from sb3_gr2po.common.group import LOCAL_GROUP, LocalGroup
 from sb3_gr2po.common.normalization import NORMALIZE_OBSERVATIONS, NormalizingFlattenExtractor, policy_adds_normalizer
 from sb3_gr2po.common.validation import check_float, check_int, check_schedule
@@ -50,18 +50,6 @@ BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "g
 
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
-
-
-def _new_temporary_file(directory: pathlib.Path, name: str) -> str:
-    """A new empty file beside ``name`` with the permissions of a plain ``open`` (0666 less the umask, which the
-    kernel applies: reading the umask would mean setting it, for every thread of the process)."""
-    while True:
-        path = directory / f".{name}.{secrets.token_hex(6)}.zip"
-        try:
-            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
-        except FileExistsError:
-            continue
-        return str(path)
 
 
 def _fits_float32(values: np.ndarray | dict[str, np.ndarray]) -> bool:
@@ -441,7 +429,7 @@ class GR2PO(OnPolicyAlgorithm):
         if final.suffix == "":
             final = final.with_suffix(".zip")  # SB3's open_path convention
         final.parent.mkdir(parents=True, exist_ok=True)
-        tmp_name = _new_temporary_file(final.parent, final.name)  # not mkstemp: its 0600 would survive the rename
+        tmp_name = str(new_temporary_file(final.parent, final.name))  # SB3 saves to a name with a suffix: .tmp
         try:
             super().save(tmp_name, exclude=exclude, include=include)
             os.replace(tmp_name, final)
