@@ -423,8 +423,8 @@ class _CheckpointSpy:
 
         monkeypatch.setattr(RunTrainer, "checkpoint", checkpoint)
 
-    def killed_and_resumed(self, suite, run, run_dir, kill_after):
-        """The resumed trainer and its row; ``entries`` then lists every checkpoint of the run, both attempts'."""
+    def killed(self, suite, run, run_dir, kill_after):
+        """Train ``run`` in ``run_dir`` until its ``kill_after``-th checkpoint kills it."""
         from sb3_gr2po.benchmark.training import RunTrainer
 
         self.entries.clear()
@@ -432,8 +432,23 @@ class _CheckpointSpy:
         with pytest.raises(KeyboardInterrupt):
             RunTrainer(suite, run, run_dir).train()
         self.kill_after = None
+
+    def killed_and_resumed(self, suite, run, run_dir, kill_after):
+        """The resumed trainer and its row; ``entries`` then lists every checkpoint of the run, both attempts'."""
+        from sb3_gr2po.benchmark.training import RunTrainer
+
+        self.killed(suite, run, run_dir, kill_after)
         resumed = RunTrainer(suite, run, run_dir)
         return resumed, resumed.train()
+
+
+def _one_run(tmp_path, name: str, algo: str, config: str, budget: int, checkpoints: int):
+    """A suite of one run (seed 3, Pendulum-v1, one evaluation of one episode) and that run."""
+    from sb3_gr2po.benchmark.configs import Run
+
+    spec = {"envs": ["Pendulum-v1"], "budget": budget, "evaluations": 1, "checkpoints": checkpoints, "eval_episodes": 1,
+            "runs": [{"algo": algo, "config": config, "seeds": [3]}]}  # fmt: skip
+    return load_suites(_suites_file(tmp_path, {name: spec}))[name], Run(name, "Pendulum-v1", algo, config, 3, budget)
 
 
 def test_checkpoints_and_evaluations_keep_their_own_schedules(tmp_path, monkeypatch):
@@ -572,17 +587,11 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
 
 def test_an_off_policy_run_does_not_resume_without_its_replay_buffer(tmp_path, monkeypatch):
     """SAC resumed on an empty buffer past learning_starts would train on nothing and write a normal-looking row."""
-    from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.training import RunTrainer
 
-    spec = {"envs": ["Pendulum-v1"], "budget": 600, "evaluations": 1, "checkpoints": 2, "eval_episodes": 1,
-            "runs": [{"algo": "sac", "config": "zoo", "seeds": [3]}]}  # fmt: skip
-    suite = load_suites(_suites_file(tmp_path, {"offpolicy": spec}))["offpolicy"]
-    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
-    run, run_dir = Run("offpolicy", "Pendulum-v1", "sac", "zoo", 3, 600), tmp_path / "run"
-    spy.kill_after = 1
-    with pytest.raises(KeyboardInterrupt):
-        RunTrainer(suite, run, run_dir).train()
+    suite, run = _one_run(tmp_path, "offpolicy", "sac", "zoo", 600, checkpoints=2)
+    run_dir = tmp_path / "run"
+    _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps).killed(suite, run, run_dir, kill_after=1)
     (buffer,) = run_dir.glob("checkpoint-*/replay_buffer.pkl")
     buffer.unlink()
     with pytest.raises(RuntimeError, match=r"no replay_buffer\.pkl, which an off-policy run needs to resume"):
@@ -1478,18 +1487,11 @@ def test_a_run_whose_checkpoint_is_missing_refuses_to_start_over(tmp_path, monke
     import json
     import shutil
 
-    from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.training import MissingCheckpointError, RunTrainer
 
-    spec = {"envs": ["Pendulum-v1"], "budget": 16384, "evaluations": 1, "checkpoints": 4, "eval_episodes": 1,
-            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
-    suite = load_suites(_suites_file(tmp_path, {"lost": spec}))["lost"]
-    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
-    spy.kill_after = 1
-    run, run_dir = Run("lost", "Pendulum-v1", "gr2po", "default", 3, 16384), tmp_path / "run"
-    with pytest.raises(KeyboardInterrupt):
-        RunTrainer(suite, run, run_dir).train()
-    spy.kill_after = None
+    suite, run = _one_run(tmp_path, "lost", "gr2po", "default", 16384, checkpoints=4)
+    run_dir = tmp_path / "run"
+    _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps).killed(suite, run, run_dir, kill_after=1)
     state = json.loads((run_dir / "state.json").read_text())
     shutil.rmtree(run_dir / state["folder"])
     missing = rf"names the checkpoint {state['folder']}\S* \(4096 transitions\), which is missing"
@@ -1544,31 +1546,20 @@ def test_a_resumed_row_names_every_commit_and_version_it_trained_under(tmp_path,
     import json
 
     from sb3_gr2po.benchmark import training
-    from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.training import RunTrainer
 
-    spec = {"envs": ["Pendulum-v1"], "budget": 16384, "evaluations": 1, "checkpoints": 4, "eval_episodes": 1,
-            "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
-    suite = load_suites(_suites_file(tmp_path, {"commits": spec}))["commits"]
-    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
-    run, run_dir = Run("commits", "Pendulum-v1", "gr2po", "default", 3, 16384), tmp_path / "run"
+    suite, run = _one_run(tmp_path, "commits", "gr2po", "default", 16384, checkpoints=4)
+    spy, run_dir = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps), tmp_path / "run"
     monkeypatch.setattr(training, "git_sha", lambda: "aaa")
     monkeypatch.setattr(training, "versions", lambda: "mujoco=1")
-    spy.kill_after = 2
-    with pytest.raises(KeyboardInterrupt):
-        RunTrainer(suite, run, run_dir).train()
+    spy.killed(suite, run, run_dir, kill_after=2)
     assert json.loads((run_dir / "state.json").read_text())["attempts"] == [{"git_sha": "aaa", "versions": "mujoco=1"}]
-    spy.kill_after = None
     monkeypatch.setattr(training, "git_sha", lambda: "bbb")
     row = RunTrainer(suite, run, run_dir).train()
     assert (row["git_sha"], row["versions"]) == ("aaa>bbb", "mujoco=1")
     # an older runner's state kept no attempts: its part is said to be unknown
     older = tmp_path / "older"
-    spy.entries.clear()
-    spy.kill_after = 1
-    with pytest.raises(KeyboardInterrupt):
-        RunTrainer(suite, run, older).train()
-    spy.kill_after = None
+    spy.killed(suite, run, older, kill_after=1)
     state = json.loads((older / "state.json").read_text())
     del state["attempts"]
     (older / "state.json").write_text(json.dumps(state))
