@@ -304,3 +304,18 @@ def test_latency_runs(tmp_path):
     bench(["--envs", "Hopper", "--net-arch", "8,8", "--blocks", "2", "--calls", "20", "--out", str(tmp_path / "t.md")])
     table = (tmp_path / "t.md").read_text()
     assert "| Hopper | 8x8 |" in table and "onnxruntime" in table
+
+
+def test_a_model_file_with_statistics_beside_it_is_not_exported_without_them_by_default(tmp_path, capsys):
+    """Exported alone, an actor trained under VecNormalize would get raw observations, and its verification (against
+    predict on raw ones) would pass: the statistics beside it must be taken or declined by name."""
+    run = zoo_layout(tmp_path)
+    model_zip, stats = run / "Pendulum-v1.zip", run / "Pendulum-v1" / "vecnormalize.pkl"
+    assert export_cli([str(model_zip)]) == 2
+    error = capsys.readouterr().err
+    assert f"{stats} beside {model_zip}" in error and f"give --vecnormalize {stats}" in error
+    assert not model_zip.with_suffix(".onnx").exists()
+    assert export_cli([str(model_zip), "--no-vecnormalize"]) == 0
+    assert "(no observation normalisation)" in capsys.readouterr().out
+    assert export_cli([str(model_zip), "--vecnormalize", str(stats)]) == 0
+    assert f"with {stats}" in capsys.readouterr().out

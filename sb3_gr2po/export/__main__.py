@@ -1,7 +1,8 @@
 """
 Export a GR2PO model to ONNX and verify the file against ``predict`` with onnxruntime.
 
-From a model file (optionally with the VecNormalize statistics it was trained under):
+From a model file (optionally with the VecNormalize statistics it was trained under; statistics found beside the
+file must be named with --vecnormalize, or declined with --no-vecnormalize):
 
     python -m sb3_gr2po.export model.zip --vecnormalize vecnormalize.pkl -o actor.onnx
 
@@ -20,10 +21,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from pathlib import Path
 
-from sb3_gr2po.export.loading import ExportError, find_zoo_model, load_model, load_vec_normalize, zoo_vec_normalize_path
+from sb3_gr2po.common.files import new_temporary_file
+from sb3_gr2po.export.loading import (
+    ExportError,
+    find_zoo_model,
+    load_model,
+    load_vec_normalize,
+    vec_normalize_beside,
+    zoo_vec_normalize_path,
+)
 from sb3_gr2po.export.onnx_export import check_vec_normalize, export_onnx
 from sb3_gr2po.export.verification import verify
 
@@ -37,7 +45,11 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m sb3_gr2po.export", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("model", nargs="?", help="model .zip (or use --algo/--env/-f)")
-    parser.add_argument("--vecnormalize", help="vecnormalize.pkl the model was trained under")
+    statistics = parser.add_mutually_exclusive_group()
+    statistics.add_argument("--vecnormalize", help="vecnormalize.pkl the model was trained under")
+    statistics.add_argument(
+        "--no-vecnormalize", action="store_true", help="export without the VecNormalize statistics found beside the model"
+    )
     parser.add_argument("--algo", default="gr2po", help="zoo algorithm folder (with --env)")
     parser.add_argument("--env", help="zoo env id: find the run under -f/--folder")
     parser.add_argument("-f", "--folder", default="logs", help="zoo log folder")
@@ -70,8 +82,16 @@ def main(argv: list[str] | None = None) -> int:
             stats_path = Path(args.vecnormalize) if args.vecnormalize else zoo_vec_normalize_path(model_path, args.env)
         elif args.model:
             model_path, stats_path = Path(args.model), Path(args.vecnormalize) if args.vecnormalize else None
+            beside = vec_normalize_beside(model_path) if stats_path is None and not args.no_vecnormalize else []
+            if beside:  # an actor fed raw observations would be verified against predict on raw ones, and pass
+                raise ExportError(
+                    f"{', '.join(map(str, beside))} beside {model_path}: the model was likely trained under VecNormalize; "
+                    f"give --vecnormalize {beside[0]} to export with its statistics, or --no-vecnormalize to export without"
+                )
         else:
             parser.error("give a model .zip, or --env (with -f) for an RL Zoo run")
+        if args.no_vecnormalize:
+            stats_path = None
         model = load_model(model_path, args.algo)
         vec_normalize = load_vec_normalize(stats_path) if stats_path is not None else None
         if vec_normalize is not None:
@@ -84,9 +104,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ExportError(f"cannot write {output}: {output.parent} is not a writable folder")
         # Written beside the output and moved into place only once verified: a failed export leaves
         # no .onnx behind (and an earlier good one untouched).
-        fd, tmp_name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.stem}.", suffix=".onnx")
-        os.close(fd)
-        tmp = Path(tmp_name)
+        tmp = new_temporary_file(output.parent, output.name)  # a plain open's permissions, not mkstemp's 0600
         try:
             export_onnx(model, tmp, vec_normalize, opset=args.opset)
             max_difference = verify(model, tmp, vec_normalize, n=args.n_verify)

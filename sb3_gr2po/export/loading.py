@@ -139,6 +139,31 @@ def find_zoo_model(
     return Path(model_path)
 
 
+def vec_normalize_beside(model_path: str | Path) -> list[Path]:
+    """
+    VecNormalize statistics that a model file given on its own may have been trained under: a checkpoint's
+    ``rl_model_vecnormalize_{N}_steps.pkl``, RL Zoo's ``{env}/vecnormalize.pkl`` beside ``{env}.zip`` (and in the run
+    folder of a ``best_model.zip``), the benchmark's ``final_vecnormalize.pkl``, or a plain ``vecnormalize.pkl``.
+
+    :param model_path: a model file
+    :return: those that exist
+    """
+    model_path = Path(model_path)
+    folder = model_path.parent
+    candidates = [
+        checkpoint_vecnormalize(model_path),
+        folder / model_path.stem / "vecnormalize.pkl",
+        folder / "final_vecnormalize.pkl",
+        folder / "vecnormalize.pkl",
+        *sorted(folder.glob("*/vecnormalize.pkl")),
+    ]
+    found: list[Path] = []
+    for candidate in candidates:
+        if candidate is not None and candidate.is_file() and candidate not in found:
+            found.append(candidate)
+    return found
+
+
 def zoo_vec_normalize_path(model_path: str | Path, env_id: str) -> Path | None:
     """
     The VecNormalize statistics that go with a model of an RL Zoo run: for a checkpoint
