@@ -203,3 +203,22 @@ def test_replace_with_envpool_keeps_the_zoo_s_env_kwargs_and_observation_dtype()
     # the zoo's option, and EnvPool's threads as torch's (the zoo's --num-threads), at most one per env
     assert kept.unwrapped._make_kwargs == {"terminate_when_unhealthy": False, "num_threads": min(th.get_num_threads(), 2)}
     assert steps_to_first_end(kept) is None  # the option reached EnvPool: no episode ends before its 1,000 steps
+
+
+def test_image_observations_keep_their_dtype_and_build_a_cnn_policy():
+    """Atari's uint8 frames stay uint8 (a float32 cast would use 4x the memory and make SB3's NatureCNN refuse them)."""
+    env = EnvPoolVecEnv("Pong-v5", 2)
+    try:
+        assert env.observation_space.dtype == np.uint8 and env.reset().dtype == np.uint8
+        model = GR2PO("CnnPolicy", env, n_steps=8, batch_size=16, n_epochs=1)
+        assert model.rollout_buffer.observations.dtype == np.uint8
+    finally:
+        env.close()
+    assert EnvPoolVecEnv("Pendulum-v1", 2).observation_space.dtype == np.float32  # float spaces: float32 as before
+
+
+def test_envpool_async_batch_size_is_refused():
+    """EnvPool's batch_size < num_envs answers a step with only some envs: the adapter would read uninitialised rows."""
+    with pytest.raises(ValueError, match=r"batch_size must be num_envs \(4\) or left out, got 2"):
+        EnvPoolVecEnv("Pendulum-v1", 4, batch_size=2)
+    assert EnvPoolVecEnv("Pendulum-v1", 4, batch_size=4).num_envs == 4

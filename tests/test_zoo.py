@@ -506,3 +506,13 @@ def test_zoo_check_trains_the_shipped_entry_with_the_zoo_and_evaluates_it_as_the
     assert refused.returncode == 2 and "--seeds must be fresh" in refused.stderr
     unknown = run([sys.executable, str(script), "--envs", "CartPole-v1,Humanoid-v4", "--seeds", "3000"], tmp_path, check=False)
     assert unknown.returncode == 2 and "--envs must be entries of" in unknown.stderr and "['Humanoid-v4']" in unknown.stderr
+
+
+def test_optimize_with_optuna_threads_is_refused_for_gr2po(tmp_path):
+    """Each trial draws its group size onto the shared ExperimentManager, which the zoo reads again mid-trial."""
+    command = optimize_command(f"sqlite:///{tmp_path / 'study.db'}", "threads", 1024, 2)
+    command[command.index("--n-jobs") + 1] = "2"
+    result = run(command, tmp_path, check=False)
+    assert result.returncode != 0
+    assert "--n-jobs 2: GR2PO's trials draw their group size n_envs" in result.stdout + result.stderr
+    assert "run several worker processes on one --storage instead" in result.stdout + result.stderr

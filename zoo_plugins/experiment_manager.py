@@ -144,6 +144,9 @@ class GR2POExperimentManager(ExperimentManager):
         ``policy_kwargs`` may name ``NormalizingFlattenExtractor`` (the actor's own observation normalisation).
         """
         wants = bool(hyperparams.pop("envpool", False))
+        if wants and self.algo != ALGO:
+            print(f"envpool: true is GR2PO's key; {self.algo} trains on gymnasium's envs (sb3_gr2po.common.envpool_vec_env"
+                  ".replace_with_envpool in a --vec-env-wrapper puts any algorithm on EnvPool)")  # fmt: skip
         self.envpool = wants and self.algo == ALGO and envpool_available(self.env_name.gym_id)
         if self.algo == ALGO and isinstance(hyperparams.get("policy_kwargs"), str):
             # the zoo's eval of the string, with GR2PO's own extractor among the names it may use
@@ -226,6 +229,13 @@ class GR2POExperimentManager(ExperimentManager):
         the schema and the study). The zoo offers no way in but the ``create_study`` call itself: it is
         replaced, for this method's duration only, as the zoo's module sees it.
         """
+        if self.algo == ALGO and self.n_jobs > 1:
+            # objective() sets the trial's group size on the shared self.n_envs, which the zoo reads again later
+            # in the trial (its evaluation and pruning frequency): threads would read each other's
+            raise ValueError(
+                f"--n-jobs {self.n_jobs}: GR2PO's trials draw their group size n_envs, which Optuna's threads would "
+                "share; run several worker processes on one --storage instead (each with --n-jobs 1)"
+            )
         if self.algo != ALGO or not is_rdb_url(self.storage):
             return super().hyperparameters_optimization()
         from sb3_gr2po.common import optuna_storage

@@ -61,6 +61,12 @@ class EnvPoolVecEnv(VecEnv):
         except ImportError as error:  # pragma: no cover - exercised only without the extra
             raise ImportError('EnvPoolVecEnv needs envpool: pip install "sb3-gr2po[envpool]"') from error
         num_envs = check_int("num_envs", num_envs, 1)
+        if envpool_kwargs.get("batch_size", num_envs) != num_envs:
+            # EnvPool's async mode answers each step with only batch_size envs: this adapter steps them all at once
+            raise ValueError(
+                f"EnvPoolVecEnv steps every env each step (EnvPool's sync mode): batch_size must be num_envs "
+                f"({num_envs}) or left out, got {envpool_kwargs['batch_size']!r}"
+            )
         self.env_id = env_id
         self._envpool = envpool
         self._closed = False
@@ -72,9 +78,12 @@ class EnvPoolVecEnv(VecEnv):
         self.pool = self._make_pool(num_envs, seed)
         observation_space = self.pool.observation_space
         action_space = self.pool.action_space
-        # float32 by default, what the buffer stores (EnvPool reports float64 spaces).
-        if isinstance(observation_space, spaces.Box):
+        # float32 by default, what the buffer stores (EnvPool reports float64 spaces); integer observations
+        # (Atari's uint8 frames) keep their dtype, as the image policies expect it
+        if isinstance(observation_space, spaces.Box) and np.issubdtype(observation_space.dtype, np.floating):
             observation_space = _box(observation_space, self._observation_dtype)
+        elif isinstance(observation_space, spaces.Box):
+            self._observation_dtype = np.dtype(observation_space.dtype)
         if isinstance(action_space, spaces.Box):
             action_space = _box(action_space, np.dtype(np.float32))
         self.render_mode = None
