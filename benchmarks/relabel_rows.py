@@ -53,11 +53,13 @@ def _relabel(path: Path, algo: str, old: str, new: str) -> int:
             for other in rows
         )
         same_run = ("env", "seed", "timesteps", "config_hash")
-        if (
-            any(other["config"] == new and all(other[k] == row[k] for k in same_run) for other in rows)
-            or (curves / f"{new_id}.csv").exists()
-        ):
+        if any(other["config"] == new and all(other[k] == row[k] for k in same_run) for other in rows):
             raise SystemExit(f"{path}: {new_id} ({row['config_hash']}) is there already: relabelling would duplicate it")
+        if (curves / f"{new_id}.csv").exists():
+            raise SystemExit(
+                f"{curves / new_id}.csv exists (another row's curve, or one left without a row): move it aside before "
+                f"relabelling {old_id}, whose curve would replace it"
+            )
         moves.append((row, stale if stale.exists() or later else curves / f"{old_id}.csv", curves / f"{new_id}.csv"))
     for row, curve, target in moves:
         if curve.exists():

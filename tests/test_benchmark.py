@@ -1512,13 +1512,27 @@ def test_a_torn_last_line_is_cut_when_the_next_row_is_recorded_and_any_other_is_
     whole = path.read_bytes()
     torn = _row(seed=43)
     path.write_bytes(whole + ",".join(str(torn[f]) for f in FIELDS).encode()[:40])  # cut off mid-row, no newline
-    with pytest.raises(ValueError, match=r"s\.csv, line 3: \d+ of the schema's \d+ fields: a line cut off"):
-        read_rows(path)
+    with pytest.warns(UserWarning, match="a torn last line .* is left out"):
+        assert [row["seed"] for row in read_rows(path)] == [42]  # what the runner reads first (pending runs)
     with pytest.warns(UserWarning, match="cut a torn last line of 40 bytes"):
         assert record_run(tmp_path, "s", "b", _row(seed=44), None, current_hash="abc")
     assert [row["seed"] for row in read_rows(path)] == [42, 44]
     assert record_run(tmp_path, "s", "c", torn, None, current_hash="abc")  # the torn run's row, recorded again
     assert [row["seed"] for row in read_rows(path)] == [42, 44, 43] and path.read_bytes().endswith(b"\n")
+    # a whole last row without its newline (a hand edit) is a row: kept, and given its newline before the next
+    path.write_bytes(path.read_bytes()[:-1])
+    assert [row["seed"] for row in read_rows(path)] == [42, 44, 43]
+    assert record_run(tmp_path, "s", "d", _row(seed=45), None, current_hash="abc")
+    assert [row["seed"] for row in read_rows(path)] == [42, 44, 43, 45]
+    # a short line inside the file is named, not a float() error
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join([*lines[:2], lines[2][:30] + "\n", *lines[3:]]))
+    with pytest.raises(ValueError, match=r"s\.csv, line 3: \d+ fields where the schema has \d+"):
+        read_rows(path)
+    # a header torn before its newline: an empty suite (the next row writes the header again)
+    path.write_bytes(b"env,algo,con")
+    with pytest.warns(UserWarning, match="left out"):
+        assert read_rows(path) == []
 
 
 def test_the_report_refuses_a_run_recorded_twice(tmp_path):
@@ -1551,16 +1565,25 @@ def test_a_resumed_row_names_every_commit_and_version_it_trained_under(tmp_path,
     suite, run = _one_run(tmp_path, "commits", "gr2po", "default", 16384, checkpoints=4)
     spy, run_dir = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps), tmp_path / "run"
     monkeypatch.setattr(training, "git_sha", lambda: "aaa")
+    monkeypatch.setattr(training, "package_tree", lambda: "tree1")
     monkeypatch.setattr(training, "versions", lambda: "mujoco=1")
     spy.killed(suite, run, run_dir, kill_after=2)
-    assert json.loads((run_dir / "state.json").read_text())["attempts"] == [{"git_sha": "aaa", "versions": "mujoco=1"}]
+    attempts = json.loads((run_dir / "state.json").read_text())["attempts"]
+    assert attempts == [{"git_sha": "aaa", "package": "tree1", "versions": "mujoco=1"}]
     monkeypatch.setattr(training, "git_sha", lambda: "bbb")
+    monkeypatch.setattr(training, "package_tree", lambda: "tree2")
     row = RunTrainer(suite, run, run_dir).train()
     assert (row["git_sha"], row["versions"]) == ("aaa>bbb", "mujoco=1")
+    # a new commit that left the package as it was (committed checkpoints, docs) is the same code: one commit named
+    same = tmp_path / "same"
+    monkeypatch.setattr(training, "git_sha", lambda: "aaa")
+    spy.killed(suite, run, same, kill_after=2)
+    monkeypatch.setattr(training, "git_sha", lambda: "ccc")
+    assert RunTrainer(suite, run, same).train()["git_sha"] == "aaa"
     # an older runner's state kept no attempts: its part is said to be unknown
     older = tmp_path / "older"
     spy.killed(suite, run, older, kill_after=1)
     state = json.loads((older / "state.json").read_text())
     del state["attempts"]
     (older / "state.json").write_text(json.dumps(state))
-    assert RunTrainer(suite, run, older).train()["git_sha"] == "unknown>bbb"
+    assert RunTrainer(suite, run, older).train()["git_sha"] == "unknown>ccc"

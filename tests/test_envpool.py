@@ -219,6 +219,8 @@ def test_image_observations_keep_their_dtype_and_build_a_cnn_policy():
 
 def test_envpool_async_batch_size_is_refused():
     """EnvPool's batch_size < num_envs answers a step with only some envs: the adapter would read uninitialised rows."""
-    with pytest.raises(ValueError, match=r"batch_size must be num_envs \(4\) or left out, got 2"):
+    with pytest.raises(ValueError, match=r"batch_size must be num_envs \(4\), 0 or left out, got 2"):
         EnvPoolVecEnv("Pendulum-v1", 4, batch_size=2)
-    assert EnvPoolVecEnv("Pendulum-v1", 4, batch_size=4).num_envs == 4
+    assert (
+        EnvPoolVecEnv("Pendulum-v1", 4, batch_size=4).num_envs == EnvPoolVecEnv("Pendulum-v1", 4, batch_size=0).num_envs == 4
+    )

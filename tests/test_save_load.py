@@ -131,3 +131,29 @@ def test_save_writes_the_permissions_of_a_plain_open(tmp_path, umask):
     mode = stat.S_IMODE((tmp_path / "model.zip").stat().st_mode)
     assert mode == stat.S_IMODE((tmp_path / "plain").stat().st_mode) == 0o666 & ~umask
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.zip", "plain"]  # no temporary file left behind
+
+
+def test_a_batch_size_set_by_hand_after_construction_is_kept(tmp_path):
+    """The None rule re-resolves only the value it chose itself: one a user assigned since is theirs."""
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=32)
+    assert model.batch_size == 64
+    model.batch_size = 16
+    model.learn(64)
+    assert model.batch_size == 16
+
+
+def test_load_checks_normalize_observations_against_the_policy_it_builds(tmp_path):
+    """A policy given NormalizingFlattenExtractor through policy_kwargs normalises though its option was False: load()
+    compares what the policy does, and a value outside the option's is refused as at construction."""
+    from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
+
+    kwargs = {"features_extractor_class": NormalizingFlattenExtractor}
+    GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, normalize_observations=False, policy_kwargs=kwargs).save(
+        tmp_path / "named"
+    )
+    assert isinstance(GR2PO.load(tmp_path / "named", normalize_observations=True).policy.features_extractor,
+                      NormalizingFlattenExtractor)  # fmt: skip
+    with pytest.raises(ValueError, match="normalize_observations=False contradicts the saved policy, which normalises"):
+        GR2PO.load(tmp_path / "named", normalize_observations=False)
+    with pytest.raises(ValueError, match=r"normalize_observations must be one of \('auto', True, False\), got 'yes'"):
+        GR2PO.load(tmp_path / "named", normalize_observations="yes")

@@ -229,7 +229,7 @@ class GR2POExperimentManager(ExperimentManager):
         the schema and the study). The zoo offers no way in but the ``create_study`` call itself: it is
         replaced, for this method's duration only, as the zoo's module sees it.
         """
-        if self.algo == ALGO and self.n_jobs > 1:
+        if self.algo == ALGO and self.n_jobs != 1:  # -1: Optuna runs one thread per CPU
             # objective() sets the trial's group size on the shared self.n_envs, which the zoo reads again later
             # in the trial (its evaluation and pruning frequency): threads would read each other's
             raise ValueError(

@@ -78,43 +78,67 @@ def row_key(row: dict[str, Any]) -> tuple[str, str, str, int, int, str]:
 def read_rows(path: Path) -> list[dict[str, Any]]:
     """
     :param path: a suite CSV
-    :return: its rows, numbers parsed (``[]`` if the file does not exist)
-    :raises ValueError: when the header is not the benchmark's schema
+    :return: its rows, numbers parsed (``[]`` if the file does not exist or is empty); a torn last line (an append
+        cut off: see :func:`_repair_torn_tail`) is left out with a warning, the rest is read
+    :raises ValueError: when the header is not the benchmark's schema, or a line inside has too few or many fields
     """
     if not path.exists():
         return []
+    text = _read_raw(path)
+    if _torn_tail(text):
+        warnings.warn(f"{path}: a torn last line (an interrupted append) is left out", stacklevel=2)
+        text = text[: text.rfind("\n") + 1]
+    if not text:
+        return []
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    if tuple(reader.fieldnames or ()) != FIELDS:
+        raise ValueError(f"{path}: columns {reader.fieldnames} are not the benchmark schema {list(FIELDS)}")
+    rows = []
+    for row in reader:
+        if None in row or None in row.values():  # extra fields, or missing ones
+            fields = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None) or [])  # type: ignore[call-overload]
+            raise ValueError(
+                f"{path}, line {reader.line_num}: {fields} fields where the schema has {len(FIELDS)}: a line edited by "
+                "hand, or two machines' appends interleaved"
+            )
+        rows.append(_parse(row))
+    return rows
+
+
+def _read_raw(path: Path) -> str:
+    """The file's text with its line endings as written (csv's own reading)."""
     with open(path, newline="") as file:
-        reader = csv.DictReader(file)
-        if tuple(reader.fieldnames or ()) != FIELDS:
-            raise ValueError(f"{path}: columns {reader.fieldnames} are not the benchmark schema {list(FIELDS)}")
-        rows = []
-        for row in reader:
-            if None in row or None in row.values():  # extra fields, or missing ones
-                raise ValueError(
-                    f"{path}, line {reader.line_num}: {len(row) - (None in row) - sum(v is None for v in row.values())} "
-                    f"of the schema's {len(FIELDS)} fields: a line cut off or edited by hand (the runner repairs a torn "
-                    "last line when it next records a row; fix any other by hand)"
-                )
-            rows.append(_parse(row))
-        return rows
+        return file.read()
+
+
+def _torn_tail(text: str) -> bool:
+    """The text ends in a line without its newline that is not a whole row (nor the whole header)."""
+    if not text or text.endswith("\n"):
+        return False
+    (fields,) = list(csv.reader([text[text.rfind("\n") + 1 :]])) or [[]]
+    return len(fields) != len(FIELDS)
 
 
 def _repair_torn_tail(path: Path) -> None:
-    """Cut an unterminated last line (an append killed part-way: a power cut, a full disk); the caller holds the lock.
-    The row it began is not in the file, so its run is not finished: the runner records it again."""
+    """Mend the end of a suite CSV before a row is appended (the caller holds the lock): a whole last row without
+    its newline (a hand edit) gets one; a torn line (an append killed part-way: a power cut, a full disk) is cut.
+    The row a torn line began is not in the file, so its run is not finished: the runner records it again."""
     if not path.exists() or path.stat().st_size == 0:
         return
-    with open(path, "rb+") as file:
-        file.seek(-1, os.SEEK_END)
-        if file.read(1) == b"\n":
-            return
-        file.seek(0)
-        data = file.read()
-        keep = data.rfind(b"\n") + 1
-        file.truncate(keep)
+    text = _read_raw(path)
+    if text.endswith("\n"):
+        return
+    with open(path, "r+b") as file:
+        if not _torn_tail(text):
+            file.seek(0, os.SEEK_END)
+            file.write(b"\n")
+        else:
+            keep = len(text[: text.rfind("\n") + 1].encode())
+            file.truncate(keep)
+            warnings.warn(f"{path}: cut a torn last line of {len(text.encode()) - keep} bytes (an interrupted append)",
+                          stacklevel=3)  # fmt: skip
         file.flush()
         os.fsync(file.fileno())
-    warnings.warn(f"{path}: cut a torn last line of {len(data) - keep} bytes (an interrupted append)", stacklevel=3)
 
 
 @contextmanager

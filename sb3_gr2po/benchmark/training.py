@@ -396,7 +396,7 @@ class RunTrainer:
         return self._row(evaluation[0], evaluation, 0.0, 0)
 
     def _row(self, train_return: float, evaluation: tuple[float, float], wall_s: float, timesteps: int) -> dict[str, Any]:
-        run = self.run
+        run, attempts = self.run, self._attempts()
         return {
             "env": run.env,
             "algo": run.algo,
@@ -410,15 +410,18 @@ class RunTrainer:
             "wall_s": round(wall_s, 1),
             "fps": round(timesteps / wall_s, 1) if wall_s > 0 else 0.0,
             # every attempt's, in order, where a resumed run changed commit or versions ("a>b")
-            "git_sha": ">".join(_changes(attempt["git_sha"] for attempt in self._attempts())),
-            "versions": " > ".join(_changes(attempt["versions"] for attempt in self._attempts())),
+            "git_sha": ">".join(_changes(attempt["git_sha"] for attempt in attempts)),
+            "versions": " > ".join(_changes(attempt["versions"] for attempt in attempts)),
             "machine": machine(self.threads),
         }
 
     def _attempts(self) -> list[dict[str, str]]:
-        """The earlier attempts' code and versions, then this one's unless the same as the last."""
-        current = {"git_sha": git_sha(), "versions": versions()}
-        return self.attempts if self.attempts and self.attempts[-1] == current else [*self.attempts, current]
+        """The earlier attempts' code and versions, then this one's unless the package and versions are the last's
+        (a commit that changed only other files, e.g. the committed checkpoints of this very run, is no new code)."""
+        current = {"git_sha": git_sha(), "package": package_tree(), "versions": versions()}
+        last = self.attempts[-1] if self.attempts else None
+        same = last is not None and (last.get("package"), last["versions"]) == (current["package"], current["versions"])
+        return self.attempts if same and current["package"] != "unknown" else [*self.attempts, current]
 
 
 def action_std(model: BaseAlgorithm) -> list[float] | None:
@@ -458,6 +461,22 @@ def _changes(values: Iterable[str]) -> list[str]:
         if not changes or changes[-1] != value:
             changes.append(value)
     return changes
+
+
+def package_tree() -> str:
+    """The git tree of the package's code that ran (``+dirty`` with uncommitted changes; ``unknown`` outside git)."""
+    package = Path(__file__).resolve().parents[1]
+    try:
+        tree = subprocess.run(
+            ["git", "rev-parse", "--short=10", f"HEAD:{package.name}"], cwd=package.parent, capture_output=True, text=True,
+            check=True,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", str(package)], cwd=package, capture_output=True, text=True
+        )
+        return tree + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def git_sha() -> str:

@@ -61,11 +61,11 @@ class EnvPoolVecEnv(VecEnv):
         except ImportError as error:  # pragma: no cover - exercised only without the extra
             raise ImportError('EnvPoolVecEnv needs envpool: pip install "sb3-gr2po[envpool]"') from error
         num_envs = check_int("num_envs", num_envs, 1)
-        if envpool_kwargs.get("batch_size", num_envs) != num_envs:
+        if envpool_kwargs.get("batch_size", 0) not in (0, num_envs):  # 0: EnvPool's own default, all envs
             # EnvPool's async mode answers each step with only batch_size envs: this adapter steps them all at once
             raise ValueError(
                 f"EnvPoolVecEnv steps every env each step (EnvPool's sync mode): batch_size must be num_envs "
-                f"({num_envs}) or left out, got {envpool_kwargs['batch_size']!r}"
+                f"({num_envs}), 0 or left out, got {envpool_kwargs['batch_size']!r}"
             )
         self.env_id = env_id
         self._envpool = envpool

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 import time
 from typing import Any
 
@@ -15,8 +14,6 @@ from sb3_gr2po.common.buffers import GroupReturnRolloutBuffer
 from sb3_gr2po.distributed.group import TorchDistributedGroup, running_stats_of, snapshot
 from sb3_gr2po.gr2po import GR2PO
 
-#: GR2PO's own default rollout length: a rank's share of the default minibatch follows the constructor
-_DEFAULT_N_STEPS: int = inspect.signature(GR2PO.__init__).parameters["n_steps"].default
 _NO_STATE_BASELINE = (
     "state_baseline=True is not supported across processes yet (each rank would fit its own regressor): "
     "train it on one process, or leave state_baseline=False"
@@ -60,18 +57,11 @@ class DistributedGR2PO(GR2PO):
         if self.group.rank != 0:
             kwargs["verbose"] = 0  # rank 0 speaks for the group
             kwargs["tensorboard_log"] = None
-        env = kwargs.get("env", args[1] if len(args) > 1 else None)
-        adaptive = False
-        if kwargs.get("batch_size") is None and isinstance(env, VecEnv):
-            adaptive = True
-            # Each rank's share is GR2PO's default for its own rollout, so the group's is a multiple of the world size.
-            n_steps = kwargs.get("n_steps", args[3] if len(args) > 3 else _DEFAULT_N_STEPS)
-            kwargs["batch_size"] = self.group.world_size * self.default_batch_size(n_steps * env.num_envs)
         super().__init__(*args, **kwargs)
-        if adaptive:
-            self._adaptive_batch_size = True  # as GR2PO's batch_size=None: learn() works it out again after a load()
 
     def _group_default_batch_size(self) -> int:
+        """``batch_size=None``: each rank's share is GR2PO's default for its own rollout, so the group's minibatch
+        is a multiple of the world size (at construction, and again in ``learn()`` after a ``load()``)."""
         return self.group.world_size * self.default_batch_size(self.n_steps * self.n_envs)
 
     def _excluded_save_params(self) -> list[str]:

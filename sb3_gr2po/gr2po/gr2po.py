@@ -355,7 +355,7 @@ class GR2PO(OnPolicyAlgorithm):
         if _init_setup_model and self.env is not None:
             rollout_size = n_steps * self.env.num_envs * self.group.world_size  # the whole group's rollout
             if batch_size is None:
-                batch_size = self.default_batch_size(rollout_size)
+                batch_size = self._group_default_batch_size()
             check_int("batch_size", batch_size, 1, rollout_size)
             if rollout_size % batch_size:
                 warnings.warn(
@@ -366,9 +366,10 @@ class GR2PO(OnPolicyAlgorithm):
                     stacklevel=2,
                 )
         self.batch_size: int = batch_size  # type: ignore[assignment]  # None only until load() sets the saved one
-        # batch_size=None follows the rollout: worked out again by learn() for the env and group a load() brings
-        # (load() builds the model with _init_setup_model=False: the file's value, or load()'s own batch_size, decides)
-        self._adaptive_batch_size = adaptive
+        # batch_size=None follows the rollout: the value it chose, worked out again by learn() for the env and group
+        # a load() brings, while batch_size is still that value (one set by hand since is kept). None: a chosen
+        # batch_size (load() builds the model with _init_setup_model=False: the file's value, or load()'s, decides)
+        self._adaptive_batch_size: int | None = batch_size if adaptive else None
         self.n_epochs = n_epochs
         self.clip_range = clip_range
         self.advantage_clip = advantage_clip
@@ -505,16 +506,19 @@ class GR2PO(OnPolicyAlgorithm):
         :raises ValueError: for a ``normalize_observations`` that contradicts the saved policy
         """
         if "batch_size" in kwargs:
-            kwargs["_adaptive_batch_size"] = kwargs["batch_size"] is None
+            kwargs["_adaptive_batch_size"] = None  # a number given here is kept; None makes learn() work it out
         # the saved policy decides whether it normalises (its statistics are in the file); RL Zoo's --trained-agent
         # passes the yml's hyperparameters here, so a value that agrees with the file (or "auto") is accepted
         asked = kwargs.pop("normalize_observations", "auto")
+        if asked not in NORMALIZE_OBSERVATIONS:
+            raise ValueError(f"normalize_observations must be one of {NORMALIZE_OBSERVATIONS}, got {asked!r}")
         model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
-        if asked != "auto" and bool(asked) != model.normalize_observations:
+        normalizes = isinstance(model.policy.features_extractor, NormalizingFlattenExtractor)
+        if asked != "auto" and asked != normalizes:
             raise ValueError(
-                f"normalize_observations={asked!r} contradicts the saved policy, which was built with "
-                f"normalize_observations={model.normalize_observations} (its normaliser's statistics, if any, are in "
-                "the file): load without it"
+                f"normalize_observations={asked!r} contradicts the saved policy, which "
+                f"{'normalises' if normalizes else 'does not normalise'} its observations (a NormalizingFlattenExtractor "
+                "and its statistics are in the file, or not): load without it"
             )
         return model
 
@@ -965,9 +969,8 @@ class GR2PO(OnPolicyAlgorithm):
         self._check_group(self.env, self.group.world_size)
         # a loaded model may have a new group: batch_size=None adapts to it, a number must fit it
         rollout_size = self.n_steps * self.n_envs * self.group.world_size
-        if self.batch_size is None or self._adaptive_batch_size:
-            self._adaptive_batch_size = True
-            self.batch_size = self._group_default_batch_size()
+        if self.batch_size is None or self.batch_size == getattr(self, "_adaptive_batch_size", None):
+            self.batch_size = self._adaptive_batch_size = self._group_default_batch_size()
         check_int("batch_size", self.batch_size, 1, rollout_size)
         return super().learn(
             total_timesteps=total_timesteps,
