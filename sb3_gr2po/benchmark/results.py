@@ -96,7 +96,7 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     rows = []
     for row in reader:
         if None in row or None in row.values():  # extra fields, or missing ones
-            fields = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None) or [])  # type: ignore[call-overload]
+            fields = sum(row[name] is not None for name in FIELDS) + len(row.get(None) or [])  # type: ignore[call-overload]
             raise ValueError(
                 f"{path}, line {reader.line_num}: {fields} fields where the schema has {len(FIELDS)}: a line edited by "
                 "hand, or two machines' appends interleaved"

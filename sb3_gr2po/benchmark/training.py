@@ -22,7 +22,7 @@ import platform
 import shutil
 import subprocess
 import time
-from collections.abc import Iterable
+from itertools import groupby
 from pathlib import Path
 from typing import Any
 
@@ -410,8 +410,8 @@ class RunTrainer:
             "wall_s": round(wall_s, 1),
             "fps": round(timesteps / wall_s, 1) if wall_s > 0 else 0.0,
             # every attempt's, in order, where a resumed run changed commit or versions ("a>b")
-            "git_sha": ">".join(_changes(attempt["git_sha"] for attempt in attempts)),
-            "versions": " > ".join(_changes(attempt["versions"] for attempt in attempts)),
+            "git_sha": ">".join(key for key, _ in groupby(attempt["git_sha"] for attempt in attempts)),
+            "versions": " > ".join(key for key, _ in groupby(attempt["versions"] for attempt in attempts)),
             "machine": machine(self.threads),
         }
 
@@ -454,37 +454,13 @@ def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
         (run_dir / name).unlink(missing_ok=True)
 
 
-def _changes(values: Iterable[str]) -> list[str]:
-    """``values`` without a repeat of the one before (the commits or versions a run went through, in order)."""
-    changes: list[str] = []
-    for value in values:
-        if not changes or changes[-1] != value:
-            changes.append(value)
-    return changes
-
-
-def package_tree() -> str:
-    """The git tree of the package's code that ran (``+dirty`` with uncommitted changes; ``unknown`` outside git)."""
-    package = Path(__file__).resolve().parents[1]
-    try:
-        tree = subprocess.run(
-            ["git", "rev-parse", "--short=10", f"HEAD:{package.name}"], cwd=package.parent, capture_output=True, text=True,
-            check=True,
-        ).stdout.strip()  # fmt: skip
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--", str(package)], cwd=package, capture_output=True, text=True
-        )
-        return tree + ("+dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def git_sha() -> str:
-    """The commit of the code that ran (``+dirty`` when the package had uncommitted changes)."""
+def _package_revision(revision: str) -> str:
+    """``git rev-parse --short=10 REVISION`` from the package's folder, ``+dirty`` when the package has uncommitted
+    changes, ``unknown`` outside git."""
     package = Path(__file__).resolve().parents[1]
     try:
         sha = subprocess.run(
-            ["git", "rev-parse", "--short=10", "HEAD"], cwd=package, capture_output=True, text=True, check=True
+            ["git", "rev-parse", "--short=10", revision], cwd=package, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--", str(package)], cwd=package, capture_output=True, text=True
@@ -492,6 +468,16 @@ def git_sha() -> str:
         return sha + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def package_tree() -> str:
+    """The git tree of the package's code that ran (a commit that changed only other files keeps it)."""
+    return _package_revision(f"HEAD:{Path(__file__).resolve().parents[1].name}")
+
+
+def git_sha() -> str:
+    """The commit of the code that ran (``+dirty`` when the package had uncommitted changes)."""
+    return _package_revision("HEAD")
 
 
 def versions() -> str:

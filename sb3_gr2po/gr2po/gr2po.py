@@ -52,6 +52,11 @@ BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "g
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
+def _first_non_finite(tensors: Iterable[tuple[str, th.Tensor]]) -> str | None:
+    """The name of the first floating-point tensor holding NaN or inf, ``None`` if all are finite."""
+    return next((name for name, t in tensors if t.is_floating_point() and not bool(th.isfinite(t).all())), None)
+
+
 def _fits_float32(values: np.ndarray | dict[str, np.ndarray]) -> bool:
     """Finite and within float32's range (the buffer's dtype); ``False`` on NaN. Integer arrays always fit."""
     arrays = values.values() if isinstance(values, dict) else (values,)
@@ -752,12 +757,12 @@ class GR2PO(OnPolicyAlgorithm):
 
         :raises ValueError: naming the first non-finite parameter or buffer (e.g. the normaliser's statistics)
         """
-        for name, tensor in (*self.policy.named_parameters(), *self.policy.named_buffers()):
-            if tensor.is_floating_point() and not bool(th.isfinite(tensor).all()):
-                raise ValueError(
-                    f"the policy's {name} holds NaN or inf (set by load(), set_parameters() or a callback: GR2PO's "
-                    "own updates undo any that would): refused before it sampled an action, the env was not stepped"
-                )
+        name = _first_non_finite((*self.policy.named_parameters(), *self.policy.named_buffers()))
+        if name is not None:
+            raise ValueError(
+                f"the policy's {name} holds NaN or inf (set by load(), set_parameters() or a callback: GR2PO's "
+                "own updates undo any that would): refused before it sampled an action, the env was not stepped"
+            )
 
     def _refuse_non_finite(
         self,
@@ -880,7 +885,7 @@ class GR2PO(OnPolicyAlgorithm):
             self._n_updates += 1
             if not continue_training:
                 break
-        if not all(bool(th.isfinite(param).all()) for param in self.policy.parameters()):
+        if _first_non_finite(self.policy.named_parameters()) is not None:
             self._undo_update(before, "non-finite weights after the optimizer step (learning rate too large?)")
         # Finite weights can still make a broken policy: one huge step (learning_rate=1e30) that the KL stop ends
         # after it, or that the entropy bonus's gradient keeps finite, leaves an infinite std (exp of a finite
@@ -969,7 +974,7 @@ class GR2PO(OnPolicyAlgorithm):
         self._check_group(self.env, self.group.world_size)
         # a loaded model may have a new group: batch_size=None adapts to it, a number must fit it
         rollout_size = self.n_steps * self.n_envs * self.group.world_size
-        if self.batch_size is None or self.batch_size == getattr(self, "_adaptive_batch_size", None):
+        if self.batch_size is None or self.batch_size == self._adaptive_batch_size:
             self.batch_size = self._adaptive_batch_size = self._group_default_batch_size()
         check_int("batch_size", self.batch_size, 1, rollout_size)
         return super().learn(
