@@ -1522,6 +1522,8 @@ def test_a_torn_last_line_is_cut_when_the_next_row_is_recorded_and_any_other_is_
     # a whole last row without its newline (a hand edit) is a row: kept, and given its newline before the next
     path.write_bytes(path.read_bytes()[:-1])
     assert [row["seed"] for row in read_rows(path)] == [42, 44, 43]
+    assert not record_run(tmp_path, "s", "c", torn, None, current_hash="abc")  # still there: not written twice
+    assert path.read_bytes().endswith(b"\n")
     assert record_run(tmp_path, "s", "d", _row(seed=45), None, current_hash="abc")
     assert [row["seed"] for row in read_rows(path)] == [42, 44, 43, 45]
     # a short line inside the file is named, not a float() error
@@ -1533,6 +1535,9 @@ def test_a_torn_last_line_is_cut_when_the_next_row_is_recorded_and_any_other_is_
     path.write_bytes(b"env,algo,con")
     with pytest.warns(UserWarning, match="left out"):
         assert read_rows(path) == []
+    with pytest.warns(UserWarning, match="cut a torn last line of 12 bytes"):
+        assert record_run(tmp_path, "s", "e", _row(seed=46), None, current_hash="abc")
+    assert [row["seed"] for row in read_rows(path)] == [46]
 
 
 def test_the_report_refuses_a_run_recorded_twice(tmp_path):

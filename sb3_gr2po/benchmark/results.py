@@ -88,6 +88,11 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     if _torn_tail(text):
         warnings.warn(f"{path}: a torn last line (an interrupted append) is left out", stacklevel=2)
         text = text[: text.rfind("\n") + 1]
+    return _rows_of(path, text)
+
+
+def _rows_of(path: Path, text: str) -> list[dict[str, Any]]:
+    """The rows of a suite CSV's text (without a torn tail), numbers parsed; ``path`` names the file in errors."""
     if not text:
         return []
     reader = csv.DictReader(io.StringIO(text, newline=""))
@@ -119,26 +124,32 @@ def _torn_tail(text: str) -> bool:
     return len(fields) != len(FIELDS)
 
 
-def _repair_torn_tail(path: Path) -> None:
+def _repair_torn_tail(path: Path) -> str:
     """Mend the end of a suite CSV before a row is appended (the caller holds the lock): a whole last row without
     its newline (a hand edit) gets one; a torn line (an append killed part-way: a power cut, a full disk) is cut.
-    The row a torn line began is not in the file, so its run is not finished: the runner records it again."""
-    if not path.exists() or path.stat().st_size == 0:
-        return
+    The row a torn line began is not in the file, so its run is not finished: the runner records it again.
+
+    :return: the file's text as mended (``""`` if there is no file), so that the caller need not read it again
+    """
+    if not path.exists():
+        return ""
     text = _read_raw(path)
-    if text.endswith("\n"):
-        return
+    if not text or text.endswith("\n"):
+        return text
     with open(path, "r+b") as file:
         if not _torn_tail(text):
             file.seek(0, os.SEEK_END)
             file.write(b"\n")
+            text += "\n"
         else:
             keep = len(text[: text.rfind("\n") + 1].encode())
             file.truncate(keep)
             warnings.warn(f"{path}: cut a torn last line of {len(text.encode()) - keep} bytes (an interrupted append)",
                           stacklevel=3)  # fmt: skip
+            text = text[: text.rfind("\n") + 1]
         file.flush()
         os.fsync(file.fileno())
+    return text
 
 
 @contextmanager
@@ -195,8 +206,7 @@ def record_run(
         raise ValueError(f"a benchmark row has the columns {list(FIELDS)}, got {sorted(row)}")
     path = suite_csv(results_dir, suite)
     with locked(path):
-        _repair_torn_tail(path)
-        rows = read_rows(path)
+        rows = _rows_of(path, _repair_torn_tail(path))
         if any(row_key(existing) == row_key(row) for existing in rows):
             return False
         current = curve_csv(results_dir, suite, run_id)
