@@ -1579,38 +1579,48 @@ def _assert_mujoco_long_progress(flat: str) -> None:
         f"(`mujoco-long`) is under way: GR2PO as it ships has finished {done[gr2po]} of its {planned[gr2po]} runs"
         f" and PPO on the same sampler {done[ppo]} of {planned[ppo]}" in flat
     )
-    # seed 42 at 10M beside the same seed at 3M, and Walker2d's flat evaluations after 1.5M
-    (hopper, walker), (hopper_3m, walker_3m) = (
-        [_evals(suite, "gr2po", "shipped", env, (42,))[0] for env in ("Hopper-v5", "Walker2d-v5")]
-        for suite in ("mujoco-long", "ablations")
-    )
-    assert hopper <= hopper_3m and walker <= walker_3m
-    assert (
-        f"what ships is no higher at 10M than at 3M on the same seed (Hopper {_shown(hopper)} against {_shown(hopper_3m)},"
-        f" Walker2d {_shown(walker)} against {_shown(walker_3m)} in `ablations`" in flat
-    )
 
-    def long_curve(env: str) -> list[dict[str, float]]:
-        row = {"env": env, "algo": "gr2po", "config": "shipped", "seed": "42", "timesteps": "10000000"}
+    # what ships at 10M: per task the finished seeds' mean ± sample std, beside the same runs' evaluations at 1M and 3M
+    def curve(env: str, seed: int) -> list[dict[str, float]]:
+        row = {"env": env, "algo": "gr2po", "config": "shipped", "seed": str(seed), "timesteps": "10000000"}
         return _curve(row, "mujoco-long")
 
-    later = [p["eval_return"] for p in long_curve("Walker2d-v5") if p["timesteps"] >= 1_500_000]
-    assert f"Walker2d's evaluations stay between {_shown(min(later))} and {_shown(max(later))} from 1.5M on" in flat
-    cheetah = {int(p["timesteps"]): p["eval_return"] for p in long_curve("HalfCheetah-v5")}
-    final = _evals("mujoco-long", "gr2po", "shipped", "HalfCheetah-v5", (42,))[0]
-    assert f"on HalfCheetah it goes on from {_shown(cheetah[1_000_000])} at 1M to {_shown(final)} at 10M" in flat
-    ant = [p["eval_return"] for p in long_curve("Ant-v5")]  # ant[0]: the untrained policy
-    ant_final = _evals("mujoco-long", "gr2po", "shipped", "Ant-v5", (42,))[0]
-    assert max(ant[1:]) < ant[0]
-    assert f"on Ant it ends at {_shown(ant_final)}, below the untrained policy's {_shown(ant[0])}" in flat
-    # not every seed stalls: Hopper's seed 43 goes on past its 3M value
-    hopper_43, hopper_43_3m = (
-        _evals(suite, "gr2po", "shipped", "Hopper-v5", (43,))[0] for suite in ("mujoco-long", "ablations")
-    )
-    assert hopper_43 > 1.5 * hopper_43_3m
+    def seeds_done(env: str) -> tuple[int, ...]:
+        rows = _rows("mujoco-long")
+        return tuple(sorted(int(r["seed"]) for r in rows if (r["env"], r["algo"], r["config"]) == (env, *gr2po)))
+
+    def at(env: str, timesteps: int) -> float:
+        """The finished seeds' mean evaluation at ``timesteps`` (a point every curve has)."""
+        points = [{int(p["timesteps"]): p["eval_return"] for p in curve(env, seed)} for seed in seeds_done(env)]
+        return statistics.mean(values[timesteps] for values in points)
+
+    def final(env: str) -> str:
+        values = _evals("mujoco-long", "gr2po", "shipped", env, seeds_done(env))
+        return f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"
+
+    learners = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")
+    assert all(seeds_done(env) == (42, 43, 44) for env in learners)
+    assert all(at(env, 1_000_000) < at(env, 3_000_000) < statistics.mean(
+        _evals("mujoco-long", "gr2po", "shipped", env, (42, 43, 44))) for env in learners)  # fmt: skip
+    hopper, walker, cheetah = (final(env) for env in learners)
+    early = {t: ", ".join(_shown(at(env, t)) for env in learners[:2]) + f" and {_shown(at(learners[2], t))}"
+             for t in (1_000_000, 3_000_000)}  # fmt: skip
     assert (
-        f"Hopper's seed 43 does keep learning: {_shown(hopper_43_3m)} at 3M (`ablations`), {_shown(hopper_43)} at 10M" in flat
+        f"as it ships, Hopper {hopper}, Walker2d {walker} and HalfCheetah {cheetah} at 10M transitions (suite `mujoco-long`,"
+        f" seeds 42–44), where the same runs' evaluations averaged {early[1_000_000]} at 1M and {early[3_000_000]} at 3M"
+        in flat
     )
+    ant_seeds = seeds_done("Ant-v5")
+    untrained = [curve("Ant-v5", seed)[0]["eval_return"] for seed in ant_seeds]
+    assert all(p["eval_return"] < min(untrained) for seed in ant_seeds for p in curve("Ant-v5", seed)[1:])
+    label = "" if len(ant_seeds) == 3 else f" (seeds {ant_seeds[0]}–{ant_seeds[-1]})"
+    assert (
+        f"On Ant it does not learn: {_shown(at('Ant-v5', 1_000_000))} at 1M, {_shown(at('Ant-v5', 3_000_000))} at 3M and"
+        f" {final('Ant-v5')} at 10M{label}, below the untrained policy's {_shown(min(untrained))} to"
+        f" {_shown(max(untrained))} at every evaluation after step 0" in flat
+    )
+    later = [p["eval_return"] for p in curve("Walker2d-v5", 42) if p["timesteps"] >= 1_500_000]
+    assert f"seed 42's Walker2d evaluations stay between {_shown(min(later))} and {_shown(max(later))} from 1.5M on" in flat
 
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
@@ -1694,9 +1704,9 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     hopper, walker = (
         statistics.mean(_evals("ablations", "gr2po", "shipped", env, ABLATION_SEEDS)) for env in README_TASKS[:2]
     )
-    assert f"as it ships, Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M" in flat
+    assert f"suite `ablations`: as it ships, Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M)" in flat
     issue = _evals("issue-walker2d", "gr2po", "issue-walker2d", "Walker2d-v5", (42, 43))
-    assert f"Walker2d {_shown(issue[0])} and {_shown(issue[1])} at 10M" in flat
+    assert f"Walker2d reaches {_shown(issue[0])} and {_shown(issue[1])} at 10M" in flat
     _assert_mujoco_long_progress(flat)
     # which configuration: the constructor's defaults as the README states them
     import inspect
