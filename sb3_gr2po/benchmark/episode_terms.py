@@ -1,0 +1,183 @@
+"""
+What a trained policy's evaluation episodes are made of: their length, how they end and the sum of each of the
+env's reward terms (issue 9's diagnosis). An evaluation return says how much, not why: on Ant-v5 a policy that
+stands still for 1,000 steps collects about 1,000 of healthy reward, one that walks and falls may collect less,
+and the two are told apart by the episode's length and its terms. MuJoCo's v5 tasks report their terms in the
+step's ``info`` (``reward_forward``, ``reward_ctrl``, ``reward_contact``, ``reward_survive`` on Ant-v5; each
+``reward_*`` key is summed, whatever the task).
+
+For each run folder of the runner's work directory (``<work-dir>/<suite>/<run id>``) this loads the model that
+folder holds (the last checkpoint of a run in flight, or the finished run's ``final.zip``; see
+:func:`~sb3_gr2po.benchmark.action_std.saved_model`), with the VecNormalize statistics saved beside it, frozen,
+where the run had them, and plays ``--episodes`` deterministic episodes on the benchmark's evaluation env
+(gymnasium's env, 5 envs seeded ``seed + 10000 + i``). The runner's evaluations use one such env for the whole
+run, so its last evaluation meets later start states than this fresh env's: the returns are drawn from the same
+policy and start-state distribution as the row's, not the same episodes. Results are merged into ``--out`` by
+run id.
+
+    python -m sb3_gr2po.benchmark.episode_terms \\
+        benchmarks/in-flight/mujoco-long/Ant-v5__gr2po__shipped__seed42__10000000 \\
+        --out benchmarks/results/episode_terms.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from sb3_gr2po.benchmark.action_std import saved_model
+from sb3_gr2po.benchmark.configs import algorithm_class, load_suites, resolve_config
+from sb3_gr2po.benchmark.results import write_atomic
+from sb3_gr2po.benchmark.training import (
+    EVAL_ENVS,
+    EVAL_SEED_OFFSET,
+    FINAL_MODEL,
+    build_model,
+    git_sha,
+    machine,
+    make_eval_env,
+    make_train_env,
+    versions,
+)
+
+
+def saved_statistics(model_path: Path) -> Path | None:
+    """The VecNormalize statistics saved with a run's model (a checkpoint's ``vecnormalize.pkl``, a finished run's
+    ``final_vecnormalize.pkl``), ``None`` for a run without VecNormalize."""
+    name = "final_vecnormalize.pkl" if model_path.name == FINAL_MODEL else "vecnormalize.pkl"
+    path = model_path.with_name(name)
+    return path if path.exists() else None
+
+
+def play(model: Any, env: VecEnv, episodes: int) -> list[dict[str, Any]]:
+    """
+    :param model: a trained algorithm (its ``predict`` is used, deterministic)
+    :param env: the evaluation env (``make_vec_env``'s, under Monitor), its observations normalised as the model was
+        trained, its rewards not
+    :param episodes: how many episodes, spread over the envs as :func:`evaluate_policy` spreads them
+    :return: per episode its return, length, whether it ended by termination (not the time limit) and the sum of
+        each ``reward_*`` term of the steps' ``info``, in the order the episodes ended
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    sums: list[defaultdict[str, float]] = [defaultdict(float) for _ in range(env.num_envs)]
+    ended: list[dict[str, Any]] = []
+
+    def record(local: dict[str, Any], _: dict[str, Any]) -> None:
+        """evaluate_policy's callback: once per env and step, before it counts an episode that ended."""
+        i, info = local["i"], local["info"]
+        sums[i]["return"] += float(local["reward"])
+        sums[i]["length"] += 1
+        for key, value in info.items():
+            if key.startswith("reward_"):
+                sums[i][key] += float(value)
+        if local["done"]:
+            episode = sums[i]
+            ended.append(
+                {
+                    "return": episode.pop("return"),
+                    "length": int(episode.pop("length")),
+                    "terminated": not info.get("TimeLimit.truncated", False),
+                    "terms": {key: round(value, 3) for key, value in sorted(episode.items())},
+                }
+            )
+            sums[i] = defaultdict(float)
+
+    returns, lengths = evaluate_policy(model, env, n_eval_episodes=episodes, deterministic=True, callback=record,
+                                       return_episode_rewards=True)  # fmt: skip
+    # evaluate_policy's own count is the reference: one record per episode it counted, with its return and length
+    counted = [(round(float(r), 6), int(n)) for r, n in zip(returns, lengths, strict=True)]  # type: ignore[arg-type]
+    if [(round(e["return"], 6), e["length"]) for e in ended] != counted:
+        raise RuntimeError(
+            "the episodes recorded are not those evaluate_policy counted (normalised rewards, or a wrapper "
+            "outside Monitor that ends episodes?)"
+        )
+    return ended
+
+
+def measure(run_dir: Path, episodes: int, untrained: bool = False) -> dict[str, Any]:
+    """
+    :param run_dir: a run's folder, ``<work-dir>/<suite>/<run id>`` as the runner names it
+    :param episodes: how many deterministic evaluation episodes
+    :param untrained: play the run's initial policy instead (built from its configuration and seed as the runner
+        builds it, so the policy of the curve's first evaluation), not the saved model
+    :return: the model's transition count, its episodes and their means (return, length, each term)
+    :raises ValueError: when the folder is not one of a suite's runs
+    """
+    suite = load_suites().get(run_dir.parent.name)
+    run = None if suite is None else suite.run_of(run_dir.name)
+    if suite is None or run is None:
+        raise ValueError(f"{run_dir} is not a run folder of a suite (<work-dir>/<suite>/<run id>)")
+    path = statistics = None
+    env: VecEnv
+    if untrained:
+        resolved = resolve_config(run.algo, run.config, run.env, suite.source)
+        train_env = make_train_env(resolved, run.env, run.seed, threads=1)
+        if resolved["normalize"] is not None:  # fresh statistics (mean 0, variance 1), as at the first evaluation
+            train_env = VecNormalize(train_env, **resolved["normalize"])
+        env = make_eval_env(run.env, run.seed, train_env)
+        if isinstance(env, VecNormalize):
+            env.obs_rms = train_env.obs_rms.copy()  # type: ignore[attr-defined]
+        model = build_model(resolved, train_env, run.seed)
+        train_env.close()
+    else:
+        path = saved_model(run_dir)
+        model = algorithm_class(run.algo).load(path, device="cpu")
+        env = make_vec_env(run.env, n_envs=EVAL_ENVS, seed=run.seed + EVAL_SEED_OFFSET)
+        statistics = saved_statistics(path)
+        if statistics is not None:
+            env = VecNormalize.load(str(statistics), env)
+            env.training, env.norm_reward = False, False  # frozen, and the env's own rewards (the benchmark's protocol)
+    try:
+        played = play(model, env, episodes)
+    finally:
+        env.close()
+    terms = sorted({key for episode in played for key in episode["terms"]})
+    return {
+        "model": "untrained (the run's initial policy)" if path is None else str(path.relative_to(run_dir.parent)),
+        "vecnormalize": None if statistics is None else str(statistics.relative_to(run_dir.parent)),
+        "timesteps": int(model.num_timesteps),
+        "episodes": played,
+        "mean": {
+            "return": round(float(np.mean([e["return"] for e in played])), 3),
+            "length": round(float(np.mean([e["length"] for e in played])), 1),
+            "terminated": sum(e["terminated"] for e in played),
+            **{key: round(float(np.mean([e["terms"].get(key, 0.0) for e in played])), 3) for key in terms},
+        },
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dirs", nargs="+", type=Path, help="run folders of the runner's work directory")
+    parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes a run (the benchmark's 10)")
+    parser.add_argument("--untrained", action="store_true", help="the runs' initial policies (keys RUN_ID@untrained)")
+    parser.add_argument("--out", type=Path, required=True, help="JSON file the results are merged into, by run id")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    merged: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {}
+    merged.setdefault("runs", {})
+    for run_dir in args.run_dirs:
+        result = measure(run_dir, args.episodes, untrained=args.untrained)
+        result.update(git_sha=git_sha(), versions=versions(), machine=machine(1))
+        key = run_dir.name + ("@untrained" if args.untrained else "")
+        merged["runs"][key] = result
+        mean = result["mean"]
+        print(f"{key}: {result['timesteps']:,} transitions, return {mean['return']:.1f}, length "
+              f"{mean['length']:.0f}, {mean['terminated']} of {args.episodes} terminated", flush=True)  # fmt: skip
+    merged["command"] = "python -m sb3_gr2po.benchmark.episode_terms RUN_DIR... [--untrained] --episodes N --out FILE"
+    write_atomic(args.out, (json.dumps(merged, indent=1, sort_keys=True) + "\n").encode())
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
