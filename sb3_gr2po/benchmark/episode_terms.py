@@ -27,7 +27,7 @@ import json
 import sys
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
@@ -92,15 +92,20 @@ def play(model: Any, env: VecEnv, episodes: int) -> list[dict[str, Any]]:
             )
             sums[i] = defaultdict(float)
 
-    returns, lengths = evaluate_policy(model, env, n_eval_episodes=episodes, deterministic=True, callback=record,
-                                       return_episode_rewards=True)  # fmt: skip
-    # evaluate_policy's own count is the reference: one record per episode it counted, with its return and length
-    counted = [(round(float(r), 6), int(n)) for r, n in zip(returns, lengths, strict=True)]  # type: ignore[arg-type]
-    if [(round(e["return"], 6), e["length"]) for e in ended] != counted:
+    counted = evaluate_policy(model, env, n_eval_episodes=episodes, deterministic=True, callback=record,
+                              return_episode_rewards=True)  # fmt: skip
+    returns, lengths = cast(tuple[list[float], list[int]], counted)  # return_episode_rewards: the per-episode lists
+    # evaluate_policy's own count is the reference: one record per episode it counted, of its length and, up to the
+    # VecEnv's float32 rewards summed here (Monitor sums the env's own floats), its return, which is the one kept
+    if [e["length"] for e in ended] != [int(n) for n in lengths] or not np.allclose(
+        [e["return"] for e in ended], returns, rtol=1e-5, atol=1e-3
+    ):
         raise RuntimeError(
-            "the episodes recorded are not those evaluate_policy counted (normalised rewards, or a wrapper "
-            "outside Monitor that ends episodes?)"
+            "the episodes recorded are not those evaluate_policy counted (normalised rewards, or a wrapper outside "
+            "Monitor that ends episodes?)"
         )
+    for episode, value in zip(ended, returns, strict=True):
+        episode["return"] = round(float(value), 6)
     return ended
 
 
