@@ -1887,3 +1887,108 @@ def test_the_zoo_page_s_reported_seed_comparisons_are_the_rows():
     assert f"(HalfCheetah's, {cheetah}, is level with the default's {default} there" in zoo
     ant, default, p = pairs["Ant-v5"]
     assert f"(config `ant-1m-trial-32`): {ant} against the default's {default} there (Welch p = {p}): level" in zoo
+
+
+def _and(items: list[str]) -> str:
+    """A list as the page writes it: "a", "a and b", "a, b and c"."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def test_experiments_reads_mujoco_long_at_10m():
+    """docs/experiments.md's 10M reading: what ships per task against the same runs' 1M and 3M evaluations and PPO's
+    1M; Ant's episodes taken apart by benchmark.episode_terms (its untrained policy is the curves' step-0 one)."""
+    import json
+    import math
+
+    from sb3_gr2po.benchmark.configs import load_suites
+
+    page = (README.parent / "docs" / "experiments.md").read_text()
+    section = " ".join(page[page.index("## At 10M transitions") : page.index("## The paper's ablations at CPU")].split())
+    rows = [r for r in _rows("mujoco-long") if (r["algo"], r["config"]) == ("gr2po", "shipped")]
+    planned = sum(1 for run in load_suites()["mujoco-long"].runs() if run.algo == "gr2po")
+    assert f"GR2PO has finished {len(rows)} of its {planned} runs" in section
+
+    def seeds(env: str) -> tuple[int, ...]:
+        return tuple(sorted(int(r["seed"]) for r in rows if r["env"] == env))
+
+    def curve(env: str, seed: int) -> list[dict[str, float]]:
+        row = {"env": env, "algo": "gr2po", "config": "shipped", "seed": str(seed), "timesteps": "10000000"}
+        return _curve(row, "mujoco-long")
+
+    def at(env: str, timesteps: int) -> float:
+        return statistics.mean(
+            next(p["eval_return"] for p in curve(env, seed) if p["timesteps"] == timesteps) for seed in seeds(env)
+        )
+
+    learners = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")
+    finals = {env: _evals("mujoco-long", "gr2po", "shipped", env, seeds(env)) for env in (*learners, "Ant-v5")}
+    tasks = [f"{env.split('-')[0]} {_shown(statistics.mean(finals[env]))} ± {_shown(statistics.stdev(finals[env]))}"
+             for env in learners]  # fmt: skip
+    assert all(seeds(env) == (42, 43, 44) for env in learners)
+    assert f"The mean eval return ± sample std at 10M is {_and(tasks)}" in section
+    early = {t: _and([_shown(at(env, t)) for env in learners]) for t in (1_000_000, 3_000_000)}
+    assert f"the same runs' evaluations averaged {early[1_000_000]} at 1M and {early[3_000_000]} at 3M" in section
+    ppo = {env: statistics.mean(_evals("mujoco-1m", "ppo", "same-sampler@current", env, REPORTED)) for env in README_TASKS}
+    zoo = statistics.mean(_evals("mujoco-1m", "ppo", "zoo@current", "HalfCheetah-v5", (42, 43, 44)))
+    mean = {env: statistics.mean(finals[env]) for env in learners}
+    assert mean["Hopper-v5"] > ppo["Hopper-v5"] and mean["HalfCheetah-v5"] > ppo["HalfCheetah-v5"]
+    assert mean["Walker2d-v5"] < ppo["Walker2d-v5"]  # "needs more than ten times PPO's transitions"
+    hopper, cheetah, walker = (_shown_ratio(mean[env], ppo[env]) for env in ("Hopper-v5", "HalfCheetah-v5", "Walker2d-v5"))
+    assert f"on Hopper ({_shown(ppo['Hopper-v5'])}: GR2PO's 10M is {hopper} it)" in section
+    assert (
+        f"HalfCheetah ({_shown(ppo['HalfCheetah-v5'])}: {cheetah}; RL Zoo's PPO has {_shown(zoo)} there at 1M, and GR2PO's"
+        f" 10M is {_shown_ratio(mean['HalfCheetah-v5'], zoo)} of it), and not on Walker2d ({_shown(ppo['Walker2d-v5'])}:"
+        f" {walker})" in section
+    )
+    walkers = _and([_shown(v) for v in _evals("mujoco-long", "gr2po", "shipped", "Walker2d-v5", (42, 43, 44))])
+    later = [p["eval_return"] for p in curve("Walker2d-v5", 42) if p["timesteps"] >= 1_500_000]
+    assert (
+        f"Walker2d's seeds end at {walkers}, and seed 42's evaluations stay between {_shown(min(later))} and"
+        f" {_shown(max(later))} from 1.5M on" in section
+    )
+
+    # Ant: below the untrained policy at every later evaluation; its episodes by term
+    ant = seeds("Ant-v5")
+    untrained = [curve("Ant-v5", seed)[0]["eval_return"] for seed in ant]
+    assert all(p["eval_return"] < min(untrained) for seed in ant for p in curve("Ant-v5", seed)[1:])
+    labels = _and([str(seed) for seed in ant])
+    assert (
+        f"The eval return at 10M is {_and([_shown(v) for v in finals['Ant-v5']])} (seeds {labels}), below the untrained"
+        f" policy's {_and([_shown(v) for v in untrained])}; no evaluation after step 0 reaches it" in section
+    )
+    runs = json.loads((README.parent / "benchmarks" / "results" / "episode_terms.json").read_text())["runs"]
+    names = [f"Ant-v5__gr2po__shipped__seed{seed}__10000000" for seed in ant]
+    trained, initial = [runs[name]["mean"] for name in names], [runs[f"{name}@untrained"]["mean"] for name in names]
+    assert all(runs[name]["timesteps"] == 10_002_432 and len(runs[name]["episodes"]) == 10 for name in names)
+    assert all(m["length"] == 1000 and m["terminated"] == 0 for m in initial)
+    # the untrained policy played here is the run's own: the same return as the curve's first evaluation
+    assert all(abs(m["return"] - value) < 1e-3 for m, value in zip(initial, untrained, strict=True))
+
+    def listed(means: list[dict], key: str, digits: int = 0, sign: int = 1) -> str:
+        return _and([f"{sign * m[key]:,.{digits}f}".replace("-", "−") for m in means])
+
+    assert (
+        f"its forward reward is {listed(initial, 'reward_forward', 1)} an episode and its control cost"
+        f" {listed(initial, 'reward_ctrl', 2, -1)}, so its return ({listed(initial, 'return', 1)}, the curves' step-0"
+        " evaluations to the decimal)" in section
+    )
+    per_step = [-m["reward_ctrl"] / m["length"] for m in trained]
+    rms = [math.sqrt(cost / 4) for cost in per_step]  # 0.5 Σ a² over 8 joints = 4 · mean a²
+    stds = {round(curve("Ant-v5", seed)[-1]["action_std"], 2) for seed in ant}
+    assert len(stds) == 1 and all(round(curve("Ant-v5", seed)[0]["action_std"], 2) == 0.37 for seed in ant)
+    assert (
+        f"for a forward reward of {listed(trained, 'reward_forward')} an episode, but pay a control cost of"
+        f" {listed(trained, 'reward_ctrl', 0, -1)} ({_and([f'{c:.2f}' for c in per_step])} a step over episodes of"
+        f" {listed(trained, 'length')} steps on average; {_and([str(m['terminated']) for m in trained])} of the 10"
+        f" episodes end in a fall)" in section
+    )
+    assert all(m["reward_forward"] < -m["reward_ctrl"] for m in trained)  # "earns less than they cost"
+    others = ", ".join(f"{value:.2f} for seed {seed}" for seed, value in zip(ant[1:], rms[1:], strict=True))
+    assert (
+        f"so {per_step[0]:.2f} a step is a root-mean-square action of {rms[0]:.2f} ({others}), where the exploration"
+        f" noise around it has fallen from an std of 0.37 to {stds.pop():.2f}" in section
+    )
+    ant_ppo = ppo["Ant-v5"]
+    grpo = statistics.mean(_evals("mujoco-1m", "grpo", "shipped@current", "Ant-v5", REPORTED))
+    assert ant_ppo < min(untrained) and abs(grpo - 1000) < 50
+    assert f"below the standing policy too ({_shown(ant_ppo)}), and GRPO's {_shown(grpo)} there" in section
