@@ -56,3 +56,57 @@ def test_each_episode_has_its_length_ending_and_term_sums():
     assert len(episodes) == 8 and all(e["terms"]["reward_a"] == e["length"] for e in episodes)
     with pytest.raises(ValueError, match="episodes must be >= 1"):
         play(_Zero(), env, episodes=0)
+
+
+def test_a_run_folder_is_played_as_trained_and_as_it_started(tmp_path):
+    """measure() on a finished run under VecNormalize: --untrained rebuilds the run's initial policy and its first
+    evaluation (the same return as the curve's step-0 point); the trained model is played under its saved statistics,
+    and refused without them; a run of another configuration, or without a policy, is refused."""
+    import argparse
+    import json
+
+    import yaml
+
+    from sb3_gr2po.benchmark.__main__ import _train
+    from sb3_gr2po.benchmark.configs import SUITES_FILE
+    from sb3_gr2po.benchmark.episode_terms import measure
+    from sb3_gr2po.benchmark.training import remove_checkpoints
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 4096, "evaluations": 1, "checkpoints": 1, "eval_episodes": 2,
+            "runs": [{"algo": "gr2po", "config": "gymnasium-obs-norm", "seeds": [3]},
+                     {"algo": "random", "config": "uniform", "seeds": [3]}]}  # fmt: skip
+    data = yaml.safe_load(SUITES_FILE.read_text())  # the package's configurations, with a suite of its own
+    data["suites"] = {"tiny": spec}
+    suites = tmp_path / "suites.yml"
+    suites.write_text(yaml.safe_dump(data, sort_keys=False))
+    run_dir = tmp_path / "work" / "tiny" / "Pendulum-v1__gr2po__gymnasium-obs-norm__seed3__4096"
+    _train(argparse.Namespace(suites_file=str(suites), suite="tiny", run_id=run_dir.name, run_dir=str(run_dir), threads=1))
+    first = json.loads((run_dir / "result.json").read_text())["curve"][0]
+    assert first["timesteps"] == 0
+
+    untrained = measure(run_dir, 2, untrained=True, suites_file=suites)
+    assert untrained["timesteps"] == 0 and untrained["mean"]["return"] == pytest.approx(first["eval_return"], abs=1e-3)
+    assert [e["length"] for e in untrained["episodes"]] == [200, 200] and untrained["episodes_terminated"] == 0
+
+    # in flight (its last checkpoint is the state's), then finished as the runner leaves it (final files only)
+    in_flight = measure(run_dir, 2, suites_file=suites)
+    assert in_flight["model"] == f"{run_dir.name}/checkpoint-4096/model.zip"
+    assert in_flight["vecnormalize"] == f"{run_dir.name}/checkpoint-4096/vecnormalize.pkl"
+    remove_checkpoints(run_dir)
+    (run_dir / "state.json").unlink()
+    trained = measure(run_dir, 2, suites_file=suites)
+    assert trained["mean"] == in_flight["mean"]  # the same model and statistics, in the runner's two places
+    assert trained["timesteps"] == 4096 and trained["model"] == f"{run_dir.name}/final.zip"
+    assert trained["vecnormalize"] == f"{run_dir.name}/final_vecnormalize.pkl"
+    assert trained["mean"]["return"] != pytest.approx(untrained["mean"]["return"], abs=1e-3)  # another policy
+    (run_dir / "final_vecnormalize.pkl").unlink()
+    with pytest.raises(FileNotFoundError, match="trained under VecNormalize, and its statistics are not beside it"):
+        measure(run_dir, 2, suites_file=suites)
+
+    result = json.loads((run_dir / "result.json").read_text())
+    result["row"]["config_hash"] = "0123456789ab"  # trained before a default changed
+    (run_dir / "result.json").write_text(json.dumps(result))
+    with pytest.raises(ValueError, match="config_hash 0123456789ab, not today's"):
+        measure(run_dir, 2, untrained=True, suites_file=suites)
+    with pytest.raises(ValueError, match="a random run has no policy"):
+        measure(run_dir.with_name("Pendulum-v1__random__uniform__seed3__4096"), 2, suites_file=suites)

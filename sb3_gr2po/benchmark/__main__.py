@@ -132,7 +132,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     """Internal: one run, in its own process (the runner starts it)."""
-    from sb3_gr2po.benchmark.training import FINAL_MODEL, RunTrainer
+    from sb3_gr2po.benchmark.training import FINAL_MODEL, FINAL_STATISTICS, RunTrainer
 
     suite = load_suites(args.suites_file)[args.suite]
     run = suite.run_of(args.run_id)
@@ -145,7 +145,7 @@ def _train(args: argparse.Namespace) -> int:
         trainer.model.save(run_dir / FINAL_MODEL)
         env = trainer.model.get_env()
         if hasattr(env, "obs_rms"):
-            env.save(str(run_dir / "final_vecnormalize.pkl"))  # type: ignore[union-attr]
+            env.save(str(run_dir / FINAL_STATISTICS))  # type: ignore[union-attr]
     write_atomic(run_dir / "result.json", json.dumps({"row": row, "curve": trainer.curve}).encode())
     return 0
 

@@ -26,6 +26,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from sb3_gr2po.benchmark.episode_terms import add_reward_terms
 from sb3_gr2po.benchmark.training import git_sha, machine, versions
 
 
@@ -59,9 +60,7 @@ def measure(env_id: str, std: float, steps: int, seed: int) -> dict[str, Any]:
     while True:
         action = np.clip(rng.normal(0.0, std, size=space.shape), space.low, space.high)
         _, _, terminated, truncated, info = env.step(action)
-        for key, value in info.items():
-            if key.startswith("reward_"):
-                sums[key] = sums.get(key, 0.0) + float(value)
+        add_reward_terms(sums, info)
         length += 1
         total += 1
         if terminated or truncated:

@@ -25,23 +25,7 @@ from typing import Any
 
 from sb3_gr2po.benchmark.configs import algorithm_class, load_suites
 from sb3_gr2po.benchmark.results import write_atomic
-from sb3_gr2po.benchmark.training import FINAL_MODEL, action_std, checkpointed_model, git_sha, machine, versions
-
-
-def saved_model(run_dir: Path) -> Path:
-    """
-    :param run_dir: a run's folder in the runner's work directory
-    :return: its last checkpoint's model (a run in flight) or its final model (a finished run)
-    :raises FileNotFoundError: when the folder holds neither
-    """
-    state = run_dir / "state.json"
-    if state.exists():
-        model = checkpointed_model(run_dir, json.loads(state.read_text()))
-        if model.exists():
-            return model
-    if (run_dir / FINAL_MODEL).exists():
-        return run_dir / FINAL_MODEL
-    raise FileNotFoundError(f"{run_dir} holds no checkpoint named by a state.json and no {FINAL_MODEL}")
+from sb3_gr2po.benchmark.training import action_std, git_sha, machine, saved_model, versions
 
 
 def measure(run_dir: Path) -> dict[str, Any]:

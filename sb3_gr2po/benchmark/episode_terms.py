@@ -8,7 +8,7 @@ step's ``info`` (``reward_forward``, ``reward_ctrl``, ``reward_contact``, ``rewa
 
 For each run folder of the runner's work directory (``<work-dir>/<suite>/<run id>``) this loads the model that
 folder holds (the last checkpoint of a run in flight, or the finished run's ``final.zip``; see
-:func:`~sb3_gr2po.benchmark.action_std.saved_model`), with the VecNormalize statistics saved beside it, frozen,
+:func:`~sb3_gr2po.benchmark.training.saved_model`), with the VecNormalize statistics saved beside it, frozen,
 where the run had them, and plays ``--episodes`` deterministic episodes on the benchmark's evaluation env
 (gymnasium's env, 5 envs seeded ``seed + 10000 + i``). The runner's evaluations use one such env for the whole
 run, so its last evaluation meets later start states than this fresh env's: the returns are drawn from the same
@@ -30,32 +30,43 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_gr2po.benchmark.action_std import saved_model
-from sb3_gr2po.benchmark.configs import algorithm_class, load_suites, resolve_config
+from sb3_gr2po.benchmark.configs import SUITES_FILE, algorithm_class, config_hash, load_suites, resolve_config
 from sb3_gr2po.benchmark.results import write_atomic
 from sb3_gr2po.benchmark.training import (
     EVAL_ENVS,
     EVAL_SEED_OFFSET,
-    FINAL_MODEL,
     build_model,
     git_sha,
     machine,
     make_eval_env,
     make_train_env,
+    saved_model,
+    saved_statistics,
     versions,
 )
 
 
-def saved_statistics(model_path: Path) -> Path | None:
-    """The VecNormalize statistics saved with a run's model (a checkpoint's ``vecnormalize.pkl``, a finished run's
-    ``final_vecnormalize.pkl``), ``None`` for a run without VecNormalize."""
-    name = "final_vecnormalize.pkl" if model_path.name == FINAL_MODEL else "vecnormalize.pkl"
-    path = model_path.with_name(name)
-    return path if path.exists() else None
+def add_reward_terms(sums: dict[str, float], info: dict[str, Any]) -> None:
+    """Add a step's ``reward_*`` terms (MuJoCo's v5 tasks report them in ``info``) to ``sums``, by name."""
+    for key, value in info.items():
+        if key.startswith("reward_"):
+            sums[key] = sums.get(key, 0.0) + float(value)
+
+
+def recorded_hash(run_dir: Path) -> str | None:
+    """The ``config_hash`` a run folder was trained under: its finished row's (``result.json``), else its last
+    checkpoint's (``state.json``); ``None`` for a folder with neither."""
+    result, state = run_dir / "result.json", run_dir / "state.json"
+    if result.exists():
+        return json.loads(result.read_text())["row"]["config_hash"]
+    if state.exists():
+        return json.loads(state.read_text()).get("config_hash")
+    return None
 
 
 def play(model: Any, env: VecEnv, episodes: int) -> list[dict[str, Any]]:
@@ -77,9 +88,7 @@ def play(model: Any, env: VecEnv, episodes: int) -> list[dict[str, Any]]:
         i, info = local["i"], local["info"]
         sums[i]["return"] += float(local["reward"])
         sums[i]["length"] += 1
-        for key, value in info.items():
-            if key.startswith("reward_"):
-                sums[i][key] += float(value)
+        add_reward_terms(sums[i], info)
         if local["done"]:
             episode = sums[i]
             ended.append(
@@ -109,23 +118,33 @@ def play(model: Any, env: VecEnv, episodes: int) -> list[dict[str, Any]]:
     return ended
 
 
-def measure(run_dir: Path, episodes: int, untrained: bool = False) -> dict[str, Any]:
+def measure(run_dir: Path, episodes: int, untrained: bool = False, suites_file: Path = SUITES_FILE) -> dict[str, Any]:
     """
     :param run_dir: a run's folder, ``<work-dir>/<suite>/<run id>`` as the runner names it
     :param episodes: how many deterministic evaluation episodes
-    :param untrained: play the run's initial policy instead (built from its configuration and seed as the runner
-        builds it, so the policy of the curve's first evaluation), not the saved model
+    :param untrained: play the run's initial policy instead of the saved model: built from its configuration and seed
+        as the runner builds it, so the policy of the curve's first evaluation, on the same episodes
+    :param suites_file: the suites the folder's run belongs to
     :return: the model's transition count, its episodes and their means (return, length, each term)
-    :raises ValueError: when the folder is not one of a suite's runs
+    :raises ValueError: when the folder is not one of a suite's runs, the run has no policy (``random``), or
+        ``untrained`` is asked of a run trained under another configuration than the one that ships now
+    :raises FileNotFoundError: when the folder holds no model, or a run under VecNormalize no statistics beside it
     """
-    suite = load_suites().get(run_dir.parent.name)
+    suite = load_suites(suites_file).get(run_dir.parent.name)
     run = None if suite is None else suite.run_of(run_dir.name)
     if suite is None or run is None:
         raise ValueError(f"{run_dir} is not a run folder of a suite (<work-dir>/<suite>/<run id>)")
+    if run.algo == "random":
+        raise ValueError(f"{run_dir.name}: a random run has no policy to play")
+    resolved = resolve_config(run.algo, run.config, run.env, suite.source)
+    recorded = recorded_hash(run_dir)
+    current = recorded is None or recorded == config_hash(resolved)
     path = statistics = None
     env: VecEnv
     if untrained:
-        resolved = resolve_config(run.algo, run.config, run.env, suite.source)
+        if not current:  # a default changed since: the configuration would build another run's initial policy
+            raise ValueError(f"{run_dir.name} was trained under config_hash {recorded}, not today's "
+                             f"{config_hash(resolved)}: its initial policy cannot be rebuilt")  # fmt: skip
         train_env = make_train_env(resolved, run.env, run.seed, threads=1)
         if resolved["normalize"] is not None:  # fresh statistics (mean 0, variance 1), as at the first evaluation
             train_env = VecNormalize(train_env, **resolved["normalize"])
@@ -139,6 +158,9 @@ def measure(run_dir: Path, episodes: int, untrained: bool = False) -> dict[str, 
         model = algorithm_class(run.algo).load(path, device="cpu")
         env = make_vec_env(run.env, n_envs=EVAL_ENVS, seed=run.seed + EVAL_SEED_OFFSET)
         statistics = saved_statistics(path)
+        if statistics is None and current and resolved["normalize"] is not None:  # raw observations would be wrong
+            env.close()
+            raise FileNotFoundError(f"{path}: the run trained under VecNormalize, and its statistics are not beside it")
         if statistics is not None:
             env = VecNormalize.load(str(statistics), env)
             env.training, env.norm_reward = False, False  # frozen, and the env's own rewards (the benchmark's protocol)
@@ -150,14 +172,15 @@ def measure(run_dir: Path, episodes: int, untrained: bool = False) -> dict[str, 
     return {
         "model": "untrained (the run's initial policy)" if path is None else str(path.relative_to(run_dir.parent)),
         "vecnormalize": None if statistics is None else str(statistics.relative_to(run_dir.parent)),
+        "config_hash": recorded,
         "timesteps": int(model.num_timesteps),
         "episodes": played,
         "mean": {
             "return": round(float(np.mean([e["return"] for e in played])), 3),
             "length": round(float(np.mean([e["length"] for e in played])), 1),
-            "terminated": sum(e["terminated"] for e in played),
             **{key: round(float(np.mean([e["terms"].get(key, 0.0) for e in played])), 3) for key in terms},
         },
+        "episodes_terminated": sum(e["terminated"] for e in played),
     }
 
 
@@ -170,6 +193,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    th.set_num_threads(1)  # as the runner trains and evaluates (machine(1) below says so)
     merged: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {}
     merged.setdefault("runs", {})
     for run_dir in args.run_dirs:
@@ -179,8 +203,17 @@ def main(argv: list[str] | None = None) -> None:
         merged["runs"][key] = result
         mean = result["mean"]
         print(f"{key}: {result['timesteps']:,} transitions, return {mean['return']:.1f}, length "
-              f"{mean['length']:.0f}, {mean['terminated']} of {args.episodes} terminated", flush=True)  # fmt: skip
-    merged["command"] = "python -m sb3_gr2po.benchmark.episode_terms RUN_DIR... [--untrained] --episodes N --out FILE"
+              f"{mean['length']:.0f}, {result['episodes_terminated']} of {args.episodes} terminated", flush=True)  # fmt: skip
+        result["command"] = "python -m sb3_gr2po.benchmark.episode_terms " + " ".join(
+            [
+                str(run_dir),
+                *(["--untrained"] if args.untrained else []),
+                "--episodes",
+                str(args.episodes),
+                "--out",
+                str(args.out),
+            ]
+        )
     write_atomic(args.out, (json.dumps(merged, indent=1, sort_keys=True) + "\n").encode())
 
 

@@ -43,7 +43,9 @@ EVAL_ENVS = 5
 EVAL_SEED_OFFSET = 10_000
 SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")  # the zoo writes these as "lin_<value>"
 FINAL_MODEL = "final.zip"  # a finished run's model, in its run folder
+FINAL_STATISTICS = "final_vecnormalize.pkl"  # its VecNormalize statistics, where the run had them
 CHECKPOINT_MODEL = "model.zip"  # a checkpoint folder's model
+CHECKPOINT_STATISTICS = "vecnormalize.pkl"  # a checkpoint folder's VecNormalize statistics (an older runner's: loose)
 OLDER_CHECKPOINT_MODEL = "checkpoint.zip"  # an older runner's model, loose in the run folder
 
 
@@ -60,6 +62,29 @@ def checkpointed_model(run_dir: Path, state: dict[str, Any]) -> Path:
         ``checkpoint.zip`` in the run folder itself (a state without ``folder``); it may not exist
     """
     return checkpoint_folder(run_dir, state) / (CHECKPOINT_MODEL if "folder" in state else OLDER_CHECKPOINT_MODEL)
+
+
+def saved_model(run_dir: Path) -> Path:
+    """
+    :param run_dir: a run's folder in the runner's work directory
+    :return: its last checkpoint's model (a run in flight) or its final model (a finished run)
+    :raises FileNotFoundError: when the folder holds neither
+    """
+    state = run_dir / "state.json"
+    if state.exists():
+        model = checkpointed_model(run_dir, json.loads(state.read_text()))
+        if model.exists():
+            return model
+    if (run_dir / FINAL_MODEL).exists():
+        return run_dir / FINAL_MODEL
+    raise FileNotFoundError(f"{run_dir} holds no checkpoint named by a state.json and no {FINAL_MODEL}")
+
+
+def saved_statistics(model_path: Path) -> Path | None:
+    """The VecNormalize statistics saved with a model of :func:`saved_model` (a checkpoint's, or a finished run's
+    :data:`FINAL_STATISTICS`), ``None`` where there are none (a run without VecNormalize)."""
+    path = model_path.with_name(FINAL_STATISTICS if model_path.name == FINAL_MODEL else CHECKPOINT_STATISTICS)
+    return path if path.exists() else None
 
 
 def make_train_env(resolved: dict[str, Any], env_id: str, seed: int, threads: int) -> VecEnv:
@@ -239,7 +264,7 @@ class RunTrainer:
         else:
             folder = checkpoint_folder(self.run_dir, state)
             if resolved["normalize"] is not None:
-                env = VecNormalize.load(str(folder / "vecnormalize.pkl"), env)
+                env = VecNormalize.load(str(folder / CHECKPOINT_STATISTICS), env)
             model = cls.load(state["model"], env=env, device="cpu")
             # load() reseeds everything with the run's seed (SB3's _setup_model): the env's next reset, numpy,
             # torch and GR2PO's action noise would replay the first attempt's opening episodes and noise
@@ -362,7 +387,7 @@ class RunTrainer:
         model.save(folder / CHECKPOINT_MODEL)
         env = model.get_env()
         if isinstance(env, VecNormalize):
-            env.save(str(folder / "vecnormalize.pkl"))
+            env.save(str(folder / CHECKPOINT_STATISTICS))
         if hasattr(model, "save_replay_buffer"):
             model.save_replay_buffer(folder / "replay_buffer.pkl")
         sync_folder(folder)  # on disk before the state names it: a crash of the machine must not leave half a checkpoint
@@ -450,7 +475,7 @@ def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
     for folder in run_dir.glob("checkpoint-*"):
         if folder.name != keep:
             shutil.rmtree(folder, ignore_errors=True)
-    for name in (OLDER_CHECKPOINT_MODEL, "vecnormalize.pkl", "replay_buffer.pkl"):
+    for name in (OLDER_CHECKPOINT_MODEL, CHECKPOINT_STATISTICS, "replay_buffer.pkl"):
         (run_dir / name).unlink(missing_ok=True)
 
 
