@@ -1570,15 +1570,8 @@ def _assert_mujoco_long_progress(flat: str) -> None:
     planned = Counter((run.algo, run.config) for run in load_suites()["mujoco-long"].runs())
     done = Counter(key for key in ((r["algo"], r["config"]) for r in _rows("mujoco-long")) if key in planned)
     assert "(`mujoco-long`) is not run yet" not in flat
-    if done == planned:
-        assert "(`mujoco-long`) is under way" not in flat
-        return
     gr2po, ppo = ("gr2po", "shipped"), ("ppo", "same-sampler")
     assert set(planned) == {gr2po, ppo}
-    assert (
-        f"(`mujoco-long`) is under way: GR2PO as it ships has finished {done[gr2po]} of its {planned[gr2po]} runs"
-        f" and PPO on the same sampler {done[ppo]} of {planned[ppo]}" in flat
-    )
 
     # what ships at 10M: per task the finished seeds' mean ± sample std, beside the same runs' evaluations at 1M and 3M
     def curve(env: str, seed: int) -> list[dict[str, float]]:
@@ -1613,14 +1606,22 @@ def _assert_mujoco_long_progress(flat: str) -> None:
     ant_seeds = seeds_done("Ant-v5")
     untrained = [curve("Ant-v5", seed)[0]["eval_return"] for seed in ant_seeds]
     assert all(p["eval_return"] < min(untrained) for seed in ant_seeds for p in curve("Ant-v5", seed)[1:])
-    label = "" if len(ant_seeds) == 3 else f" (seeds {ant_seeds[0]}–{ant_seeds[-1]})"
+    label = "" if len(ant_seeds) == 3 else f" (seeds {_and([str(seed) for seed in ant_seeds])})"
     assert (
-        f"On Ant it does not learn: {_shown(at('Ant-v5', 1_000_000))} at 1M, {_shown(at('Ant-v5', 3_000_000))} at 3M and"
+        f"On Ant its return falls: {_shown(at('Ant-v5', 1_000_000))} at 1M, {_shown(at('Ant-v5', 3_000_000))} at 3M and"
         f" {final('Ant-v5')} at 10M{label}, below the untrained policy's {_shown(min(untrained))} to"
         f" {_shown(max(untrained))} at every evaluation after step 0" in flat
     )
     later = [p["eval_return"] for p in curve("Walker2d-v5", 42) if p["timesteps"] >= 1_500_000]
     assert f"seed 42's Walker2d evaluations stay between {_shown(min(later))} and {_shown(max(later))} from 1.5M on" in flat
+
+    if done == planned:
+        assert "(`mujoco-long`) is under way" not in flat
+        return
+    assert (
+        f"(`mujoco-long`) is under way: GR2PO as it ships has finished {done[gr2po]} of its {planned[gr2po]} runs"
+        f" and PPO on the same sampler {done[ppo]} of {planned[ppo]}" in flat
+    )
 
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
@@ -1704,7 +1705,7 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     hopper, walker = (
         statistics.mean(_evals("ablations", "gr2po", "shipped", env, ABLATION_SEEDS)) for env in README_TASKS[:2]
     )
-    assert f"suite `ablations`: as it ships, Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M)" in flat
+    assert f"average Hopper {_shown(hopper)} and Walker2d {_shown(walker)} at 3M, suite `ablations`)" in flat
     issue = _evals("issue-walker2d", "gr2po", "issue-walker2d", "Walker2d-v5", (42, 43))
     assert f"Walker2d reaches {_shown(issue[0])} and {_shown(issue[1])} at 10M" in flat
     _assert_mujoco_long_progress(flat)
@@ -1900,6 +1901,8 @@ def test_experiments_reads_mujoco_long_at_10m():
     import json
     import math
 
+    import gymnasium as gym
+
     from sb3_gr2po.benchmark.configs import load_suites
 
     page = (README.parent / "docs" / "experiments.md").read_text()
@@ -1960,7 +1963,8 @@ def test_experiments_reads_mujoco_long_at_10m():
     names = [f"Ant-v5__gr2po__shipped__seed{seed}__10000000" for seed in ant]
     trained, initial = [runs[name]["mean"] for name in names], [runs[f"{name}@untrained"]["mean"] for name in names]
     assert all(runs[name]["timesteps"] == 10_002_432 and len(runs[name]["episodes"]) == 10 for name in names)
-    assert all(m["length"] == 1000 and m["terminated"] == 0 for m in initial)
+    assert all(m["length"] == 1000 and runs[f"{name}@untrained"]["episodes_terminated"] == 0
+               for name, m in zip(names, initial, strict=True))  # fmt: skip
     # the untrained policy played here is the run's own: the same return as the curve's first evaluation
     assert all(abs(m["return"] - value) < 1e-3 for m, value in zip(initial, untrained, strict=True))
 
@@ -1968,21 +1972,31 @@ def test_experiments_reads_mujoco_long_at_10m():
         return _and([f"{sign * m[key]:,.{digits}f}".replace("-", "−") for m in means])
 
     assert (
-        f"its forward reward is {listed(initial, 'reward_forward', 1)} an episode and its control cost"
-        f" {listed(initial, 'reward_ctrl', 2, -1)}, so its return ({listed(initial, 'return', 1)}, the curves' step-0"
-        " evaluations to the decimal)" in section
+        f"its return ({listed(initial, 'return', 1)}, the curves' step-0 evaluations to the decimal: the same policy on"
+        " the same episodes) is its 1,000 of healthy reward less a contact cost of"
+        f" {listed(initial, 'reward_contact', 1, -1)},"
+        f" a drift backwards (a forward reward of {listed(initial, 'reward_forward', 1)}) and a control cost of"
+        f" {listed(initial, 'reward_ctrl', 2, -1)}" in section
     )
+    assert all(m["reward_survive"] == 1000 and m["reward_forward"] < 0 for m in initial)
+    env = gym.make("Ant-v5")
+    weight, joints = float(env.unwrapped._ctrl_cost_weight), int(env.action_space.shape[0])  # type: ignore[attr-defined, index]
+    env.close()
     per_step = [-m["reward_ctrl"] / m["length"] for m in trained]
-    rms = [math.sqrt(cost / 4) for cost in per_step]  # 0.5 Σ a² over 8 joints = 4 · mean a²
+    rms = [math.sqrt(cost / (weight * joints)) for cost in per_step]  # weight · Σ a² = weight · joints · mean a²
     stds = {round(curve("Ant-v5", seed)[-1]["action_std"], 2) for seed in ant}
     assert len(stds) == 1 and all(round(curve("Ant-v5", seed)[0]["action_std"], 2) == 0.37 for seed in ant)
+    terminated = _and([str(runs[name]["episodes_terminated"]) for name in names])
     assert (
         f"for a forward reward of {listed(trained, 'reward_forward')} an episode, but pay a control cost of"
         f" {listed(trained, 'reward_ctrl', 0, -1)} ({_and([f'{c:.2f}' for c in per_step])} a step over episodes of"
-        f" {listed(trained, 'length')} steps on average; {_and([str(m['terminated']) for m in trained])} of the 10"
-        f" episodes end in a fall)" in section
+        f" {listed(trained, 'length')} steps on average; {terminated} of the 10 episodes end by termination, the torso"
+        f" leaving its healthy height range), for returns of {listed(trained, 'return')} on these episodes; the control"
+        f" cost is above the forward reward in every one of the {10 * len(names)}" in section
     )
-    assert all(m["reward_forward"] < -m["reward_ctrl"] for m in trained)  # "earns less than they cost"
+    episodes = [e for name in names for e in runs[name]["episodes"]]
+    assert all(e["terms"]["reward_forward"] < -e["terms"]["reward_ctrl"] for e in episodes)
+    assert f"The control cost is {weight} Σ a² over the {joints} joints" in section
     others = ", ".join(f"{value:.2f} for seed {seed}" for seed, value in zip(ant[1:], rms[1:], strict=True))
     assert (
         f"so {per_step[0]:.2f} a step is a root-mean-square action of {rms[0]:.2f} ({others}), where the exploration"
