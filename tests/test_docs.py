@@ -1554,6 +1554,24 @@ def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
         f"`mujoco-long` (what ships and PPO on the same sampler, 10M transitions, 3 seeds: about {hours:.0f} core-hours"
         in page
     )
+    # what an entry's finished runs took, against that estimate for them
+    long_rows = _rows("mujoco-long")
+    for (algo, config), name in ((("gr2po", "shipped"), "GR2PO's 12 runs"), (("ppo", "same-sampler"), "PPO's 12 runs")):
+        finished = [r for r in long_rows if (r["algo"], r["config"]) == (algo, config)]
+        if len(finished) < sum(1 for run in suite.runs() if (run.algo, run.config) == (algo, config)):
+            assert f"{name} took" not in page
+            continue
+        rates = {
+            env: statistics.mean(float(r["fps"]) for r in rows if (r["algo"], r["config"], r["env"]) == (algo, config, env))
+            for env in {r["env"] for r in finished}
+        }
+        took = sum(float(r["wall_s"]) for r in finished) / 3600
+        estimate = sum(float(r["timesteps"]) / rates[r["env"]] for r in finished) / 3600
+        ratios = [float(r["fps"]) / rates[r["env"]] for r in finished]
+        assert (
+            f"{name} took {took:.1f} core-hours where that estimate gives them {estimate:.1f}, at"
+            f" {min(ratios):.2f} to {max(ratios):.2f} of `mujoco-1m`'s transitions/s" in page
+        )
 
 
 def _assert_mujoco_long_progress(flat: str) -> None:
