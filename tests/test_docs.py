@@ -1992,11 +1992,10 @@ def test_experiments_reads_mujoco_long_at_10m():
     assert (
         f"its return ({listed(initial, 'return', 1)}, the curves' step-0 evaluations to the decimal: the same policy on"
         " the same episodes) is its 1,000 of healthy reward less a contact cost of"
-        f" {listed(initial, 'reward_contact', 1, -1)},"
-        f" a drift backwards (a forward reward of {listed(initial, 'reward_forward', 1)}) and a control cost of"
-        f" {listed(initial, 'reward_ctrl', 2, -1)}" in section
+        f" {listed(initial, 'reward_contact', 1, -1)} and a control cost of {listed(initial, 'reward_ctrl', 2, -1)},"
+        f" with a forward reward of {listed(initial, 'reward_forward', 1)} an episode (it barely moves)" in section
     )
-    assert all(m["reward_survive"] == 1000 and m["reward_forward"] < 0 for m in initial)
+    assert all(m["reward_survive"] == 1000 and abs(m["reward_forward"]) < 10 for m in initial)
     env = gym.make("Ant-v5")
     weight, joints = float(env.unwrapped._ctrl_cost_weight), int(env.action_space.shape[0])  # type: ignore[attr-defined, index]
     env.close()
