@@ -40,11 +40,10 @@ from sb3_gr2po.benchmark.results import write_atomic
 from sb3_gr2po.benchmark.training import (
     EVAL_ENVS,
     EVAL_SEED_OFFSET,
-    build_model,
     git_sha,
+    initial_model,
     machine,
     make_eval_env,
-    make_train_env,
     saved_model,
     saved_statistics,
     versions,
@@ -137,21 +136,18 @@ def measure(run_dir: Path, episodes: int, untrained: bool = False, suites_file: 
     if run.algo == "random":
         raise ValueError(f"{run_dir.name}: a random run has no policy to play")
     resolved = resolve_config(run.algo, run.config, run.env, suite.source)
-    recorded = recorded_hash(run_dir)
-    current = recorded is None or recorded == config_hash(resolved)
+    recorded, today = recorded_hash(run_dir), config_hash(resolved)
+    current = recorded is None or recorded == today
     path = statistics = None
     env: VecEnv
     if untrained:
         if not current:  # a default changed since: the configuration would build another run's initial policy
-            raise ValueError(f"{run_dir.name} was trained under config_hash {recorded}, not today's "
-                             f"{config_hash(resolved)}: its initial policy cannot be rebuilt")  # fmt: skip
-        train_env = make_train_env(resolved, run.env, run.seed, threads=1)
-        if resolved["normalize"] is not None:  # fresh statistics (mean 0, variance 1), as at the first evaluation
-            train_env = VecNormalize(train_env, **resolved["normalize"])
-        env = make_eval_env(run.env, run.seed, train_env)
-        if isinstance(env, VecNormalize):
-            env.obs_rms = train_env.obs_rms.copy()  # type: ignore[attr-defined]
-        model = build_model(resolved, train_env, run.seed)
+            raise ValueError(f"{run_dir.name} was trained under config_hash {recorded}, not today's {today}: its "
+                             "initial policy cannot be rebuilt")  # fmt: skip
+        model = initial_model(resolved, run.env, run.seed, threads=1)
+        train_env = model.get_env()
+        assert train_env is not None
+        env = make_eval_env(run.env, run.seed, train_env)  # its fresh statistics, as at the first evaluation
         train_env.close()
     else:
         path = saved_model(run_dir)

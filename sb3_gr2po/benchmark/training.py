@@ -105,6 +105,7 @@ def make_eval_env(env_id: str, seed: int, train_env: VecEnv) -> VecEnv:
     env = make_vec_env(env_id, n_envs=EVAL_ENVS, seed=seed + EVAL_SEED_OFFSET)
     if isinstance(train_env, VecNormalize):
         env = VecNormalize(env, training=False, norm_obs=train_env.norm_obs, norm_reward=False, clip_obs=train_env.clip_obs)
+        env.obs_rms = train_env.obs_rms.copy()
     return env
 
 
@@ -119,6 +120,15 @@ def build_model(resolved: dict[str, Any], env: VecEnv, seed: int) -> BaseAlgorit
         hyperparams.update(ExperimentManager._preprocess_schedules(schedules))
     cls = algorithm_class(resolved["algo"])
     return cls(resolved["policy"], env, seed=seed, device="cpu", verbose=0, **hyperparams)
+
+
+def initial_model(resolved: dict[str, Any], env_id: str, seed: int, threads: int) -> BaseAlgorithm:
+    """A run's untrained model, on its training env (fresh VecNormalize statistics where the configuration has them),
+    as a run that starts from nothing builds it: the policy of its curve's first evaluation."""
+    env = make_train_env(resolved, env_id, seed, threads)
+    if resolved["normalize"] is not None:
+        env = VecNormalize(env, **resolved["normalize"])
+    return build_model(resolved, env, seed)
 
 
 class _UniformPolicy:
@@ -253,15 +263,13 @@ class RunTrainer:
             return self._random_row()
 
         state = self._load_state()
-        # A resumed attempt gets fresh env seeds: replaying the first attempt's episodes would bias it.
-        env_seed = run.seed if state is None else run.seed + int(state["timesteps"])
-        env = make_train_env(resolved, run.env, env_seed, self.threads)
-        cls = algorithm_class(run.algo)
         if state is None:
-            if resolved["normalize"] is not None:
-                env = VecNormalize(env, **resolved["normalize"])
-            model = build_model(resolved, env, run.seed)
+            model = initial_model(resolved, run.env, run.seed, self.threads)
         else:
+            # A resumed attempt gets fresh env seeds: replaying the first attempt's episodes would bias it.
+            env_seed = run.seed + int(state["timesteps"])
+            env = make_train_env(resolved, run.env, env_seed, self.threads)
+            cls = algorithm_class(run.algo)
             folder = checkpoint_folder(self.run_dir, state)
             if resolved["normalize"] is not None:
                 env = VecNormalize.load(str(folder / CHECKPOINT_STATISTICS), env)
