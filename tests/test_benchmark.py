@@ -1498,8 +1498,74 @@ def test_a_run_whose_checkpoint_is_missing_refuses_to_start_over(tmp_path, monke
     with pytest.raises(MissingCheckpointError, match=missing):
         RunTrainer(suite, run, run_dir).train()
     assert (run_dir / "state.json").exists() and not list(run_dir.glob("checkpoint-*"))  # nothing overwritten
+
+
+def test_a_budget_that_ends_a_rollout_is_evaluated_after_its_last_update(tmp_path, monkeypatch):
+    """16,384 transitions are four rollouts of 4,096: the evaluation due at the budget falls on the last step of the
+    last rollout, before its update; the row must be the policy the run ends with (final.zip's), not the one before."""
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    suite, run = _one_run(tmp_path, "exact", "gr2po", "default", 16384, checkpoints=1)
+    seen, evaluate = [], RunTrainer._evaluate
+
+    def spy(trainer, episodes):
+        seen.append((trainer.model.num_timesteps, trainer.model._n_updates))
+        return evaluate(trainer, episodes)
+
+    monkeypatch.setattr(RunTrainer, "_evaluate", spy)
+    trainer = RunTrainer(suite, run, tmp_path / "run")
+    row = trainer.train()
+    rollout = trainer.model.n_steps * trainer.model.n_envs
+    assert rollout == 4096 and row["timesteps"] == 16384
+    assert seen[0] == (0, 0) and seen[-1] == (16384, trainer.model._n_updates) and trainer.model._n_updates > 0
+    assert [timesteps for timesteps, _ in seen] == [0, 16384]  # one evaluation at the budget, not two
+
+
+def test_a_checkpoint_of_another_configuration_is_set_aside_not_deleted(tmp_path, monkeypatch, capsys):
+    """A suite or default changed since the checkpoint: the run starts over under today's configuration (its
+    checkpoint is not this run's), and the old checkpoint survives the new run's checkpoints, named and said."""
+    import json
+
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    suite, run = _one_run(tmp_path, "changed", "gr2po", "default", 16384, checkpoints=4)
+    run_dir = tmp_path / "run"
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: timesteps)
+    spy.killed(suite, run, run_dir, kill_after=1)
+    state = json.loads((run_dir / "state.json").read_text())
     (run_dir / "state.json").write_text(json.dumps({**state, "config_hash": "another"}))
-    assert RunTrainer(suite, run, run_dir)._load_state() is None  # another configuration: started over
+    model = (run_dir / state["folder"] / "model.zip").read_bytes()
+    spy.killed(suite, run, run_dir, kill_after=2)  # started over: two checkpoints of its own, each removing the last
+    assert spy.entries == [4096, 8192]
+    aside = run_dir / "superseded-another"
+    assert json.loads((aside / "state.json").read_text())["config_hash"] == "another"
+    assert (aside / state["folder"] / "model.zip").read_bytes() == model
+    assert json.loads((run_dir / "state.json").read_text())["timesteps"] == 8192
+    assert "at 4096 transitions was made under config another, not today's" in capsys.readouterr().out
+    # set aside once more under the same name: a second folder, the first one kept
+    (run_dir / "state.json").write_text(
+        json.dumps({**json.loads((run_dir / "state.json").read_text()), "config_hash": "another"})
+    )
+    assert RunTrainer(suite, run, run_dir)._load_state() is None
+    assert (aside / "state.json").exists() and (run_dir / "superseded-another-2" / "state.json").exists()
+    assert not (run_dir / "state.json").exists()
+
+
+def test_a_row_trained_under_a_configuration_changed_mid_session_is_recorded_as_current(tmp_path, monkeypatch, capsys):
+    """The runner reads the suites and defaults once, each child again at its start: a row whose configuration changed
+    in between is today's, so its curve goes where the report reads a current row's, not beside it as a stale one's."""
+    from sb3_gr2po.benchmark.runner import SuiteRunner
+
+    suite, run = _one_run(tmp_path, "midway", "random", "uniform", 1000, checkpoints=1)
+    row = _row(env=run.env, algo=run.algo, config=run.config, seed=run.seed, timesteps=run.budget, config_hash="edited")
+    curve = [{"timesteps": 0, "wall_s": 0.0, "train_return": 1.0, "eval_return": 2.0, "eval_std": 0.5}]
+    monkeypatch.setattr(SuiteRunner, "_train_in_child", lambda runner, asked: (row, curve))
+    runner = SuiteRunner(suite, tmp_path / "results", tmp_path / "work", jobs=1, progress=False)
+    assert runner.run(suite.runs()) == []
+    assert [r["config_hash"] for r in read_rows(tmp_path / "results" / "midway.csv")] == ["edited"]
+    assert read_curve(curve_csv(tmp_path / "results", "midway", run.run_id))[0]["eval_return"] == 2.0
+    assert not list((tmp_path / "results" / "curves" / "midway").glob("*@*.csv"))
+    assert "trained under edited (the configuration changed while this runner ran)" in capsys.readouterr().err
 
 
 def test_a_torn_last_line_is_cut_when_the_next_row_is_recorded_and_any_other_is_named(tmp_path):

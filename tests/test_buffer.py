@@ -325,6 +325,20 @@ def test_group_by_episode_step_matches_a_hand_computation_across_rollouts():
     assert np.abs(by_index.advantages - buffer.advantages).max() > 0.1
 
 
+def test_episode_step_groups_cost_the_keys_spread_not_the_longest_episode():
+    """Keys a trillion steps into an episode (an env without a time limit) give the same z-scores as keys near 0;
+    counted from 0, the per-key arrays would need terabytes."""
+    from sb3_gr2po.common.advantages import zscore_by_key
+
+    rng = np.random.default_rng(3)
+    values, keys = rng.normal(size=(6, 4)), rng.integers(0, 3, size=(6, 4))
+    near_zero = zscore_by_key(values, keys, 1e-8)
+    np.testing.assert_allclose(zscore_by_key(values, keys + 10**12, 1e-8), near_zero, rtol=0, atol=0)
+    reference, _ = _reference_by_episode_step(values, np.zeros((6, 4)), np.zeros(4, dtype=int))  # one group per step
+    np.testing.assert_allclose(zscore_by_key(values, np.tile(np.arange(6)[:, None], (1, 4)) + 10**12, 1e-8), reference)
+    assert np.abs(near_zero).max() > 0.5  # not a flat case
+
+
 def test_return_lookahead_trains_each_transition_once_with_completed_returns():
     """T = 4, H = 2, N = 5 over a stream of 14 steps: rollout 1 collects stream rows 0-5 and trains on
     0-3; rollout 2 carries 4-5, collects 6-9, trains on 4-7; rollout 3 trains on 8-11. A trained row's
@@ -440,6 +454,8 @@ def test_state_baseline_regressor_fits_and_keeps_exact_running_statistics():
     assert inputs.shape == (64 * 32, 4)
     np.testing.assert_allclose(inputs[:32, 3].numpy(), 0.0)  # row-major (t, i): t / T is the last input
     np.testing.assert_allclose(inputs[-32:, 3].numpy(), 63 / 64)
+    # before any fit there is no earlier rollout to predict from: zeros, not the untrained net's noise
+    np.testing.assert_array_equal(baseline.predict(inputs), np.zeros(64 * 32))
     before = np.mean((baseline.predict(inputs) - targets.reshape(-1)) ** 2)
     first, second = targets[:32].reshape(-1), targets[32:].reshape(-1)
     for _ in range(30):
@@ -481,6 +497,7 @@ def test_state_baseline_scores_a_rollout_with_the_regressor_of_before_it(tmp_pat
 
     model.learn(3 * 32 * 4, callback=Check())
     assert len(seen) == 3 and np.abs(seen[1] - seen[0]).max() > 1e-3  # fitted between rollouts
+    np.testing.assert_array_equal(seen[0], 0.0)  # the first rollout, before any fit: the paper's z-scores
     probe = th.randn(7, 4)
     model.save(tmp_path / "model")
     loaded = GR2PO.load(tmp_path / "model", env=env)

@@ -52,6 +52,26 @@ def test_rollout_buffer_kwargs_cannot_override_gr2po_arguments(name):
         GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, rollout_buffer_kwargs={name: value})
 
 
+@pytest.mark.parametrize("name", ["gamma", "gae_lambda", "n_envs", "device", "group"])
+def test_rollout_buffer_kwargs_cannot_override_what_the_buffer_takes_from_the_algorithm(name):
+    """Without the check these were a bare "got multiple values for keyword argument" TypeError, and ``group``
+    silently replaced the algorithm's group."""
+    with pytest.raises(ValueError, match=f"rollout_buffer_kwargs may not set \\['{name}'\\]: the buffer takes them"):
+        GR2PO("MlpPolicy", "CartPole-v1", n_envs=2, rollout_buffer_kwargs={name: None})
+
+
+def test_numpy_scalar_learning_rate_and_clip_range_are_taken_as_python_floats(tmp_path):
+    """What an Optuna trial or a numpy computation gives: SB3's FloatSchedule refuses np.float32 with an
+    AssertionError about "the learning rate schedule" (even for clip_range); GR2PO takes them as floats."""
+    model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=8, learning_rate=np.float32(1e-3), clip_range=np.float32(0.25))
+    assert type(model.learning_rate) is float and model.lr_schedule(1.0) == pytest.approx(1e-3)
+    assert model.clip_range(0.5) == pytest.approx(0.25)
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3)
+    model.learn(16)
+    model.save(tmp_path / "m.zip")
+    assert GR2PO.load(tmp_path / "m.zip", learning_rate=np.float64(2e-4)).lr_schedule(1.0) == pytest.approx(2e-4)
+
+
 def test_the_noise_generator_is_not_saved_and_is_reseeded_at_load(tmp_path):
     model = GR2PO("MlpPolicy", "Pendulum-v1", n_envs=2, n_steps=16, seed=5)
     model.learn(32)

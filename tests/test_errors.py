@@ -31,6 +31,9 @@ from sb3_gr2po import GR2PO
         (dict(state_baseline=True, advantage_estimator="reward"), "state_baseline=True needs advantage_estimator in"),
         (dict(advantage_estimator="gae_state"), "advantage_estimator='gae_state' needs state_baseline=True"),
         (dict(return_lookahead=4, group_by="rollout"), "return_lookahead > 0 needs group_by='rollout_index'"),
+        # a misspelt name is named with its allowed values, before any check of how it combines with others
+        (dict(return_lookahead=4, group_by="rolout_index"), "group_by must be one of"),
+        (dict(state_baseline=True, advantage_estimator="retrun"), "advantage_estimator must be one of"),
         (dict(return_lookahead=4, state_baseline=True), "state_baseline=True and return_lookahead > 0 cannot be combined"),
         (dict(gamma=1.5), r"gamma must be a number in \[0.0, 1.0\]"),
         (dict(gae_lambda=-0.1), "gae_lambda"),

@@ -240,6 +240,18 @@ class SuiteRunner:
                 print(message, file=sys.stderr, flush=True)
                 raise optuna.TrialPruned(message)
             row, curve = self._train_in_child(run)
+            if row["config_hash"] != run_hash:
+                # The configuration changed while this runner ran (a suite, a yml, a default: this process read them
+                # at its start, the child at its own): the row is of today's configuration, so it is recorded as the
+                # current one, not as a stale row whose curve the report would never read.
+                print(
+                    f"{run_id} was queued under config {run_hash} and trained under {row['config_hash']} (the "
+                    "configuration changed while this runner ran): recorded under the latter; restart the runner to "
+                    "queue the other runs under it",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                run_hash = row["config_hash"]
             trial.set_user_attr("row", row)
             trial.set_user_attr("curve", curve)
             self._record(run, row, curve, run_hash)

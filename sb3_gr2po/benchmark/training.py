@@ -166,15 +166,28 @@ class BenchmarkCallback(BaseCallback):
         self.trainer = trainer
         self._last_progress = 0.0
 
+    def _is_the_last_step(self) -> bool:
+        """
+        Whether this step is the run's last of a step budget: its update is still to come, so the evaluation due
+        here is made at the training's end, of the policy the run ends with. An on-policy run's budget inside its
+        last rollout is evaluated where it falls, as always (the run then ends with an evaluation of its own).
+        """
+        if self.trainer.wall_clock_s is not None or self.num_timesteps < self.trainer.run.budget:
+            return False
+        n_steps = getattr(self.model, "n_steps", None)  # on-policy: the last step of a rollout (off-policy: any)
+        return n_steps is None or self.num_timesteps % (n_steps * self.model.n_envs) == 0
+
     def _on_rollout_start(self) -> None:
         self.trainer.periodic_work(self.model.num_timesteps, checkpoint_only=True)
 
     def _on_training_end(self) -> None:
-        self.trainer.periodic_work(self.model.num_timesteps, checkpoint_only=True)
+        # a step budget's last evaluation, after the last update (see _on_step), then the checkpoint that holds it
+        self.trainer.periodic_work(self.model.num_timesteps, checkpoint_only=self.trainer.wall_clock_s is not None)
 
     def _on_step(self) -> bool:
         trainer = self.trainer
-        trainer.periodic_work(self.num_timesteps, evaluation_only=True)
+        if not self._is_the_last_step():
+            trainer.periodic_work(self.num_timesteps, evaluation_only=True)
         if trainer.wall_clock_s is not None and trainer.wall_s() >= trainer.wall_clock_s:
             return False  # a wall-clock suite ends in seconds
         now = time.monotonic()
@@ -242,6 +255,7 @@ class RunTrainer:
             return None
         state = json.loads(self.state_path.read_text())
         if state.get("config_hash") != self.config_hash:  # another configuration: its checkpoint is not this run's
+            self._set_aside(state)
             return None
         model = checkpointed_model(self.run_dir, state)
         if not model.exists():  # never start over silently: the transitions trained so far would be lost
@@ -252,6 +266,31 @@ class RunTrainer:
             )
         state["model"] = str(model)
         return state
+
+    def _set_aside(self, state: dict[str, Any]) -> None:
+        """
+        A checkpoint of another configuration (a suite, a default or a package version changed since it was made)
+        is not this run's, so the run starts over; it is moved, not deleted (the next checkpoint would remove it):
+        hours of training, to resume by moving it back once the configuration is restored.
+        """
+        name = f"superseded-{state.get('config_hash')}"
+        aside, number = self.run_dir / name, 1
+        while aside.exists():  # set aside before, under the same configuration
+            number += 1
+            aside = self.run_dir / f"{name}-{number}"
+        aside.mkdir()
+        folder = checkpoint_folder(self.run_dir, state)
+        older = (OLDER_CHECKPOINT_MODEL, CHECKPOINT_STATISTICS, "replay_buffer.pkl")  # an older runner's loose files
+        for path in [folder] if folder != self.run_dir else [self.run_dir / file for file in older]:
+            if path.exists():
+                path.rename(aside / path.name)
+        self.state_path.rename(aside / self.state_path.name)
+        print(
+            f"{self.run.run_id}: its checkpoint at {state.get('timesteps')} transitions was made under config "
+            f"{state.get('config_hash')}, not today's {self.config_hash}: starting over; the checkpoint is kept in "
+            f"{aside} (move its contents back, with that configuration restored, to resume it)",
+            flush=True,
+        )
 
     # -- training ------------------------------------------------------------------------------
     def train(self) -> dict[str, Any]:

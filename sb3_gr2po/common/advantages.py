@@ -144,8 +144,11 @@ def zscore_by_key(values: np.ndarray, keys: np.ndarray, normalize_eps: float, gr
     """
     shape = keys.shape
     values = values.astype(np.float64, copy=False).ravel()
-    keys = keys.ravel()
-    n_keys = int(group.max(np.array([float(keys.max(initial=0))]))[0]) + 1
+    # keys counted from the group's smallest, so that the arrays below are as long as the keys' spread, not as the
+    # longest episode so far (an env without a time limit would make them grow with training)
+    negated_lowest, highest_key = group.max(np.array([-float(keys.min()), float(keys.max())]))
+    keys = keys.ravel() - int(-negated_lowest)
+    n_keys = int(highest_key + negated_lowest) + 1
     count = group.sum(np.bincount(keys, minlength=n_keys).astype(np.float64))
     mean = group.sum(np.bincount(keys, weights=values, minlength=n_keys)) / np.maximum(count, 1.0)
     squared = group.sum(np.bincount(keys, weights=np.square(values - mean[keys]), minlength=n_keys))

@@ -75,8 +75,11 @@ class StateBaseline(nn.Module):
     def predict(self, inputs: th.Tensor) -> np.ndarray:
         """
         :param inputs: :meth:`features` rows
-        :return: ``(rows,)`` float64 predicted returns
+        :return: ``(rows,)`` float64 predicted returns; zeros before the first :meth:`fit` (no earlier rollout to
+            predict from: the untrained net's outputs would be noise subtracted from the returns)
         """
+        if self.return_statistics.count == 0:
+            return np.zeros(len(inputs))
         with th.no_grad():
             standardised = self.net(inputs).squeeze(-1).double().numpy()
         return standardised * self._return_std + float(self.return_statistics.mean)

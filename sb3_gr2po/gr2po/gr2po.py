@@ -47,6 +47,8 @@ DEFAULT_MAX_BATCH_SIZE = 4096
 _SCORED_ROWS = 256
 #: GR2PO's arguments that it passes to its rollout buffer (not to be overridden by rollout_buffer_kwargs).
 BUFFER_ARGUMENTS = ("advantage_estimator", "advantage_clip", "normalize_eps", "group_by", "return_lookahead")
+#: what the algorithm passes the buffer from its own state: not to be set through ``rollout_buffer_kwargs`` either
+ALGORITHM_BUFFER_ARGUMENTS = ("gamma", "gae_lambda", "n_envs", "device", "group")
 
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -119,19 +121,26 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
             f"rollout_buffer_kwargs may not set {overridden}: they are GR2PO's own arguments "
             f"(GR2PO(..., {overridden[0]}=...)), which the buffer receives from the algorithm"
         )
+    overridden = sorted(set(values["rollout_buffer_kwargs"] or {}) & set(ALGORITHM_BUFFER_ARGUMENTS))
+    if overridden:
+        raise ValueError(
+            f"rollout_buffer_kwargs may not set {overridden}: the buffer takes them from the algorithm "
+            "(its gamma, gae_lambda and device, the env's number of envs, the group it trains in)"
+        )
     checked["gamma"], checked["gae_lambda"], checked["normalize_eps"], checked["advantage_clip"] = check_return_arguments(
         values["gamma"], values["gae_lambda"], values["normalize_eps"], values["advantage_clip"]
     )
-    if loading:  # >= 0 and finite, as schedules are checked part-way (progress_remaining < 1)
-        for name in ("learning_rate", "clip_range"):
-            value = values[name]
+    for name in ("learning_rate", "clip_range"):
+        value = values[name]
+        if loading:  # >= 0 and finite, as schedules are checked part-way (progress_remaining < 1)
             if callable(value):
                 check_schedule(name, value, allow_none=True, progress_remaining=0.0)
             else:
                 check_float(name, value, 0.0, allow_none=name == "clip_range")
-    else:
-        check_schedule("learning_rate", values["learning_rate"])
-        check_schedule("clip_range", values["clip_range"], allow_none=True)
+        else:
+            check_schedule(name, value, allow_none=name == "clip_range")
+        if not callable(value) and value is not None:
+            checked[name] = float(value)  # SB3's FloatSchedule takes only Python numbers (np.float32 fails there)
     checked["ent_coef"] = check_float("ent_coef", values["ent_coef"], 0.0)
     # inf is meaningful for these two: never stop early, never clip the gradient
     checked["target_kl"] = check_float(
@@ -148,6 +157,11 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
         raise ValueError(
             f"normalize_observations must be one of {NORMALIZE_OBSERVATIONS}, got {values['normalize_observations']!r}"
         )
+    # each name against its own allowed values first, then the combinations
+    if values["advantage_estimator"] not in ESTIMATOR_NAMES:
+        raise ValueError(f"advantage_estimator must be one of {ESTIMATOR_NAMES}, got {values['advantage_estimator']!r}")
+    if values.get("group_by", "rollout_index") not in GROUPINGS:
+        raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
     if values.get("state_baseline", False) not in (True, False):
         raise ValueError(f"state_baseline must be True or False, got {values['state_baseline']!r}")
     if values.get("state_baseline", False) and values["advantage_estimator"] not in STATE_BASELINE_ESTIMATORS:
@@ -163,10 +177,6 @@ def check_hyperparameters(rollout_size: int | None = None, loading: bool = False
     if values.get("state_baseline", False) and checked["return_lookahead"]:
         # a carried row's return would reach the regressor (through the rows before it) before the row is scored
         raise ValueError("state_baseline=True and return_lookahead > 0 cannot be combined; use one of them")
-    if values.get("group_by", "rollout_index") not in GROUPINGS:
-        raise ValueError(f"group_by must be one of {GROUPINGS}, got {values['group_by']!r}")
-    if values["advantage_estimator"] not in ESTIMATOR_NAMES:
-        raise ValueError(f"advantage_estimator must be one of {ESTIMATOR_NAMES}, got {values['advantage_estimator']!r}")
     return checked
 
 
@@ -554,7 +564,7 @@ class GR2PO(OnPolicyAlgorithm):
                 f"(this one has an actor-critic or other policy) must be loaded with that algorithm, e.g. PPO.load()"
             )
         # Construction and load() both come here: hyperparameters given to load() are checked as at construction.
-        check_hyperparameters(
+        checked = check_hyperparameters(
             n_steps=self.n_steps,
             batch_size=self.batch_size,
             n_epochs=self.n_epochs,
@@ -575,6 +585,7 @@ class GR2PO(OnPolicyAlgorithm):
             rollout_buffer_kwargs=self.rollout_buffer_kwargs,
             loading=True,  # batch_size against the (possibly new) group: checked by learn(), not here
         )
+        self.learning_rate, self.clip_range = checked["learning_rate"], checked["clip_range"]
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
         if self.rollout_buffer_class is None:
