@@ -1539,6 +1539,29 @@ def test_the_readme_states_the_wallclock_verdict():
     assert [env for env, _ in _wallclock_untrained()] == ["Ant-v5"]
 
 
+def test_the_overshoot_of_an_on_policy_budget_is_read_from_the_curves():
+    """docs/gr2po.md: an on-policy run trains to the end of its budget's rollout; N = 512's curves end there."""
+    from sb3_gr2po.benchmark.configs import resolve_config
+
+    resolved = resolve_config("gr2po", "n_envs=512", "Hopper-v5")
+    rollout = resolved["hyperparams"]["n_steps"] * resolved["n_envs"]
+    rows = [r for r in _rows("ablations") if (r["algo"], r["config"]) == ("gr2po", "n_envs=512")]
+    ends = {(r["env"], int(r["seed"])): int(_curve(r, "ablations")[-1]["timesteps"]) for r in rows}
+    budget = int(rows[0]["timesteps"])
+    assert len(rows) == 6 and all(int(r["timesteps"]) == budget for r in rows)
+    end = -(-budget // rollout) * rollout  # the rollout the budget falls in, trained to its end
+    resumed = ends.pop(("Hopper-v5", 43))
+    assert set(ends.values()) == {end} and end > budget and end < resumed < end + rollout
+    assert f"with the same {end // rollout} updates" in " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    page = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    assert f"`ablations`' N = 512, rollouts of {rollout:,}, trains {end:,} of its {budget // 1_000_000}M" in page
+    assert (
+        f"Hopper-v5 seed 43, resumed by an older runner from a checkpoint inside a rollout, ends its curve at {resumed:,}"
+        in page
+    )
+    assert f"ends at {resumed:,}" in " ".join((README.parent / "CHANGELOG.md").read_text().split())
+
+
 def test_the_cost_of_mujoco_long_is_computed_from_the_rows():
     """The suites list's "about 39 core-hours" for `mujoco-long`: 10M over each entry's mean transitions/s in mujoco-1m."""
     from sb3_gr2po.benchmark.configs import load_suites
