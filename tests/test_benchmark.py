@@ -533,22 +533,18 @@ def test_a_resumed_run_does_not_replay_its_first_attempt_s_episodes(tmp_path, mo
     assert th.initial_seed() == 3 + 4096  # and so is its torch (and numpy, noise) seed: the checkpoint's transitions
 
 
-def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
+def _fake_clock(monkeypatch, update_s: float = 0.0) -> None:
     """
-    In a wall-clock suite both schedules count training seconds. A fake clock makes them exact: each
-    step of the 16 envs takes 1/64 s (1,024 transitions a second), each evaluation 100 s and each
-    checkpoint 10 s, which training seconds must leave out; checkpoints every 4 s, evaluations every
-    16 s, a 32 s budget.
+    The benchmark's clocks made exact: each step of the 16 envs takes 1/64 s (1,024 transitions a second) at half
+    a core (CPU seconds half the wall's), each evaluation 100 s and each checkpoint 10 s of a whole core, each
+    update ``update_s`` (in training seconds; 0: an update takes no time).
     """
     import types
 
+    from sb3_gr2po import GR2PO
     from sb3_gr2po.benchmark import training
-    from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.training import BenchmarkCallback, RunTrainer
 
-    spec = {"envs": ["Pendulum-v1"], "budget": 10_000_000, "wall_clock_s": 32, "evaluations": 2, "checkpoints": 8,
-            "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
-    suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
     clock, cpu = [0.0], [0.0]  # the wall clock and the process's CPU clock
     monkeypatch.setattr(training, "time", types.SimpleNamespace(monotonic=lambda: clock[0], process_time=lambda: cpu[0]))
 
@@ -560,10 +556,54 @@ def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, mon
 
         return timed
 
-    # training gets half a core (CPU seconds half its wall seconds); evaluations and checkpoints a whole one
     monkeypatch.setattr(BenchmarkCallback, "_on_step", costs(BenchmarkCallback._on_step, 1 / 64, 1 / 128))
     monkeypatch.setattr(RunTrainer, "_evaluate", costs(RunTrainer._evaluate, 100.0, 100.0))
     monkeypatch.setattr(RunTrainer, "checkpoint", costs(RunTrainer.checkpoint, 10.0, 10.0))
+    monkeypatch.setattr(GR2PO, "train", costs(GR2PO.train, update_s, update_s / 2))
+
+
+def test_a_wall_clock_evaluation_due_during_an_update_survives_a_kill_at_the_next_checkpoint(tmp_path, monkeypatch):
+    """
+    Rollouts of 4 s and updates of 5 s: the evaluation due at 16 s falls inside the second update (13-18 s), and
+    the checkpoint at the next rollout's start (due at 16 s too) is taken before it is made. Killed there, the run used to resume its evaluations after the
+    checkpoint's seconds, and the 16 s evaluation was never made; killed at any checkpoint, it makes the unbroken
+    run's evaluations.
+    """
+    from sb3_gr2po.benchmark.configs import Run
+    from sb3_gr2po.benchmark.training import RunTrainer
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 10_000_000, "wall_clock_s": 32, "evaluations": 2, "checkpoints": 8,
+            "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
+    _fake_clock(monkeypatch, update_s=5.0)
+    spy = _CheckpointSpy(monkeypatch, lambda trainer, timesteps: (trainer.wall_s(), len(trainer.curve)))
+    run = Run("clock", "Pendulum-v1", "gr2po", "default", 3, 10_000_000)
+    unbroken = RunTrainer(suite, run, tmp_path / "run")
+    unbroken.train()
+    checkpoints = list(spy.entries)
+    # the race: a checkpoint past 16 s holding only the step-0 evaluation
+    assert any(seconds >= 16.0 and points == 1 for seconds, points in checkpoints)
+    assert [float(point["wall_s"]) // 16 for point in unbroken.curve] == [0.0, 1.0, 2.0]
+    for kill_after in range(1, len(checkpoints)):
+        resumed, _ = spy.killed_and_resumed(suite, run, tmp_path / f"killed-{kill_after}", kill_after=kill_after)
+        assert [float(point["wall_s"]) // 16 for point in resumed.curve] == [0.0, 1.0, 2.0], kill_after
+
+
+def test_a_wall_clock_suite_checkpoints_and_resumes_on_its_seconds(tmp_path, monkeypatch):
+    """
+    In a wall-clock suite both schedules count training seconds. A fake clock makes them exact: each
+    step of the 16 envs takes 1/64 s (1,024 transitions a second), each evaluation 100 s and each
+    checkpoint 10 s, which training seconds must leave out; checkpoints every 4 s, evaluations every
+    16 s, a 32 s budget.
+    """
+    from sb3_gr2po.benchmark.configs import Run
+
+    spec = {"envs": ["Pendulum-v1"], "budget": 10_000_000, "wall_clock_s": 32, "evaluations": 2, "checkpoints": 8,
+            "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": "default", "seeds": [3]}]}  # fmt: skip
+    suite = load_suites(_suites_file(tmp_path, {"clock": spec}))["clock"]
+    _fake_clock(monkeypatch)
+    from sb3_gr2po.benchmark.training import RunTrainer
+
     # (transitions, the state's training seconds)
     spy = _CheckpointSpy(
         monkeypatch, lambda trainer, timesteps: (timesteps, json.loads(trainer.state_path.read_text())["wall_s"])

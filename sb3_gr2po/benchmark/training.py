@@ -333,7 +333,10 @@ class RunTrainer:
             self.wall_before = float(state["wall_s"])
             self.cpu_before = None if state.get("cpu_s") is None else float(state["cpu_s"])
             resumed_at = model.num_timesteps if self.wall_clock_s is None else self.wall_before
-            self.next_eval = _next_multiple(resumed_at, self.eval_every)
+            # Evaluations resume from the last one, not from the checkpoint: in a wall-clock suite one falls due while
+            # an update runs, and the checkpoint at the next rollout's start is taken before it is made.
+            last = self.curve[-1]["timesteps" if self.wall_clock_s is None else "wall_s"] if self.curve else resumed_at
+            self.next_eval = _next_multiple(float(last), self.eval_every)
             self.next_checkpoint = _next_multiple(resumed_at, self.checkpoint_every)
             print(f"resuming {run.run_id} from its checkpoint at {model.num_timesteps} transitions", flush=True)
         self.model = model
