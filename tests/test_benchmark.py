@@ -565,9 +565,9 @@ def _fake_clock(monkeypatch, update_s: float = 0.0) -> None:
 def test_a_wall_clock_evaluation_due_during_an_update_survives_a_kill_at_the_next_checkpoint(tmp_path, monkeypatch):
     """
     Rollouts of 4 s and updates of 5 s: the evaluation due at 16 s falls inside the second update (13-18 s), and
-    the checkpoint at the next rollout's start (due at 16 s too) is taken before it is made. Killed there, the run used to resume its evaluations after the
-    checkpoint's seconds, and the 16 s evaluation was never made; killed at any checkpoint, it makes the unbroken
-    run's evaluations.
+    the checkpoint at the next rollout's start (due at 16 s too) is taken before it is made. Killed there, the run
+    used to resume its evaluations after the checkpoint's seconds, and the 16 s evaluation was never made; killed
+    at any checkpoint, it makes the unbroken run's evaluations.
     """
     from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.training import RunTrainer
