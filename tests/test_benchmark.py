@@ -1678,13 +1678,21 @@ def test_a_resumed_row_names_every_commit_and_version_it_trained_under(tmp_path,
     monkeypatch.setattr(training, "git_sha", lambda: "aaa")
     monkeypatch.setattr(training, "package_tree", lambda: "tree1")
     monkeypatch.setattr(training, "versions", lambda: "mujoco=1")
+    monkeypatch.setattr(training, "machine", lambda threads: f"box A; {threads} thread(s) per run")
     spy.killed(suite, run, run_dir, kill_after=2)
     attempts = json.loads((run_dir / "state.json").read_text())["attempts"]
-    assert attempts == [{"git_sha": "aaa", "package": "tree1", "versions": "mujoco=1"}]
+    one = f"box A; {RunTrainer(suite, run, run_dir).threads} thread(s) per run"
+    assert attempts == [{"git_sha": "aaa", "package": "tree1", "versions": "mujoco=1", "machine": one}]
     monkeypatch.setattr(training, "git_sha", lambda: "bbb")
     monkeypatch.setattr(training, "package_tree", lambda: "tree2")
+    monkeypatch.setattr(training, "machine", lambda threads: "box B")
     row = RunTrainer(suite, run, run_dir).train()
-    assert (row["git_sha"], row["versions"]) == ("aaa>bbb", "mujoco=1")
+    assert (row["git_sha"], row["versions"], row["machine"]) == ("aaa>bbb", "mujoco=1", f"{one} > box B")
+    # the same code resumed on another machine: a second attempt, for the machine (its wall_s and fps are both's)
+    moved = tmp_path / "moved"
+    spy.killed(suite, run, moved, kill_after=2)
+    monkeypatch.setattr(training, "machine", lambda threads: "box C")
+    assert RunTrainer(suite, run, moved).train()["machine"] == "box B > box C"
     # a new commit that left the package as it was (committed checkpoints, docs) is the same code: one commit named
     same = tmp_path / "same"
     monkeypatch.setattr(training, "git_sha", lambda: "aaa")

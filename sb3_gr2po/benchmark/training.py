@@ -487,15 +487,16 @@ class RunTrainer:
             # every attempt's, in order, where a resumed run changed commit or versions ("a>b")
             "git_sha": ">".join(key for key, _ in groupby(attempt["git_sha"] for attempt in attempts)),
             "versions": " > ".join(key for key, _ in groupby(attempt["versions"] for attempt in attempts)),
-            "machine": machine(self.threads),
+            # likewise every machine that trained it (an older state's attempts did not record theirs)
+            "machine": " > ".join(key for key, _ in groupby(a["machine"] for a in attempts if "machine" in a)),
         }
 
     def _attempts(self) -> list[dict[str, str]]:
-        """The earlier attempts' code and versions, then this one's unless the package and versions are the last's
-        (a commit that changed only other files, e.g. the committed checkpoints of this very run, is no new code)."""
-        current = {"git_sha": git_sha(), "package": package_tree(), "versions": versions()}
+        """The earlier attempts' code, versions and machine, then this one's unless all three are the last's (a commit
+        that changed only other files, e.g. the committed checkpoints of this very run, is no new code)."""
+        current = {"git_sha": git_sha(), "package": package_tree(), "versions": versions(), "machine": machine(self.threads)}
         last = self.attempts[-1] if self.attempts else None
-        same = last is not None and (last.get("package"), last["versions"]) == (current["package"], current["versions"])
+        same = last is not None and all(last.get(key) == current[key] for key in ("package", "versions", "machine"))
         return self.attempts if same and current["package"] != "unknown" else [*self.attempts, current]
 
 
