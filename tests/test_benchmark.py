@@ -933,6 +933,8 @@ def test_time_to_reach_a_return_from_hand_made_curves(tmp_path):
         row = _row(env=env, algo=algo, config=config, seed=seed, timesteps=1000, eval_return=points[-1][1], wall_s=60.0)
         row["config_hash"] = config_hash(resolve_config(algo, config, env, suites))
         row["machine"] = f"x86_64; 2 cores; {2 if (algo, seed) == ('ppo', 2) else 1} thread(s) per run"
+        if (algo, seed) == ("ppo", 2):  # resumed on a second machine with 1 thread: it still had 2 for a while
+            row["machine"] = f"x86_64; 2 cores; 1 thread(s) per run > {row['machine']}"
         run_id = Run("clock", env, algo, config, seed, 1000).run_id
         curve = [{"timesteps": 10 * i, "wall_s": t, "train_return": r, "eval_return": r, "eval_std": 0.0}
                  for i, (t, r) in enumerate(points)]  # fmt: skip
@@ -1540,12 +1542,28 @@ def test_a_run_whose_checkpoint_is_missing_refuses_to_start_over(tmp_path, monke
     assert (run_dir / "state.json").exists() and not list(run_dir.glob("checkpoint-*"))  # nothing overwritten
 
 
-def test_a_budget_that_ends_a_rollout_is_evaluated_after_its_last_update(tmp_path, monkeypatch):
-    """16,384 transitions are four rollouts of 4,096: the evaluation due at the budget falls on the last step of the
-    last rollout, before its update; the row must be the policy the run ends with (final.zip's), not the one before."""
+@pytest.mark.parametrize(
+    "config,budget,evaluated",
+    [
+        ("default", 16384, [0, 16384]),  # four rollouts of 4,096: the budget ends the fourth
+        # a lookahead of 128 makes the first rollout 6,144 and the next ones end at 10,240, 14,336, ...: off the grid
+        # of 4,096s, so the rollout's end is known by the collecting loop's counters, not by a multiple
+        ("lookahead-128", 10240, [0, 10240]),
+        ("lookahead-128", 8192, [0, 8192, 10240]),  # inside the second rollout: evaluated there, and at the end
+    ],
+)
+def test_a_budget_that_ends_a_rollout_is_evaluated_after_its_last_update(tmp_path, monkeypatch, config, budget, evaluated):
+    """The evaluation due at a budget that ends a rollout falls on its last step, before its update: the row must be
+    the policy the run ends with (final.zip's), not the one before; one inside a rollout is made where it falls."""
+    from sb3_gr2po.benchmark.configs import Run
     from sb3_gr2po.benchmark.training import RunTrainer
 
-    suite, run = _one_run(tmp_path, "exact", "gr2po", "default", 16384, checkpoints=1)
+    data = yaml.safe_load(SUITES_FILE.read_text())
+    data["configs"]["gr2po"]["lookahead-128"] = {"like": ["gr2po", "default"], "hyperparams": {"return_lookahead": 128}}
+    data["suites"] = {"exact": {"envs": ["Pendulum-v1"], "budget": budget, "evaluations": 1, "checkpoints": 1,
+                                "eval_episodes": 1, "runs": [{"algo": "gr2po", "config": config, "seeds": [3]}]}}  # fmt: skip
+    (tmp_path / "suites.yml").write_text(yaml.safe_dump(data, sort_keys=False))
+    suite = load_suites(tmp_path / "suites.yml")["exact"]
     seen, evaluate = [], RunTrainer._evaluate
 
     def spy(trainer, episodes):
@@ -1553,12 +1571,12 @@ def test_a_budget_that_ends_a_rollout_is_evaluated_after_its_last_update(tmp_pat
         return evaluate(trainer, episodes)
 
     monkeypatch.setattr(RunTrainer, "_evaluate", spy)
-    trainer = RunTrainer(suite, run, tmp_path / "run")
+    trainer = RunTrainer(suite, Run("exact", "Pendulum-v1", "gr2po", config, 3, budget), tmp_path / "run")
     row = trainer.train()
-    rollout = trainer.model.n_steps * trainer.model.n_envs
-    assert rollout == 4096 and row["timesteps"] == 16384
-    assert seen[0] == (0, 0) and seen[-1] == (16384, trainer.model._n_updates) and trainer.model._n_updates > 0
-    assert [timesteps for timesteps, _ in seen] == [0, 16384]  # one evaluation at the budget, not two
+    assert row["timesteps"] == budget and trainer.model.n_steps * trainer.model.n_envs == 4096
+    assert [timesteps for timesteps, _ in seen] == evaluated
+    assert seen[0] == (0, 0) and seen[-1][1] == trainer.model._n_updates > 0  # the last after the last update
+    assert all(updates < trainer.model._n_updates for _, updates in seen[:-1])
 
 
 def test_a_checkpoint_of_another_configuration_is_set_aside_not_deleted(tmp_path, monkeypatch, capsys):

@@ -325,15 +325,21 @@ def test_group_by_episode_step_matches_a_hand_computation_across_rollouts():
     assert np.abs(by_index.advantages - buffer.advantages).max() > 0.1
 
 
-def test_episode_step_groups_cost_the_keys_spread_not_the_longest_episode():
-    """Keys a trillion steps into an episode (an env without a time limit) give the same z-scores as keys near 0;
-    counted from 0, the per-key arrays would need terabytes."""
+def test_episode_step_groups_cost_the_keys_not_the_longest_episode():
+    """Keys a trillion steps into an episode (an env without a time limit), alone or beside an env that just reset,
+    give the same z-scores as keys near 0; counted from 0, the per-key arrays would need terabytes."""
     from sb3_gr2po.common.advantages import zscore_by_key
 
     rng = np.random.default_rng(3)
     values, keys = rng.normal(size=(6, 4)), rng.integers(0, 3, size=(6, 4))
     near_zero = zscore_by_key(values, keys, 1e-8)
     np.testing.assert_allclose(zscore_by_key(values, keys + 10**12, 1e-8), near_zero, rtol=0, atol=0)
+    far = keys.copy()
+    far[:, 2:] += 10**12  # two envs deep into their episodes, two near their starts: no key is shared across them
+    apart = np.concatenate(
+        [zscore_by_key(values[:, :2], keys[:, :2], 1e-8), zscore_by_key(values[:, 2:], keys[:, 2:], 1e-8)], 1
+    )
+    np.testing.assert_allclose(zscore_by_key(values, far, 1e-8), apart, rtol=0, atol=0)
     reference, _ = _reference_by_episode_step(values, np.zeros((6, 4)), np.zeros(4, dtype=int))  # one group per step
     np.testing.assert_allclose(zscore_by_key(values, np.tile(np.arange(6)[:, None], (1, 4)) + 10**12, 1e-8), reference)
     assert np.abs(near_zero).max() > 0.5  # not a flat case

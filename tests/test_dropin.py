@@ -69,7 +69,7 @@ def test_numpy_scalar_learning_rate_and_clip_range_are_taken_as_python_floats(tm
     assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3)
     model.learn(16)
     model.save(tmp_path / "m.zip")
-    assert GR2PO.load(tmp_path / "m.zip", learning_rate=np.float64(2e-4)).lr_schedule(1.0) == pytest.approx(2e-4)
+    assert GR2PO.load(tmp_path / "m.zip", learning_rate=np.float32(2e-4)).lr_schedule(1.0) == pytest.approx(2e-4)
 
 
 def test_the_noise_generator_is_not_saved_and_is_reseeded_at_load(tmp_path):

@@ -461,9 +461,10 @@ def _last_timesteps(results: SuiteResults, row: dict[str, Any]) -> int | None:
 
 
 def _threads_per_run(row: dict[str, Any]) -> int | None:
-    """The threads a row's run had (its ``machine`` field: "...; N thread(s) per run"), or None if not stated."""
-    found = re.search(r"(\d+) thread\(s\) per run", str(row.get("machine", "")))
-    return int(found.group(1)) if found else None
+    """The most threads a row's run had (its ``machine`` field: "...; N thread(s) per run", one per machine that
+    trained it, "A > B"), or None if not stated."""
+    found = re.findall(r"(\d+) thread\(s\) per run", str(row.get("machine", "")))
+    return max(int(threads) for threads in found) if found else None
 
 
 def load_table(results: SuiteResults, low: float = 0.9) -> list[str]:

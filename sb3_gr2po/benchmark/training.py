@@ -32,6 +32,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
@@ -174,8 +175,12 @@ class BenchmarkCallback(BaseCallback):
         """
         if self.trainer.wall_clock_s is not None or self.num_timesteps < self.trainer.run.budget:
             return False
-        n_steps = getattr(self.model, "n_steps", None)  # on-policy: the last step of a rollout (off-policy: any)
-        return n_steps is None or self.num_timesteps % (n_steps * self.model.n_envs) == 0
+        if not isinstance(self.model, OnPolicyAlgorithm):  # off-policy: its gradient steps follow every step's
+            return True
+        # the rollout's last step, by the collecting loop's own counters (SB3's collect_rollouts and GR2PO's
+        # _run_steps both name them so): a first rollout longer by a lookahead or an older runner's resume mid-rollout
+        # leaves the rollouts off any grid of multiples
+        return self.locals.get("n_steps") == self.locals.get("n_rollout_steps", 0) - 1
 
     def _on_rollout_start(self) -> None:
         self.trainer.periodic_work(self.model.num_timesteps, checkpoint_only=True)

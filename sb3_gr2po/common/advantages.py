@@ -144,11 +144,17 @@ def zscore_by_key(values: np.ndarray, keys: np.ndarray, normalize_eps: float, gr
     """
     shape = keys.shape
     values = values.astype(np.float64, copy=False).ravel()
-    # keys counted from the group's smallest, so that the arrays below are as long as the keys' spread, not as the
-    # longest episode so far (an env without a time limit would make them grow with training)
-    negated_lowest, highest_key = group.max(np.array([-float(keys.min()), float(keys.max())]))
-    keys = keys.ravel() - int(-negated_lowest)
-    n_keys = int(highest_key + negated_lowest) + 1
+    # The arrays below have one slot per key: not one per step of the longest episode so far (an env without a time
+    # limit would make them grow with training). In one process the keys are renumbered densely (the z-scores do not
+    # depend on the numbering); across processes, which must number them alike, they count from the group's smallest,
+    # so the arrays are as long as the keys' spread (long still when one env's episode far outlasts the others').
+    if group.world_size == 1:
+        _, dense = np.unique(keys, return_inverse=True)
+        keys, n_keys = dense.ravel(), int(dense.max(initial=-1)) + 1
+    else:
+        negated_lowest, highest_key = group.max(np.array([-float(keys.min()), float(keys.max())]))
+        keys = keys.ravel() - int(-negated_lowest)
+        n_keys = int(highest_key + negated_lowest) + 1
     count = group.sum(np.bincount(keys, minlength=n_keys).astype(np.float64))
     mean = group.sum(np.bincount(keys, weights=values, minlength=n_keys)) / np.maximum(count, 1.0)
     squared = group.sum(np.bincount(keys, weights=np.square(values - mean[keys]), minlength=n_keys))
