@@ -1951,6 +1951,21 @@ def test_experiments_reads_mujoco_long_at_10m():
     rows = [r for r in _rows("mujoco-long") if (r["algo"], r["config"]) == ("gr2po", "shipped")]
     planned = sum(1 for run in load_suites()["mujoco-long"].runs() if run.algo == "gr2po")
     assert f"GR2PO has finished {len(rows)} of its {planned} runs" in section
+    # PPO's finished runs while they are under way, each beside GR2PO's on its seed
+    ppo = sorted(
+        (r for r in _rows("mujoco-long") if (r["algo"], r["config"]) == ("ppo", "same-sampler")),
+        key=lambda r: (README_TASKS.index(r["env"]), int(r["seed"])),
+    )
+    if len(ppo) < planned:
+        pairs = [
+            f"{r['env'].split('-')[0]} seed {r['seed']} {_shown(float(r['eval_return']))} against "
+            f"{_shown(_evals('mujoco-long', 'gr2po', 'shipped', r['env'], (int(r['seed']),))[0])}"
+            for r in ppo
+        ]
+        assert (
+            "PPO's finished runs so far, each against GR2PO's on the same seed (a verdict waits for a task's three"
+            f" seeds): {_and(pairs)}." in section
+        )
 
     def seeds(env: str) -> tuple[int, ...]:
         return tuple(sorted(int(r["seed"]) for r in rows if r["env"] == env))
