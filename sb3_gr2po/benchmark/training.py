@@ -50,6 +50,10 @@ CHECKPOINT_STATISTICS = "vecnormalize.pkl"  # a checkpoint folder's VecNormalize
 OLDER_CHECKPOINT_MODEL = "checkpoint.zip"  # an older runner's model, loose in the run folder
 
 
+#: an older runner's checkpoint, as loose files in the run folder itself
+OLDER_LOOSE_FILES = (OLDER_CHECKPOINT_MODEL, CHECKPOINT_STATISTICS, "replay_buffer.pkl")
+
+
 def checkpoint_folder(run_dir: Path, state: dict[str, Any]) -> Path:
     """The folder a run's ``state.json`` names (``.``: an older runner's files in the run folder itself)."""
     return run_dir / state.get("folder", ".")
@@ -285,8 +289,7 @@ class RunTrainer:
             aside = self.run_dir / f"{name}-{number}"
         aside.mkdir()
         folder = checkpoint_folder(self.run_dir, state)
-        older = (OLDER_CHECKPOINT_MODEL, CHECKPOINT_STATISTICS, "replay_buffer.pkl")  # an older runner's loose files
-        for path in [folder] if folder != self.run_dir else [self.run_dir / file for file in older]:
+        for path in [folder] if folder != self.run_dir else [self.run_dir / file for file in OLDER_LOOSE_FILES]:
             if path.exists():
                 path.rename(aside / path.name)
         self.state_path.rename(aside / self.state_path.name)
@@ -531,7 +534,7 @@ def remove_checkpoints(run_dir: Path, keep: str | None = None) -> None:
     for folder in run_dir.glob("checkpoint-*"):
         if folder.name != keep:
             shutil.rmtree(folder, ignore_errors=True)
-    for name in (OLDER_CHECKPOINT_MODEL, CHECKPOINT_STATISTICS, "replay_buffer.pkl"):
+    for name in OLDER_LOOSE_FILES:
         (run_dir / name).unlink(missing_ok=True)
 
 
