@@ -151,12 +151,28 @@ def test_zoo_route_vec_env_wrapper(tmp_path):
     assert sorted(path.name for path in run.glob("*monitor.csv")) == ["envpool.monitor.csv"]
     episodes = load_results(str(run))  # a random hopper falls within 1,024 steps: episodes of every env
     assert len(episodes) >= 8 and (episodes["l"] > 0).all() and episodes["r"].notna().all()
+    # record_video re-applies the saved vec_env_wrapper on envs that render: they stay gymnasium's
+    import os
+
+    video = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.record_video", "--algo", "gr2po", "--env", "Hopper-v5", "-f", "logs", "-n", "20",
+         "-o", "videos"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300, env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
+    )  # fmt: skip
+    assert video.returncode == 0, video.stdout[-2000:] + video.stderr[-2000:]
+    assert "kept on gymnasium (EnvPool does not render)" in video.stdout and len(list((tmp_path / "videos").glob("*.mp4"))) == 1
+
+
+def zoo_vec_env(env_id, **kwargs):
+    """The zoo's training envs: ``make_vec_env`` of the spec's maker (no render_mode, where an env id would get SB3's rgb_array)."""
+    spec = gym.spec(env_id)
+    return make_vec_env(lambda **env_kwargs: spec.make(**env_kwargs), **kwargs)
 
 
 def test_replace_with_envpool_keeps_size_and_seed():
     from sb3_gr2po.common.envpool_vec_env import replace_with_envpool
 
-    env = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=3, seed=7))
+    env = replace_with_envpool(zoo_vec_env("Hopper-v5", n_envs=3, seed=7))
     assert env.num_envs == 3 and env.unwrapped._seed == 7
     np.testing.assert_array_equal(env.reset(), EnvPoolVecEnv("Hopper-v5", 3, seed=7, observation_dtype=np.float64).reset())
 
@@ -164,11 +180,11 @@ def test_replace_with_envpool_keeps_size_and_seed():
 def test_replace_with_envpool_removes_only_empty_monitor_files_and_refuses_info_keywords(tmp_path):
     from sb3_gr2po.common.envpool_vec_env import replace_with_envpool
 
-    fresh = make_vec_env("Hopper-v5", n_envs=2, seed=7, monitor_dir=str(tmp_path / "fresh"))
+    fresh = zoo_vec_env("Hopper-v5", n_envs=2, seed=7, monitor_dir=str(tmp_path / "fresh"))
     replace_with_envpool(fresh).close()
     assert sorted(path.name for path in (tmp_path / "fresh").iterdir()) == ["envpool.monitor.csv"]
 
-    stepped = make_vec_env("Hopper-v5", n_envs=2, seed=7, monitor_dir=str(tmp_path / "stepped"))
+    stepped = zoo_vec_env("Hopper-v5", n_envs=2, seed=7, monitor_dir=str(tmp_path / "stepped"))
     stepped.reset()
     for _ in range(300):  # random actions: both envs end episodes, which their Monitors write
         stepped.step(np.random.default_rng(0).uniform(-1, 1, (2, 3)).astype(np.float32))
@@ -177,7 +193,7 @@ def test_replace_with_envpool_removes_only_empty_monitor_files_and_refuses_info_
     names = sorted(path.name for path in (tmp_path / "stepped").iterdir())
     assert names == ["0.monitor.csv", "1.monitor.csv", "envpool.monitor.csv"]
 
-    logging = make_vec_env("Hopper-v5", n_envs=2, monitor_kwargs={"info_keywords": ("x_position",)})
+    logging = zoo_vec_env("Hopper-v5", n_envs=2, monitor_kwargs={"info_keywords": ("x_position",)})
     with pytest.raises(ValueError, match=r"monitor_kwargs info_keywords \('x_position',\) with EnvPool \(Hopper-v5\)"):
         replace_with_envpool(logging)
 
@@ -194,15 +210,37 @@ def test_replace_with_envpool_keeps_the_zoo_s_env_kwargs_and_observation_dtype()
                 return step
         return None
 
-    falls = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=2, seed=7))
+    falls = replace_with_envpool(zoo_vec_env("Hopper-v5", n_envs=2, seed=7))
     assert falls.observation_space.dtype == np.float64 and falls.reset().dtype == np.float64  # gymnasium's dtype
     assert steps_to_first_end(falls) is not None  # random actions: the hopper falls within 300 steps
-    kept = replace_with_envpool(make_vec_env("Hopper-v5", n_envs=2, seed=7, env_kwargs={"terminate_when_unhealthy": False}))
+    kept = replace_with_envpool(zoo_vec_env("Hopper-v5", n_envs=2, seed=7, env_kwargs={"terminate_when_unhealthy": False}))
     import torch as th
 
     # the zoo's option, and EnvPool's threads as torch's (the zoo's --num-threads), at most one per env
     assert kept.unwrapped._make_kwargs == {"terminate_when_unhealthy": False, "num_threads": min(th.get_num_threads(), 2)}
     assert steps_to_first_end(kept) is None  # the option reached EnvPool: no episode ends before its 1,000 steps
+
+
+def test_replace_with_envpool_keeps_the_time_limit_refuses_wrappers_and_leaves_rendering_envs_alone():
+    from sb3_contrib.common.wrappers import TimeFeatureWrapper
+
+    from sb3_gr2po.common.envpool_vec_env import replace_with_envpool
+
+    # gymnasium keeps max_episode_steps beside the spec's kwargs: it must reach EnvPool all the same
+    short = replace_with_envpool(
+        zoo_vec_env("Hopper-v5", n_envs=2, seed=7, env_kwargs={"max_episode_steps": 50, "terminate_when_unhealthy": False})
+    )
+    assert short.unwrapped._make_kwargs["max_episode_steps"] == 50
+    short.reset()
+    ends = [short.step(np.zeros((2, 3), np.float32))[2].all() for _ in range(50)]
+    assert ends == [False] * 49 + [True]  # no fall (terminate_when_unhealthy off): the time limit, at step 50
+    short.close()
+    with pytest.raises(ValueError, match=r"Hopper-v5 is wrapped in TimeFeatureWrapper .*drop env_wrapper"):
+        replace_with_envpool(zoo_vec_env("Hopper-v5", n_envs=2, wrapper_class=TimeFeatureWrapper))
+    # the zoo's enjoy/record_video re-apply the wrapper on envs that render: EnvPool cannot, gymnasium's stay
+    rendering = zoo_vec_env("Hopper-v5", n_envs=1, env_kwargs={"render_mode": "rgb_array"})  # record_video's
+    assert replace_with_envpool(rendering) is rendering
+    rendering.close()
 
 
 def test_image_observations_keep_their_dtype_and_build_a_cnn_policy():

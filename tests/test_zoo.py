@@ -117,6 +117,20 @@ def test_other_algorithms_keep_the_zoo_defaults(tmp_path):
     assert GR2POExperimentManager(args, "gr2po", "CartPole-v1", str(tmp_path), config=mine).config == mine
 
 
+def test_an_envpool_entry_says_that_vec_env_subproc_does_not_apply(tmp_path, capsys):
+    import argparse
+
+    pytest.importorskip("envpool")
+    from zoo_plugins.experiment_manager import GR2POExperimentManager
+
+    manager = GR2POExperimentManager(argparse.Namespace(), "gr2po", "Hopper-v5", str(tmp_path), vec_env_type="subproc")
+    manager.envpool = True  # what an entry's envpool: true sets
+    env = manager.create_envs(2, no_log=True)
+    assert type(env.unwrapped).__name__ == "EnvPoolVecEnv"
+    assert "--vec-env (SubprocVecEnv) does not apply to envpool: true" in capsys.readouterr().out
+    env.close()
+
+
 def test_a_zoo_without_an_overridden_method_fails_loudly(monkeypatch):
     from zoo_plugins.experiment_manager import GR2POExperimentManager, check_zoo_interface
 

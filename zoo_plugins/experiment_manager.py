@@ -35,7 +35,7 @@ from rl_zoo3 import exp_manager as zoo_exp_manager
 from rl_zoo3.exp_manager import ExperimentManager
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CheckpointCallback
-from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 
 from sb3_gr2po.common.checkpoints import checkpoint_vecnormalize
 from zoo_plugins.hyperparams_opt import suggest_group_size
@@ -177,6 +177,8 @@ class GR2POExperimentManager(ExperimentManager):
                 f"envpool: true and env_wrapper ({self.env_wrapper}) in the {self.env_name.gym_id} entry: EnvPool's C++ envs "
                 "cannot be wrapped by gymnasium wrappers; drop one of the two"
             )
+        if self.vec_env_class is not DummyVecEnv:
+            print(f"--vec-env ({self.vec_env_class.__name__}) does not apply to envpool: true: EnvPool steps its envs in its own threads")
         reference = gym.spec(self.env_name.gym_id).make(**self.env_kwargs)
         gymnasium_dtype = reference.observation_space.dtype
         reference.close()

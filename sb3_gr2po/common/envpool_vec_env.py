@@ -275,16 +275,34 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
     ``envpool.monitor.csv`` there (:func:`zoo_envpool_vec_env`). The monitors of a ``SubprocVecEnv``,
     in other processes, are out of reach: a warning says so, their files stay, and the pool writes none.
 
+    A time limit other than the registered one (``env_kwargs: {max_episode_steps: ...}``) is passed on
+    as EnvPool's ``max_episode_steps``. A gymnasium wrapper of the entry's (``env_wrapper``) cannot wrap
+    EnvPool's C++ envs: it is refused, named, rather than dropped. Envs made to render are returned as
+    they are, since EnvPool does not render: the zoo makes its training envs with no ``render_mode`` and
+    re-applies this wrapper in ``enjoy`` (``"human"``) and ``record_video`` (``"rgb_array"``), whose
+    playback so runs on gymnasium's implementation of the task. (Outside the zoo, SB3's ``make_vec_env``
+    of an env id gives ``"rgb_array"``: pass ``env_kwargs={"render_mode": None}`` to get the pool.)
+
     :param venv: the VecEnv the zoo made (``make_vec_env`` of gymnasium envs)
     :return: the pool under its ``VecMonitor``, with the same env id, ``num_envs``, seed, options and dtype
+        (``venv`` itself for envs that render)
+    :raises ValueError: on an env wrapped in anything but gymnasium's ``make`` wrappers and the ``Monitor``
     """
     spec = venv.get_attr("spec")[0]
-    registered = gym.spec(spec.id).kwargs
+    render_mode = venv.get_attr("render_mode")[0]
+    if render_mode is not None:
+        print(f"replace_with_envpool: {spec.id} with render_mode={render_mode!r}: kept on gymnasium (EnvPool does not render)")
+        return venv
+    _refuse_other_wrappers(venv, spec.id)
+    registered_spec = gym.spec(spec.id)
+    registered = registered_spec.kwargs
     options = {  # render_mode: make_vec_env's own (EnvPool does not render), not a task option
         key: value
         for key, value in spec.kwargs.items()
         if key != "render_mode" and (key not in registered or registered[key] != value)
     }
+    if spec.max_episode_steps != registered_spec.max_episode_steps:  # gymnasium keeps it beside kwargs, not in them
+        options["max_episode_steps"] = spec.max_episode_steps
     # make_vec_env stores the seeds for the first reset (VecEnv.seed); env 0's is the base seed.
     first_seed = getattr(venv, "_seeds", [None])[0]
     num_envs, dtype = venv.num_envs, venv.observation_space.dtype
@@ -311,6 +329,23 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
                 warnings.warn(f"replace_with_envpool: {path} holds episodes; kept", stacklevel=2)
     seed = 0 if first_seed is None else int(first_seed)
     return zoo_envpool_vec_env(spec.id, num_envs, seed, dtype, options, monitor_dir, info_keywords)
+
+
+#: the wrappers gymnasium's ``make`` puts around an env (and SB3's ``Monitor``): EnvPool has their behaviour
+MAKE_WRAPPERS = (Monitor, gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker)
+
+
+def _refuse_other_wrappers(venv: VecEnv, env_id: str) -> None:
+    """Refuse envs wrapped in anything else (the zoo's ``env_wrapper``): EnvPool would train without it."""
+    for env in getattr(venv, "envs", [])[:1]:  # make_vec_env wraps every env alike
+        while isinstance(env, gym.Wrapper):
+            if not isinstance(env, MAKE_WRAPPERS):
+                raise ValueError(
+                    f"replace_with_envpool: {env_id} is wrapped in {type(env).__name__} (the entry's env_wrapper?): "
+                    "EnvPool's C++ envs cannot be wrapped by gymnasium wrappers, so it would train without it; "
+                    "drop env_wrapper or vec_env_wrapper"
+                )
+            env = env.env
 
 
 def _monitors(venv: VecEnv) -> list[Monitor]:
