@@ -205,6 +205,53 @@ def test_ranks_with_different_settings_all_refuse(tmp_path):
         assert "the ranks of the group disagree on ['n_envs'" in stderr, stderr[-2000:]
 
 
+def pretend_to_be_a_rank(monkeypatch, rank: int, world_size: int) -> None:
+    """torch.distributed as rank ``rank`` of ``world_size`` processes sees it, for what needs no collective."""
+    import sb3_gr2po.distributed.group as group_module
+
+    for name, value in {"is_available": True, "is_initialized": True, "get_world_size": world_size, "get_rank": rank}.items():
+        monkeypatch.setattr(group_module.dist, name, lambda value=value: value)
+    monkeypatch.setattr(group_module.TorchDistributedGroup, "broadcast_module", lambda self, module: None)
+
+
+def test_a_model_with_the_automatic_batch_size_loads_on_any_world_size(tmp_path, monkeypatch):
+    """batch_size=None saved as the value it chose (64 on one process): learn() works it out again for a group of 3."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_gr2po.distributed import DistributedGR2PO
+
+    GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=4), n_steps=16).save(tmp_path / "automatic.zip")
+    GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=4), n_steps=16, batch_size=64).save(tmp_path / "chosen.zip")
+    pretend_to_be_a_rank(monkeypatch, 0, 3)
+    model = DistributedGR2PO.load(tmp_path / "automatic.zip", env=make_vec_env("Pendulum-v1", n_envs=4))
+    assert model.group.world_size == 3 and model.batch_size == model._adaptive_batch_size == 64  # learn() recomputes it
+    assert model._group_default_batch_size() == 3 * 64  # what learn() takes: each rank's share of the group's minibatch
+    with pytest.raises(ValueError, match=r"must be a multiple of the world size 3 .* got 64"):
+        DistributedGR2PO.load(tmp_path / "chosen.zip", env=make_vec_env("Pendulum-v1", n_envs=4))
+
+
+def test_the_group_s_envs_get_one_process_s_seeds_and_hyperparams_name_nn(monkeypatch):
+    """Rank r seeds its n envs seed + n r + i: the group's envs are seed + 0, 1, 2, ... (a stride of 1,000 overlapped)."""
+    import argparse
+
+    from torch import nn
+
+    import sb3_gr2po.distributed.group as group_module
+    from sb3_gr2po.distributed.__main__ import _make_model, parse_hyperparameters
+
+    pretend_to_be_a_rank(monkeypatch, 1, 2)
+    hyperparams = ["n_steps=8", "policy_kwargs=dict(net_arch=[8], activation_fn=nn.ReLU)"]
+    args = argparse.Namespace(env="Pendulum-v1", n_envs=1500, seed=7, envpool=False, resume=None, normalize=False,
+                              hyperparams=hyperparams)  # fmt: skip
+    model = _make_model(args, group_module.TorchDistributedGroup())
+    assert model.seed == 7 + 1500 and model.env.unwrapped._seeds[:2] == [1507, 1508]  # rank 0 holds 7 .. 1506
+    assert model.policy_kwargs["activation_fn"] is nn.ReLU and model.policy_kwargs["net_arch"] == [8]
+    with pytest.raises(SystemExit, match=r"--hyperparams seed: set by the command \(--seed\)"):
+        parse_hyperparameters(["seed=3"])
+    with pytest.raises(SystemExit, match=r"--hyperparams policy_kwargs: name 'th' is not defined \(known: \["):
+        parse_hyperparameters(["policy_kwargs=dict(activation_fn=th.nn.ReLU)"])
+
+
 def test_state_baseline_is_refused_across_processes_before_any_group_is_needed():
     from stable_baselines3.common.env_util import make_vec_env
 

@@ -157,14 +157,17 @@ def test_zoo_route_vec_env_wrapper(tmp_path):
     video = subprocess.run(
         [sys.executable, "-m", "rl_zoo3.record_video", "--algo", "gr2po", "--env", "Hopper-v5", "-f", "logs", "-n", "20",
          "-o", "videos"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=300, env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
     )  # fmt: skip
     assert video.returncode == 0, video.stdout[-2000:] + video.stderr[-2000:]
-    assert "kept on gymnasium (EnvPool does not render)" in video.stdout and len(list((tmp_path / "videos").glob("*.mp4"))) == 1
+    assert (
+        "kept on gymnasium (EnvPool does not render)" in video.stdout and len(list((tmp_path / "videos").glob("*.mp4"))) == 1
+    )
 
 
 def zoo_vec_env(env_id, **kwargs):
-    """The zoo's training envs: ``make_vec_env`` of the spec's maker (no render_mode, where an env id would get SB3's rgb_array)."""
+    """The zoo's training envs: ``make_vec_env`` of the spec's maker (no render_mode; an env id gets SB3's rgb_array)."""
     spec = gym.spec(env_id)
     return make_vec_env(lambda **env_kwargs: spec.make(**env_kwargs), **kwargs)
 

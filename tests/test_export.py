@@ -184,6 +184,7 @@ def hand_made_zoo_folder(root):
         "gr2po/Pendulum-v1_1/rl_model_50_steps.zip",  # a run without VecNormalize
         "gr2po/Pendulum-v1_3/Pendulum-v1.zip",
         "gr2po/Pendulum-v1_3/best_model.zip",
+        "gr2po/Pendulum-v1_3/best_model_vecnormalize.pkl",  # GR2PO's registration saves it at each new best
         "gr2po/Pendulum-v1_3/Pendulum-v1/vecnormalize.pkl",
         "gr2po/Pendulum-v1_3/rl_model_100_steps.zip",
         "gr2po/Pendulum-v1_3/rl_model_vecnormalize_100_steps.pkl",
@@ -208,7 +209,10 @@ def test_find_zoo_run_final_best_and_checkpoints(tmp_path):
     stats = run / "Pendulum-v1" / "vecnormalize.pkl"
     assert find_zoo_run(logs, "gr2po", "Pendulum-v1") == (run / "Pendulum-v1.zip", stats)
     assert find_zoo_run(str(logs), "gr2po", "Pendulum-v1", exp_id=3) == (run / "Pendulum-v1.zip", stats)
-    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_best=True) == (run / "best_model.zip", stats)
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_best=True) == (
+        run / "best_model.zip",
+        run / "best_model_vecnormalize.pkl",
+    )
     assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_checkpoint=100) == (
         run / "rl_model_100_steps.zip",
         run / "rl_model_vecnormalize_100_steps.pkl",
@@ -226,6 +230,20 @@ def test_find_zoo_run_final_best_and_checkpoints(tmp_path):
     assert find_zoo_run(logs, "ppo", "ALE/Pong-v5") == (
         logs / "ppo" / "ALE-Pong-v5_2" / "ALE-Pong-v5.zip",
         logs / "ppo" / "ALE-Pong-v5_2" / "ALE-Pong-v5" / "vecnormalize.pkl",
+    )
+
+
+def test_a_best_model_without_its_own_statistics_takes_the_run_s_only_while_the_run_is_unfinished(tmp_path):
+    """The zoo writes vecnormalize.pkl at each new best, then at the end: a finished run's are not the best's."""
+    logs = tmp_path / "logs"
+    run = hand_made_zoo_folder(logs)
+    (run / "best_model_vecnormalize.pkl").unlink()  # a run made before GR2PO's registration saved them
+    with pytest.raises(ExportError, match="holds the statistics of the end of the run, not of its best evaluation"):
+        find_zoo_run(logs, "gr2po", "Pendulum-v1", load_best=True)
+    (run / "Pendulum-v1.zip").unlink()  # killed before its end: vecnormalize.pkl is the last best's
+    assert find_zoo_run(logs, "gr2po", "Pendulum-v1", load_best=True) == (
+        run / "best_model.zip",
+        run / "Pendulum-v1" / "vecnormalize.pkl",
     )
 
 
@@ -273,6 +291,15 @@ def test_cli_zoo_checkpoints_with_their_statistics(tmp_path, capsys):
     command = ["--env", "Pendulum-v1", "-f", logs, "--load-checkpoint", "32", "--vecnormalize", str(final_stats)]
     assert export_cli([*command, "-o", str(out)]) == 0
     assert f"from {run / 'rl_model_32_steps.zip'} with {final_stats}" in capsys.readouterr().out
+    declined = ["--env", "Pendulum-v1", "-f", logs, "--load-checkpoint", "32", "--no-vecnormalize", "-o", str(out)]
+    assert export_cli(declined) == 0 and "(no observation normalisation)" in capsys.readouterr().out  # declined: not refused
+    for bad, message in (
+        (["--n-verify", "0"], "--n-verify must be at least 1"),
+        (["--atol", "nan"], "--atol must be a finite"),
+    ):
+        with pytest.raises(SystemExit):
+            export_cli([str(run / "Pendulum-v1.zip"), "--no-vecnormalize", *bad])
+        assert message in capsys.readouterr().err
     with pytest.raises(SystemExit):
         export_cli(["--env", "Pendulum-v1", "-f", logs, "--load-best", "--load-last-checkpoint"])
     with pytest.raises(SystemExit):

@@ -316,6 +316,11 @@ def test_sigkill_then_resume_from_checkpoint(tmp_path):
     with open(resumed_dir / "Hopper-v5" / "vecnormalize.pkl", "rb") as f:
         after = pickle.load(f).obs_rms.count
     assert after >= at_checkpoint + 512  # statistics continued, not restarted
+    # the best model's own statistics, of its evaluation's step (the run's vecnormalize.pkl is the end's now)
+    best_steps = GR2PO.load(resumed_dir / "best_model.zip").num_timesteps
+    with open(resumed_dir / "best_model_vecnormalize.pkl", "rb") as f:
+        at_best = pickle.load(f).obs_rms.count
+    assert abs(at_best - (at_checkpoint + best_steps - steps)) <= 8  # one observation a transition (and the first reset's)
 
 
 def test_resume_without_normalisation_saves_checkpoints_and_best_models(tmp_path):

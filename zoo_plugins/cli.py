@@ -1,4 +1,4 @@
-"""``sb3-gr2po-zoo train|enjoy|plot_train|plot_from_file|all_plots``: the ``rl_zoo3`` console script with GR2PO registered first."""
+"""``sb3-gr2po-zoo train|enjoy|plot_train|plot_from_file|all_plots``: ``rl_zoo3``'s console script, GR2PO registered."""
 
 from zoo_plugins import register
 

@@ -34,10 +34,10 @@ import optuna
 from rl_zoo3 import exp_manager as zoo_exp_manager
 from rl_zoo3.exp_manager import ExperimentManager
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 
-from sb3_gr2po.common.checkpoints import checkpoint_vecnormalize
+from sb3_gr2po.common.checkpoints import BEST_VECNORMALIZE, checkpoint_vecnormalize
 from zoo_plugins.hyperparams_opt import suggest_group_size
 
 ALGO = "gr2po"
@@ -178,7 +178,8 @@ class GR2POExperimentManager(ExperimentManager):
                 "cannot be wrapped by gymnasium wrappers; drop one of the two"
             )
         if self.vec_env_class is not DummyVecEnv:
-            print(f"--vec-env ({self.vec_env_class.__name__}) does not apply to envpool: true: EnvPool steps its envs in its own threads")
+            name = self.vec_env_class.__name__
+            print(f"--vec-env ({name}) does not apply to envpool: true: EnvPool steps its envs in its own threads")
         reference = gym.spec(self.env_name.gym_id).make(**self.env_kwargs)
         gymnasium_dtype = reference.observation_space.dtype
         reference.close()
@@ -265,13 +266,23 @@ class GR2POExperimentManager(ExperimentManager):
             super().hyperparameters_optimization()
 
     def create_callbacks(self) -> None:
-        """Zoo correction: ``--save-freq`` checkpoints also save the VecNormalize statistics they need."""
+        """
+        Zoo correction: ``--save-freq`` checkpoints also save the VecNormalize statistics they need, and
+        so does each new ``best_model.zip`` (``best_model_vecnormalize.pkl`` beside it: the zoo's own
+        ``vecnormalize.pkl`` of the best is overwritten by the end's when the run finishes).
+        """
         super().create_callbacks()
         if self.algo != ALGO:
             return
         for callback in self.callbacks:
             if isinstance(callback, CheckpointCallback):
                 callback.save_vecnormalize = True
+            if isinstance(callback, EvalCallback) and callback.best_model_save_path is not None:
+                savers: list[BaseCallback] = [SaveVecNormalizeWith(callback.best_model_save_path, BEST_VECNORMALIZE)]
+                if callback.callback_on_new_best is not None:
+                    savers.insert(0, callback.callback_on_new_best)
+                callback.callback_on_new_best = CallbackList(savers)
+                callback.callback_on_new_best.parent = callback
 
     def _maybe_normalize(self, env: VecEnv, eval_env: bool) -> VecEnv:
         """
@@ -315,6 +326,27 @@ class GR2POExperimentManager(ExperimentManager):
             with contextlib.suppress(EOFError):
                 assert model.env is not None
                 model.env.close()
+
+
+class SaveVecNormalizeWith(BaseCallback):
+    """
+    Save the model's VecNormalize statistics as ``folder/name`` whenever called (as an
+    ``EvalCallback``'s ``callback_on_new_best``: beside ``best_model.zip``).
+
+    :param folder: where the model it goes with is saved
+    :param name: the statistics' file name
+    """
+
+    def __init__(self, folder: str, name: str):
+        super().__init__()
+        self.path = os.path.join(folder, name)
+
+    def _on_step(self) -> bool:
+        vec_normalize = self.model.get_vec_normalize_env()
+        if vec_normalize is not None:
+            os.makedirs(os.path.dirname(self.path), exist_ok=True)
+            vec_normalize.save(self.path)
+        return True
 
 
 def _bind_if_deferred() -> None:

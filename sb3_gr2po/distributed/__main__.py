@@ -5,8 +5,9 @@ Train one GR2PO group spread over the ranks of a torchrun job; rank 0 logs, chec
     # several hosts: the same command on each, with --nnodes H --node-rank I --rdzv-endpoint HOST0:29500
 
 Each rank steps ``--n-envs`` envs (its share of the group; the group is ``n_envs x world size``), seeded
-``seed + 1000 * rank + i``. ``--resume runs/hopper/checkpoints/rl_model_<N>_steps.zip`` continues a run
-on any world size. See docs/distributed.md.
+``seed + n_envs * rank + i``: the group's envs get ``seed`` to ``seed + n_envs x world size - 1``, the seeds
+of one process holding all of them (``make_vec_env``'s). ``--resume runs/hopper/checkpoints/rl_model_<N>_steps.zip``
+continues a run on any world size. See docs/distributed.md.
 """
 
 from __future__ import annotations
@@ -28,19 +29,37 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_gr2po.common.checkpoints import checkpoint_vecnormalize
 from sb3_gr2po.distributed import DEFAULT_TIMEOUT_S, DistributedGR2PO, GroupLostError, TorchDistributedGroup, init_group
 
+#: GR2PO arguments the command sets itself, and where they come from
+SET_BY_THE_COMMAND = {"policy": "MlpPolicy", "env": "--env and --n-envs", "seed": "--seed", "device": "the group's backend",
+                      "verbose": "rank 0 speaks", "group": "torchrun"}  # fmt: skip
+
 
 def parse_hyperparameters(pairs: list[str]) -> dict[str, Any]:
-    """``["n_steps=256", "policy_kwargs=dict(net_arch=[64, 64])"]`` -> keyword arguments of GR2PO."""
+    """
+    ``["n_steps=256", "policy_kwargs=dict(net_arch=[64, 64], activation_fn=nn.ReLU)"]`` -> keyword
+    arguments of GR2PO. A ``dict(...)`` may name ``nn`` (torch's) and this package's feature extractors,
+    as a zoo yml's ``policy_kwargs`` may.
+    """
+    from torch import nn
+
+    from sb3_gr2po.common.normalization import POLICY_KWARGS_NAMES
+
     values: dict[str, Any] = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
         if not sep or not key.isidentifier():
             raise SystemExit(f"--hyperparams takes key=value pairs, got {pair!r}")
+        if key in SET_BY_THE_COMMAND:
+            raise SystemExit(f"--hyperparams {key}: set by the command ({SET_BY_THE_COMMAND[key]}), not a hyperparameter")
         try:
             values[key] = ast.literal_eval(text)
         except (ValueError, SyntaxError):
             if text.startswith("dict("):
-                values[key] = eval(text, {"__builtins__": {}}, {"dict": dict})  # policy_kwargs=dict(...), no builtins
+                names = {"dict": dict, "nn": nn, **POLICY_KWARGS_NAMES}
+                try:
+                    values[key] = eval(text, {"__builtins__": {}}, names)  # policy_kwargs=dict(...), no builtins
+                except NameError as error:
+                    raise SystemExit(f"--hyperparams {key}: {error} (known: {sorted(names)})") from None
             else:
                 values[key] = text  # a plain string, e.g. advantage_estimator=reward
     return values
@@ -67,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         required=True,
         help="the whole group's transitions to reach in all (a resumed run continues to it)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="base seed; rank r uses seed + 1000 r (its env i: + i)")
+    parser.add_argument("--seed", type=int, default=0, help="base seed; rank r uses seed + n_envs r (its env i: + i)")
     parser.add_argument("--out", type=Path, required=True, help="rank 0 writes model.zip, vecnormalize.pkl, checkpoints/")
     parser.add_argument("--envpool", action="store_true", help="EnvPool's batched envs instead of gymnasium's")
     parser.add_argument("--normalize", action="store_true", help="VecNormalize observations (statistics merged over ranks)")
@@ -105,8 +124,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _make_model(args: argparse.Namespace, group: TorchDistributedGroup) -> DistributedGR2PO:
-    """This rank's envs and model; rank r's seed is ``seed + 1000 r`` (its env i gets ``seed + 1000 r + i``)."""
-    seed = args.seed + 1000 * group.rank
+    """This rank's envs and model; rank r's seed is ``seed + n_envs r`` (its env i gets ``seed + n_envs r + i``)."""
+    seed = args.seed + args.n_envs * group.rank  # the group's envs: seed + 0, 1, ..., as in one process (no overlap)
     env = make_env(args.env, args.n_envs, seed, args.envpool)
     hyperparams = parse_hyperparameters(args.hyperparams)
     stats = _vecnormalize_beside(args.resume) if args.resume else None

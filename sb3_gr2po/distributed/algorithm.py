@@ -70,7 +70,9 @@ class DistributedGR2PO(GR2PO):
 
     def _setup_model(self) -> None:
         batch_size = self.batch_size
-        if batch_size is not None and batch_size % self.group.world_size != 0:  # None: load(batch_size=None), learn() decides
+        # None (load(batch_size=None)) or the saved automatic value (a load() on another world size): learn() works it out
+        chosen = batch_size is not None and batch_size != getattr(self, "_adaptive_batch_size", None)
+        if chosen and batch_size % self.group.world_size != 0:
             raise ValueError(
                 f"batch_size (the whole group's minibatch) must be a multiple of the world size {self.group.world_size} "
                 f"so that every rank draws an equal share, got {batch_size}"

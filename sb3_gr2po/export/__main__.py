@@ -19,6 +19,7 @@ The exit status is non-zero when onnxruntime and ``predict`` disagree by more th
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -65,6 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--atol", type=float, default=1e-5, help="largest allowed onnxruntime/predict difference")
     parser.add_argument("--n-verify", type=int, default=256, help="observations to verify with")
     args = parser.parse_args(argv)
+    if args.n_verify < 1:
+        parser.error(f"--n-verify must be at least 1 (observations to verify with), got {args.n_verify}")
+    if not math.isfinite(args.atol) or args.atol < 0:
+        parser.error(f"--atol must be a finite number >= 0, got {args.atol}")
     if not args.env and (args.load_best or args.load_checkpoint is not None or args.load_last_checkpoint):
         parser.error("--load-best, --load-checkpoint and --load-last-checkpoint choose a model of a zoo run: give --env")
 
@@ -79,7 +84,10 @@ def main(argv: list[str] | None = None) -> int:
                 load_checkpoint=args.load_checkpoint,
                 load_last_checkpoint=args.load_last_checkpoint,
             )
-            stats_path = Path(args.vecnormalize) if args.vecnormalize else zoo_vec_normalize_path(model_path, args.env)
+            if args.no_vecnormalize:  # declined: a checkpoint without statistics of its own is not refused then
+                stats_path = None
+            else:
+                stats_path = Path(args.vecnormalize) if args.vecnormalize else zoo_vec_normalize_path(model_path, args.env)
         elif args.model:
             model_path, stats_path = Path(args.model), Path(args.vecnormalize) if args.vecnormalize else None
             beside = vec_normalize_beside(model_path) if stats_path is None and not args.no_vecnormalize else []
@@ -120,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
             tmp.unlink(missing_ok=True)
     except (ExportError, OSError) as failure:
         print(f"error: {failure}", file=sys.stderr)
+        return 2
+    except ImportError as failure:  # exit status 1 is kept for a mismatch
+        print(f"error: {failure}: the export needs onnx and onnxruntime (pip install 'sb3-gr2po[onnx]')", file=sys.stderr)
         return 2
     normalization = f" with {stats_path}" if vec_normalize is not None else " (no observation normalisation)"
     print(f"wrote {output} from {model_path}{normalization}")

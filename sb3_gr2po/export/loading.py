@@ -13,7 +13,7 @@ from types import ModuleType
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_gr2po.common.checkpoints import CHECKPOINT, checkpoint_vecnormalize
+from sb3_gr2po.common.checkpoints import BEST_MODEL, BEST_VECNORMALIZE, CHECKPOINT, checkpoint_vecnormalize
 from sb3_gr2po.gr2po import GR2PO
 
 #: A checkpoint written by the zoo's ``CheckpointCallback`` (``--save-freq``), ``N`` timesteps in.
@@ -142,8 +142,9 @@ def find_zoo_model(
 def vec_normalize_beside(model_path: str | Path) -> list[Path]:
     """
     VecNormalize statistics that a model file given on its own may have been trained under: a checkpoint's
-    ``rl_model_vecnormalize_{N}_steps.pkl``, RL Zoo's ``{env}/vecnormalize.pkl`` beside ``{env}.zip`` (and in the run
-    folder of a ``best_model.zip``), the benchmark's ``final_vecnormalize.pkl``, or a plain ``vecnormalize.pkl``.
+    ``rl_model_vecnormalize_{N}_steps.pkl`` or a best model's ``best_model_vecnormalize.pkl``, RL Zoo's
+    ``{env}/vecnormalize.pkl`` beside ``{env}.zip`` (and in the run folder of a ``best_model.zip``), the benchmark's
+    ``final_vecnormalize.pkl``, or a plain ``vecnormalize.pkl``.
 
     :param model_path: a model file
     :return: those that exist
@@ -168,30 +169,38 @@ def zoo_vec_normalize_path(model_path: str | Path, env_id: str) -> Path | None:
     """
     The VecNormalize statistics that go with a model of an RL Zoo run: for a checkpoint
     ``rl_model_{N}_steps.zip``, the ``rl_model_vecnormalize_{N}_steps.pkl`` that ``CheckpointCallback``
-    saved with it (GR2PO's zoo registration turns that on); for the final or best model, the run's
-    ``{env}/vecnormalize.pkl``.
+    saved with it (GR2PO's zoo registration turns that on); for ``best_model.zip``, the
+    ``best_model_vecnormalize.pkl`` saved with it at its evaluation (GR2PO's registration too); for the
+    final model, the run's ``{env}/vecnormalize.pkl`` (which is also the last best's in a run that did not
+    finish: the zoo writes it at each new best, then at the end).
 
     :param model_path: a model file of the run, as :func:`find_zoo_model` returns it
     :param env_id: env id, e.g. ``Hopper-v5``
     :return: the statistics file, or ``None`` when the run used no VecNormalize
-    :raises ExportError: for a checkpoint without statistics of its own in a run with statistics:
-        those are the statistics of the end of the run, not of the checkpoint's step, so they are not
-        taken silently (pass them explicitly to use them anyway)
+    :raises ExportError: for a checkpoint, or the best model of a finished run, without statistics of its
+        own in a run with statistics: those are the statistics of the end of the run, not of the model's
+        step, so they are not taken silently (pass them explicitly to use them anyway)
     """
     model_path = Path(model_path)
-    run_stats = model_path.parent / _zoo_utils().EnvironmentName(env_id) / "vecnormalize.pkl"
+    env_name = _zoo_utils().EnvironmentName(env_id)
+    run_stats = model_path.parent / env_name / "vecnormalize.pkl"
+    own_stats = checkpoint_vecnormalize(model_path)
+    if own_stats is not None:
+        return own_stats
     match = CHECKPOINT.match(model_path.name)
-    if match is None:
-        return run_stats if run_stats.is_file() else None
-    checkpoint_stats = checkpoint_vecnormalize(model_path)
-    if checkpoint_stats is not None:
-        return checkpoint_stats
-    if run_stats.is_file():
+    finished = (model_path.parent / f"{env_name}.zip").is_file()  # the zoo then wrote the end's statistics last
+    if match is not None and run_stats.is_file():
         raise ExportError(
             f"checkpoint {model_path} has no rl_model_vecnormalize_{match.group(1)}_steps.pkl beside it, and {run_stats} "
             f"holds the statistics of the end of the run, not of step {match.group(1)}: give --vecnormalize to use them anyway"
         )
-    return None
+    if model_path.name == BEST_MODEL and finished and run_stats.is_file():
+        raise ExportError(
+            f"{model_path} has no {BEST_VECNORMALIZE} beside it (a run made before GR2PO's zoo registration saved it), and "
+            f"{run_stats} holds the statistics of the end of the run, not of its best evaluation: give --vecnormalize "
+            "to use them anyway"
+        )
+    return run_stats if run_stats.is_file() else None  # a final model's, or an unfinished run's best's (its latest)
 
 
 def find_zoo_run(
