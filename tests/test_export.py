@@ -306,6 +306,21 @@ def test_cli_zoo_checkpoints_with_their_statistics(tmp_path, capsys):
         export_cli([str(run / "Pendulum-v1.zip"), "--load-checkpoint", "64"])  # a zoo choice without --env
 
 
+def test_cli_without_onnx_installed_exits_2_naming_the_extra(tmp_path, capsys, monkeypatch):
+    import sb3_gr2po.export.__main__ as cli
+
+    def no_onnx(*args, **kwargs):
+        raise ImportError("No module named 'onnxruntime'")
+
+    monkeypatch.setattr(cli, "export_onnx", no_onnx)
+    run = zoo_layout(tmp_path)
+    assert export_cli([str(run / "Pendulum-v1.zip"), "--no-vecnormalize"]) == 2  # 1 is kept for a mismatch
+    assert "No module named 'onnxruntime': the export needs onnx and onnxruntime (pip install 'sb3-gr2po[onnx]')" in (
+        capsys.readouterr().err
+    )
+    assert not list(run.glob("*.onnx*"))  # nothing left behind
+
+
 def test_cli_corrupt_and_mismatched_stats(tmp_path, capsys):
     run = zoo_layout(tmp_path)
     model_zip = run / "Pendulum-v1.zip"
