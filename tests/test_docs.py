@@ -352,6 +352,28 @@ def _study(env: str) -> tuple[list[dict[str, str]], tuple[int, int, int, int], l
     return trials, counts, best
 
 
+def test_no_committed_study_s_best_trial_has_fewer_than_four_updates_in_its_budget():
+    """docs/zoo.md: the studies ran before MIN_UPDATES_PER_TRIAL; their winners would not have been pruned by it."""
+    from zoo_plugins.hyperparams_opt import MIN_UPDATES_PER_TRIAL
+
+    studies = sorted((README.parent / "benchmarks" / "tuning").glob("gr2po-*-*-trials.csv"))
+    assert len(studies) >= 10
+    for path in studies:
+        budget = int(path.name.rsplit("-", 2)[1])
+        with open(path) as file:
+            done = [t for t in csv.DictReader(file) if t["state"] == "COMPLETE"]
+        best = max(done, key=lambda t: float(t["value"]))
+        rollout = int(best["params_n_envs"]) * 2 ** int(best["params_n_steps_pow"])
+        if path.name == "gr2po-Ant-v5-100000-trials.csv":  # the exception docs/zoo.md names
+            assert (best["number"], rollout, budget // rollout) == ("5", 32768, 3)
+            assert not re.search(r"gr2po-Ant-v5-100000\b", (README.parent / "hyperparams" / "gr2po.yml").read_text())
+            continue
+        assert rollout * MIN_UPDATES_PER_TRIAL <= budget, (path.name, best["number"], rollout)
+    zoo_md = " ".join((README.parent / "docs" / "zoo.md").read_text().split())
+    assert "fewer than 4 updates in the budget `-n` is pruned before it trains" in zoo_md
+    assert "Ant-v5 study at 100k transitions (its trial 5: a rollout of 32,768, 3 updates)" in zoo_md
+
+
 def test_the_hopper_tuning_numbers_are_the_committed_trials_and_rows():
     """docs/gr2po.md's "Tuned at 1M transitions (Hopper)": the study's counts and shared settings, the validation means."""
     import math

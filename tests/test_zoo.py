@@ -25,7 +25,10 @@ TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "gr2po"]
 
 
 def subprocess_env(extra=None):
-    return {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **(extra or {})}
+    # the studies here have toy budgets (1,024 transitions), in which nearly every rollout Optuna draws would
+    # leave fewer than MIN_UPDATES_PER_TRIAL updates: pruning them is tested on its own
+    toy = {"SB3_GR2PO_MIN_UPDATES_PER_TRIAL": "0"}
+    return {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONWARNINGS": "ignore", **toy, **(extra or {})}
 
 
 def optimize_command(storage, study_name, timesteps, trials, env_id="CartPole-v1"):
@@ -129,6 +132,28 @@ def test_an_envpool_entry_says_that_vec_env_subproc_does_not_apply(tmp_path, cap
     assert type(env.unwrapped).__name__ == "EnvPoolVecEnv"
     assert "--vec-env (SubprocVecEnv) does not apply to envpool: true" in capsys.readouterr().out
     env.close()
+
+
+def test_a_trial_whose_rollouts_leave_fewer_than_four_updates_is_pruned_before_it_trains(tmp_path, monkeypatch):
+    import argparse
+
+    from zoo_plugins.experiment_manager import GR2POExperimentManager
+    from zoo_plugins.hyperparams_opt import MIN_UPDATES_PER_TRIAL
+
+    monkeypatch.delenv("SB3_GR2PO_MIN_UPDATES_PER_TRIAL", raising=False)
+    trained = []
+    zoo_manager = GR2POExperimentManager.__mro__[1]  # rl_zoo3's own class (its module's name is bound to ours)
+    monkeypatch.setattr(zoo_manager, "objective", lambda self, trial: trained.append(self.n_envs) or 1.0)
+    manager = GR2POExperimentManager(argparse.Namespace(), "gr2po", "Pendulum-v1", str(tmp_path), n_timesteps=100_000)
+    assert MIN_UPDATES_PER_TRIAL == 4
+    with pytest.raises(optuna.TrialPruned, match="rollout of 262,144 transitions leaves fewer than 4 updates in 100,000"):
+        manager.objective(optuna.trial.FixedTrial({"n_envs": 256, "n_steps_pow": 10}))
+    with pytest.raises(optuna.TrialPruned, match="rollout of 32,768 transitions"):  # 3 updates: 131,072 > 100,000
+        manager.objective(optuna.trial.FixedTrial({"n_envs": 32, "n_steps_pow": 10}))
+    assert manager.objective(optuna.trial.FixedTrial({"n_envs": 16, "n_steps_pow": 10})) == 1.0  # 4 x 16,384 fit
+    assert trained == [16]  # only the last trained, with its group size
+    monkeypatch.setenv("SB3_GR2PO_MIN_UPDATES_PER_TRIAL", "0")  # 0 prunes none
+    assert manager.objective(optuna.trial.FixedTrial({"n_envs": 256, "n_steps_pow": 10})) == 1.0
 
 
 def test_a_zoo_without_an_overridden_method_fails_loudly(monkeypatch):

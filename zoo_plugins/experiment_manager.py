@@ -38,7 +38,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 
 from sb3_gr2po.common.checkpoints import BEST_VECNORMALIZE, checkpoint_vecnormalize
-from zoo_plugins.hyperparams_opt import suggest_group_size
+from zoo_plugins.hyperparams_opt import MIN_UPDATES_PER_TRIAL, suggest_group_size, suggest_rollout_length
 
 ALGO = "gr2po"
 
@@ -213,9 +213,19 @@ class GR2POExperimentManager(ExperimentManager):
             self.vec_env_wrapper = user_wrapper
 
     def objective(self, trial: optuna.Trial) -> float:
-        """Optuna draws GR2PO's group size ``n_envs`` before the trial's envs are made (the zoo keeps the yml's)."""
+        """
+        Optuna draws GR2PO's group size ``n_envs`` before the trial's envs are made (the zoo keeps the
+        yml's). A trial whose rollout leaves fewer than ``MIN_UPDATES_PER_TRIAL`` updates in the budget
+        (``-n``) is pruned before it trains.
+        """
         if self.algo != ALGO:
             return super().objective(trial)
+        rollout = suggest_group_size(trial) * suggest_rollout_length(trial)
+        min_updates = int(os.environ.get("SB3_GR2PO_MIN_UPDATES_PER_TRIAL", MIN_UPDATES_PER_TRIAL))
+        if rollout * min_updates > self.n_timesteps:
+            raise optuna.TrialPruned(
+                f"its rollout of {rollout:,} transitions leaves fewer than {min_updates} updates in {self.n_timesteps:,}"
+            )
         configured = self.n_envs
         self.n_envs = suggest_group_size(trial)
         try:

@@ -21,6 +21,10 @@ NET_ARCHS = {"tiny": [64], "small": [64, 64], "medium": [256, 256], "paper": [25
 #: (SB3's PPO defaults take 32 a rollout)
 MINIBATCHES = [1, 2, 4, 8, 16, 32, 64]
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+#: a trial whose rollout (n_envs x n_steps) leaves fewer updates than this in its budget is pruned before it
+#: trains: one rollout of 256 x 1,024 is 262,144 transitions, and the zoo's evaluations would score a policy
+#: updated once or twice, or never (overridable with SB3_GR2PO_MIN_UPDATES_PER_TRIAL; 0 prunes none)
+MIN_UPDATES_PER_TRIAL = 4
 
 
 def suggest_group_size(trial: Any) -> int:
@@ -29,6 +33,14 @@ def suggest_group_size(trial: Any) -> int:
     :return: the group size ``n_envs`` (same value however often it is asked within a trial)
     """
     return int(trial.suggest_categorical("n_envs", GROUP_SIZES))
+
+
+def suggest_rollout_length(trial: Any) -> int:
+    """
+    :param trial: the Optuna trial
+    :return: the rollout length ``n_steps``, 32 to 1,024 (same value however often it is asked within a trial)
+    """
+    return 2 ** int(trial.suggest_int("n_steps_pow", 5, 10))
 
 
 def sample_gr2po_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
@@ -45,7 +57,7 @@ def sample_gr2po_params(trial: Any, n_actions: int, n_envs: int, additional_args
     del n_actions, n_envs, additional_args
     sampled = {
         "n_envs": suggest_group_size(trial),
-        "n_steps_pow": trial.suggest_int("n_steps_pow", 5, 10),  # 32 .. 1024
+        "n_steps_pow": suggest_rollout_length(trial).bit_length() - 1,  # the trial parameter, log2 n_steps
         "n_minibatches": trial.suggest_categorical("n_minibatches", MINIBATCHES),
         "n_epochs": trial.suggest_categorical("n_epochs", [1, 5, 10, 20]),
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
