@@ -187,11 +187,22 @@ def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is
     assert summary["bytes_reduced_per_update"] == expected
 
 
-def test_ranks_with_different_settings_all_refuse(tmp_path):
+def _n_envs_of(rank: int, command: list[str]) -> list[str]:
+    at = command.index("--n-envs") + 1
+    return [*command[:at], str(2 + rank), *command[at + 1 :]]
+
+
+def _net_arch_of(rank: int, command: list[str]) -> list[str]:
+    at = command.index("n_epochs=1") + 1
+    return [*command[:at], f"policy_kwargs=dict(net_arch=[{16 * (2 - rank)}])", *command[at:]]  # rank 0 sends more
+
+
+@pytest.mark.parametrize(("differ", "named"), [(_n_envs_of, "['n_envs'"), (_net_arch_of, "['policy parameters'")])
+def test_ranks_with_different_settings_all_refuse(tmp_path, differ, named):
+    """Before any collective that would hang or fail on another size (the first: broadcasting rank 0's weights)."""
     port = free_port()
     ranks = [
-        subprocess.Popen([*_train_command(tmp_path / f"r{rank}", "-n", "4096")[:6], str(2 + rank),
-                          *_train_command(tmp_path / f"r{rank}", "-n", "4096")[7:]],
+        subprocess.Popen(differ(rank, _train_command(tmp_path / f"r{rank}", "-n", "4096")),
                          env=rank_env(rank, 2, port), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for rank in range(2)
     ]  # fmt: skip
@@ -202,7 +213,7 @@ def test_ranks_with_different_settings_all_refuse(tmp_path):
             rank.kill()
     for rank, (_, stderr) in zip(ranks, outputs, strict=True):
         assert rank.returncode != 0
-        assert "the ranks of the group disagree on ['n_envs'" in stderr, stderr[-2000:]
+        assert f"the ranks of the group disagree on {named}" in stderr, stderr[-2000:]
 
 
 def pretend_to_be_a_rank(monkeypatch, rank: int, world_size: int) -> None:
@@ -212,6 +223,7 @@ def pretend_to_be_a_rank(monkeypatch, rank: int, world_size: int) -> None:
     for name, value in {"is_available": True, "is_initialized": True, "get_world_size": world_size, "get_rank": rank}.items():
         monkeypatch.setattr(group_module.dist, name, lambda value=value: value)
     monkeypatch.setattr(group_module.TorchDistributedGroup, "broadcast_module", lambda self, module: None)
+    monkeypatch.setattr(group_module.TorchDistributedGroup, "max", lambda self, array: array)  # the ranks agree
 
 
 def test_a_model_with_the_automatic_batch_size_loads_on_any_world_size(tmp_path, monkeypatch):

@@ -20,6 +20,10 @@ _NO_STATE_BASELINE = (
 )
 
 
+#: what the ranks must agree on before rank 0's weights are broadcast (each tensor, one by one)
+NETWORK_SETTINGS = ("policy tensors", "policy parameters", "policy buffers")
+
+
 class DistributedGR2PO(GR2PO):
     """
     GR2PO with one group spread over every rank of the default ``torch.distributed`` process group.
@@ -81,10 +85,13 @@ class DistributedGR2PO(GR2PO):
         if self.group.rank != 0:  # also after load(), which restores rank 0's saved settings
             self.verbose = 0
             self.tensorboard_log = None
+        # the broadcast sends each tensor of rank 0's policy: another network on a rank would hang or abort it
+        self._check_ranks_agree(NETWORK_SETTINGS)
         self.group.broadcast_module(self.policy)
 
-    def _check_ranks_agree(self) -> None:
+    def _check_ranks_agree(self, names: tuple[str, ...] | None = None) -> None:
         """
+        :param names: the settings to compare (all of them by default, before training; the network's at set-up)
         :raises ValueError: on every rank, when the ranks would call different collectives (a hang) or
             average different things: every rank needs the same share of envs, rollout, minibatch,
             epochs, network and normalisation
@@ -100,11 +107,14 @@ class DistributedGR2PO(GR2PO):
             "batch_size": self.batch_size,
             "n_epochs": self.n_epochs,
             "target_kl set": int(self.target_kl is not None),
+            "policy tensors": len(self.policy.state_dict()),
             "policy parameters": sum(param.numel() for param in self.policy.parameters()),
             "policy buffers": sum(buffer.numel() for buffer in self.policy.buffers()),  # e.g. observation statistics
             "VecNormalize training": int(normalizing),
             "normalised observation size": sum(s.mean.size for s in running_stats_of(vec_normalize)) if normalizing else 0,
         }
+        if names is not None:
+            values = {name: values[name] for name in names}
         local = np.array(list(values.values()), dtype=np.float64)
         highest, lowest = self.group.max(local), -self.group.max(-local)
         differ = [name for name, high, low in zip(values, highest, lowest, strict=True) if high != low]
