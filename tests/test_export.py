@@ -82,6 +82,24 @@ def test_parity_with_vec_normalize_beyond_clip_and_batch_sizes(tmp_path):
         assert_parity(model, path, env, n=batch)
 
 
+def test_verification_reaches_the_clip_whatever_the_statistics_scale(tmp_path, monkeypatch):
+    """Observations with a std of 100: values 100 raw units out normalise to 1, far inside clip_obs (10)."""
+    import sb3_gr2po.export.verification as verification
+    from sb3_gr2po.export import in_raw_units, verify
+
+    env = VecNormalize(make_vec_env("InvertedPendulum-v5", n_envs=2, seed=0))  # an unbounded Box
+    model = trained(env)
+    env.obs_rms.mean, env.obs_rms.var = np.array([5.0, -5.0, 0.0, 50.0]), np.full(4, 1e4)
+    raw = in_raw_units(sample_observations(model.observation_space, 256, np.random.default_rng(0), far=100.0),
+                       model.observation_space, env)  # fmt: skip
+    clipped = np.abs(env.normalize_obs(raw)) == env.clip_obs
+    assert 0.3 < clipped.mean() < 0.7  # about half the entries land on the clip
+    fed = []
+    monkeypatch.setattr(verification, "in_raw_units", lambda *args: fed.append(in_raw_units(*args)) or fed[-1])
+    assert verify(model, export_onnx(model, tmp_path / "actor.onnx", vec_normalize=env), env) < 1e-5
+    assert 0.3 < (np.abs(env.normalize_obs(fed[0])) == env.clip_obs).mean() < 0.7  # what verify fed the graph
+
+
 def test_squashed_gsde_unscales_like_predict(tmp_path):
     model = trained("Pendulum-v1", n_envs=2, use_sde=True, policy_kwargs=dict(squash_output=True))
     assert_parity(model, export_onnx(model, tmp_path / "actor.onnx"))

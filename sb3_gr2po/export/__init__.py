@@ -10,7 +10,7 @@ from sb3_gr2po.export.loading import (
     zoo_vec_normalize_path,
 )
 from sb3_gr2po.export.onnx_export import DeterministicActor, export_onnx, ort_session
-from sb3_gr2po.export.verification import sample_observations, verify
+from sb3_gr2po.export.verification import in_raw_units, sample_observations, verify
 
 __all__ = [
     "DeterministicActor",
@@ -19,6 +19,7 @@ __all__ = [
     "export_onnx",
     "find_zoo_model",
     "find_zoo_run",
+    "in_raw_units",
     "load_model",
     "load_vec_normalize",
     "ort_session",

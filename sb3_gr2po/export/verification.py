@@ -36,12 +36,41 @@ def sample_observations(observation_space: spaces.Space, n: int, rng: np.random.
     return samples
 
 
+def in_raw_units(samples: Any, observation_space: spaces.Space, vec_normalize: VecNormalize | None) -> Any:
+    """
+    Read the unbounded entries of :func:`sample_observations`' samples as normalised values and return
+    the raw observations that normalise to them (``mean + value * std`` under ``vec_normalize``'s
+    statistics), so that the far ones land beyond ``clip_obs`` whatever the statistics' scale.
+
+    :param samples: a batch of :func:`sample_observations` (a dict of them for Dict spaces)
+    :param observation_space: the model's observation space
+    :param vec_normalize: the statistics, or ``None`` (the samples are returned as they are)
+    :return: the raw observations
+    """
+    if vec_normalize is None or not vec_normalize.norm_obs:
+        return samples
+    if isinstance(observation_space, spaces.Dict):
+        keys = vec_normalize.norm_obs_keys or []
+        return {key: _from_normalized(value, observation_space[key], vec_normalize.obs_rms[key], vec_normalize.epsilon)
+                if key in keys else value for key, value in samples.items()}  # fmt: skip
+    return _from_normalized(samples, observation_space, vec_normalize.obs_rms, vec_normalize.epsilon)
+
+
+def _from_normalized(samples: np.ndarray, space: spaces.Space, stats: Any, epsilon: float) -> np.ndarray:
+    if not (isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.floating)):
+        return samples
+    unbounded = ~(np.isfinite(space.low) & np.isfinite(space.high))
+    raw = stats.mean + samples * np.sqrt(stats.var + epsilon)  # VecNormalize's normalisation, inverted
+    return np.where(unbounded, raw, samples).astype(np.float32)
+
+
 def verify(
     model: BaseAlgorithm, onnx_path: str | Path, vec_normalize: VecNormalize | None, n: int = 256, seed: int = 0
 ) -> float:
     """
-    Run the exported graph and ``predict`` on the same sampled observations (:func:`sample_observations`,
-    pushed 10 times beyond ``clip_obs`` for unbounded spaces).
+    Run the exported graph and ``predict`` on the same sampled observations (:func:`sample_observations`;
+    with VecNormalize statistics, about half the entries of unbounded Box spaces 10 ``clip_obs``
+    standard deviations from the mean, :func:`in_raw_units`, where the graph's folded-in clip acts).
 
     :param model: the model that was exported
     :param onnx_path: the ``.onnx`` file written from it
@@ -54,7 +83,9 @@ def verify(
     """
     rng = np.random.default_rng(seed)
     clip = vec_normalize.clip_obs if vec_normalize is not None else 10.0
-    raw = sample_observations(model.observation_space, n, rng, far=10.0 * clip)
+    raw = in_raw_units(
+        sample_observations(model.observation_space, n, rng, far=10.0 * clip), model.observation_space, vec_normalize
+    )
     normalized = vec_normalize.normalize_obs(raw) if vec_normalize is not None else raw
     expected, _ = model.predict(normalized, deterministic=True)
     session = ort_session(onnx_path)
