@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_gr2po import GR2PO, __version__, export_onnx
 from sb3_gr2po.common import version as version_module
-from sb3_gr2po.export import ExportError, find_zoo_run, ort_session, sample_observations
+from sb3_gr2po.export import ExportError, find_zoo_run, ort_session, sample_observations, verify
 from sb3_gr2po.export.__main__ import main as export_cli
 
 SMALL = dict(n_steps=16, batch_size=32, n_epochs=2, seed=0)
@@ -113,7 +113,7 @@ def test_dict_observations_named_inputs(tmp_path):
     assert_parity(model, path, env)
 
 
-def test_image_observations(tmp_path):
+def test_image_observations(tmp_path, capsys):
     from test_spaces import TinyImageEnv
 
     model = trained(
@@ -122,6 +122,24 @@ def test_image_observations(tmp_path):
         policy_kwargs=dict(features_extractor_kwargs=dict(features_dim=16)),
     )
     assert_parity(model, export_onnx(model, tmp_path / "actor.onnx"), n=5)
+    # trained on a channel-last env (SB3's VecTransposeImage): the camera's (H, W, C) with channels_last
+    assert model.observation_space.shape == (1, 36, 36)
+    path = export_onnx(model, tmp_path / "camera.onnx", channels_last=True)
+    frames = np.random.default_rng(0).integers(0, 256, (5, 36, 36, 1)).astype(np.float32)
+    expected, _ = model.predict(frames.astype(np.uint8), deterministic=True)  # predict takes them too (it transposes)
+    np.testing.assert_array_equal(onnx_actions(path, frames), expected)
+    metadata = {prop.key: prop.value for prop in onnx.load(str(path)).metadata_props}
+    assert json.loads(metadata["input_shapes"]) == {"observation": ["batch", 36, 36, 1]}
+    assert verify(model, path, None, n=5, channels_last=True) == 0.0
+    pendulum = trained(make_vec_env("Pendulum-v1", n_envs=2))
+    with pytest.raises(ValueError, match="has no channel-first image input"):
+        export_onnx(pendulum, tmp_path / "x.onnx", channels_last=True)
+    model.save(tmp_path / "camera.zip")
+    assert export_cli([str(tmp_path / "camera.zip"), "--channels-last", "--n-verify", "5"]) == 0
+    assert "max |diff| vs predict = 0" in capsys.readouterr().out
+    pendulum.save(tmp_path / "pendulum.zip")
+    assert export_cli([str(tmp_path / "pendulum.zip"), "--channels-last"]) == 2
+    assert "--channels-last: " in capsys.readouterr().err
 
 
 def test_metadata(tmp_path):

@@ -33,7 +33,7 @@ from sb3_gr2po.export.loading import (
     vec_normalize_beside,
     zoo_vec_normalize_path,
 )
-from sb3_gr2po.export.onnx_export import check_vec_normalize, export_onnx
+from sb3_gr2po.export.onnx_export import channels_first_images, check_vec_normalize, export_onnx
 from sb3_gr2po.export.verification import verify
 
 
@@ -63,6 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     which.add_argument("--load-last-checkpoint", action="store_true", help="export the zoo run's latest checkpoint")
     parser.add_argument("-o", "--output", help="output .onnx (default: next to the model)")
     parser.add_argument("--opset", type=int, default=17)
+    parser.add_argument(
+        "--channels-last",
+        action="store_true",
+        help="image models: take images (H, W, C), as a camera gives them (SB3 trains channel-first)",
+    )
     parser.add_argument("--atol", type=float, default=1e-5, help="largest allowed onnxruntime/predict difference")
     parser.add_argument("--n-verify", type=int, default=256, help="observations to verify with")
     args = parser.parse_args(argv)
@@ -101,6 +106,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.no_vecnormalize:
             stats_path = None
         model = load_model(model_path, args.algo)
+        if args.channels_last and not channels_first_images(model.observation_space):
+            raise ExportError(
+                f"--channels-last: {model_path}'s observation space {model.observation_space} has no image input"
+            )
         vec_normalize = load_vec_normalize(stats_path) if stats_path is not None else None
         if vec_normalize is not None:
             try:
@@ -114,8 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         # no .onnx behind (and an earlier good one untouched).
         tmp = new_temporary_file(output.parent, output.name)  # a plain open's permissions, not mkstemp's 0600
         try:
-            export_onnx(model, tmp, vec_normalize, opset=args.opset)
-            max_difference = verify(model, tmp, vec_normalize, n=args.n_verify)
+            export_onnx(model, tmp, vec_normalize, opset=args.opset, channels_last=args.channels_last)
+            max_difference = verify(model, tmp, vec_normalize, n=args.n_verify, channels_last=args.channels_last)
             if max_difference > args.atol:
                 print(
                     f"MISMATCH: onnxruntime vs predict max |diff| = {max_difference:.3g} > atol {args.atol:g}; "

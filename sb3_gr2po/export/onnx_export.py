@@ -29,6 +29,7 @@ from stable_baselines3.common.distributions import (
     StateDependentNoiseDistribution,
 )
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.preprocessing import is_image_space, is_image_space_channels_first
 from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 
@@ -55,9 +56,29 @@ def observation_input_names(observation_space: spaces.Space) -> list[str]:
     :param observation_space: the policy's observation space
     :return: the graph's input names: ``["observation"]``, or the Dict's keys in order
     """
+    return list(observation_input_spaces(observation_space))
+
+
+def observation_input_spaces(observation_space: spaces.Space) -> dict[str, spaces.Space]:
+    """
+    :param observation_space: the policy's observation space
+    :return: each graph input's space, by input name
+    """
     if isinstance(observation_space, spaces.Dict):
-        return list(observation_space.spaces.keys())
-    return [OBSERVATION_INPUT]
+        return dict(observation_space.spaces)
+    return {OBSERVATION_INPUT: observation_space}
+
+
+def channels_first_images(observation_space: spaces.Space) -> list[str]:
+    """
+    :param observation_space: the policy's observation space
+    :return: the inputs that are channel-first images (SB3's ``VecTransposeImage`` makes a channel-last env's so)
+    """
+    return [
+        name
+        for name, space in observation_input_spaces(observation_space).items()
+        if is_image_space(space, check_channels=False) and is_image_space_channels_first(space)  # type: ignore[arg-type]
+    ]
 
 
 def check_vec_normalize(vec_normalize: VecNormalize, observation_space: spaces.Space) -> None:
@@ -99,17 +120,25 @@ class DeterministicActor(nn.Module):
         or an SB3 ``ActorCriticPolicy``
     :param vec_normalize: the observation statistics to fold in, if the model was trained under
         ``VecNormalize``
+    :param channels_last: take the channel-first image inputs channel-last, (H, W, C)
     """
 
     low: th.Tensor
     high: th.Tensor
 
-    def __init__(self, policy: BasePolicy, vec_normalize: VecNormalize | None = None):
+    def __init__(self, policy: BasePolicy, vec_normalize: VecNormalize | None = None, channels_last: bool = False):
         super().__init__()
         self.policy = policy
         self.observation_space = policy.observation_space
         self.action_space = policy.action_space
         self.input_names = observation_input_names(self.observation_space)
+        #: image inputs the graph takes channel-last (H, W, C), as the camera gives them, and transposes
+        self.transposed = channels_first_images(self.observation_space) if channels_last else []
+        if channels_last and not self.transposed:
+            raise ValueError(
+                f"channels_last: the observation space {self.observation_space} has no channel-first image input to take "
+                "channel-last"
+            )
         self.normalizers = nn.ModuleDict()
         if vec_normalize is not None:
             check_vec_normalize(vec_normalize, self.observation_space)
@@ -138,6 +167,8 @@ class DeterministicActor(nn.Module):
 
     def forward(self, *observations: th.Tensor) -> th.Tensor:
         named = dict(zip(self.input_names, observations, strict=True))
+        for key in self.transposed:
+            named[key] = named[key].permute(0, 3, 1, 2)  # (N, H, W, C) -> the policy's (N, C, H, W)
         for key, normalizer in self.normalizers.items():
             named[key] = normalizer(named[key])
         observation = named if isinstance(self.observation_space, spaces.Dict) else named[OBSERVATION_INPUT]
@@ -182,6 +213,7 @@ def export_onnx(
     path: str | Path,
     vec_normalize: VecNormalize | None = None,
     opset: int = DEFAULT_OPSET,
+    channels_last: bool = False,
 ) -> Path:
     """
     Write the deterministic actor, with the observation normalisation folded in, to one ONNX file.
@@ -196,7 +228,11 @@ def export_onnx(
     :param vec_normalize: the ``VecNormalize`` the model was trained under (its statistics are
         baked in as constants); ``None`` when observations were not normalised
     :param opset: ONNX opset version
+    :param channels_last: for an image model, take the images channel-last, (H, W, C), as a camera (and
+        a channel-last env) gives them: SB3 trains on such an env through ``VecTransposeImage``, so the
+        policy, and by default the graph, take them channel-first, (C, H, W)
     :return: the path written
+    :raises ValueError: for ``channels_last`` on a model without a channel-first image input
     """
     onnx = _require("onnx")
     version = package_version()
@@ -207,15 +243,12 @@ def export_onnx(
     policy = type(source)(**source._get_constructor_parameters())
     policy.load_state_dict(source.state_dict())
     policy.set_training_mode(False)
-    actor = DeterministicActor(policy, vec_normalize).to("cpu").eval()
-    dummy = tuple(
-        th.zeros((1, *(space.shape or ())), dtype=th.float32)
-        for space in (
-            policy.observation_space.spaces.values()
-            if isinstance(policy.observation_space, spaces.Dict)
-            else [policy.observation_space]
-        )
-    )
+    actor = DeterministicActor(policy, vec_normalize, channels_last).to("cpu").eval()
+    shapes = {name: tuple(space.shape or ()) for name, space in observation_input_spaces(policy.observation_space).items()}
+    for name in actor.transposed:
+        channels, height, width = shapes[name]
+        shapes[name] = (height, width, channels)
+    dummy = tuple(th.zeros((1, *shapes[name]), dtype=th.float32) for name in actor.input_names)
     buffer = io.BytesIO()
     with warnings.catch_warnings():
         # The TorchScript exporter needs no optional package (the dynamo one needs onnxscript).
@@ -240,6 +273,7 @@ def export_onnx(
         "observation_space": repr(policy.observation_space),
         "action_space": repr(policy.action_space),
         "inputs": json.dumps(actor.input_names),
+        "input_shapes": json.dumps({name: ["batch", *shape] for name, shape in shapes.items()}),  # images: their layout
         "normalization": json.dumps(_normalization_metadata(vec_normalize, policy)),
         "deterministic": "true",
     }

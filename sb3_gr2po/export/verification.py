@@ -11,7 +11,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_gr2po.export.loading import ExportError
-from sb3_gr2po.export.onnx_export import observation_input_names, ort_session
+from sb3_gr2po.export.onnx_export import channels_first_images, observation_input_names, ort_session
 
 
 def sample_observations(observation_space: spaces.Space, n: int, rng: np.random.Generator, far: float) -> Any:
@@ -65,7 +65,12 @@ def _from_normalized(samples: np.ndarray, space: spaces.Space, stats: Any, epsil
 
 
 def verify(
-    model: BaseAlgorithm, onnx_path: str | Path, vec_normalize: VecNormalize | None, n: int = 256, seed: int = 0
+    model: BaseAlgorithm,
+    onnx_path: str | Path,
+    vec_normalize: VecNormalize | None,
+    n: int = 256,
+    seed: int = 0,
+    channels_last: bool = False,
 ) -> float:
     """
     Run the exported graph and ``predict`` on the same sampled observations (:func:`sample_observations`;
@@ -77,6 +82,7 @@ def verify(
     :param vec_normalize: the statistics folded into the graph, or ``None``
     :param n: how many observations to compare on
     :param seed: seed of the observation sampler
+    :param channels_last: the graph was exported with ``channels_last``: its images are fed (H, W, C)
     :return: the largest absolute difference between onnxruntime on raw observations and
         ``model.predict(vec_normalize.normalize_obs(obs), deterministic=True)``
     :raises ExportError: when the graph's action shape differs from ``predict``'s
@@ -91,6 +97,8 @@ def verify(
     session = ort_session(onnx_path)
     names = observation_input_names(model.observation_space)
     feeds = {name: raw[name] for name in names} if isinstance(raw, dict) else {names[0]: raw}
+    for name in channels_first_images(model.observation_space) if channels_last else []:
+        feeds[name] = np.ascontiguousarray(np.transpose(feeds[name], (0, 2, 3, 1)))  # what a camera gives
     (actual,) = session.run(None, feeds)
     if actual.shape != np.shape(expected):
         raise ExportError(f"onnx action shape {actual.shape} != predict's {np.shape(expected)}")
