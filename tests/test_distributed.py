@@ -187,6 +187,27 @@ def test_a_killed_rank_stops_the_others_with_a_clear_error_and_the_checkpoint_is
     assert summary["bytes_reduced_per_update"] == expected
 
 
+def test_the_actor_s_own_normaliser_is_counted_in_the_bytes_per_update(tmp_path):
+    """Without VecNormalize the actor normalises (normalize_observations="auto"): its statistics are all-reduced too."""
+    code = (
+        "import json; from stable_baselines3.common.env_util import make_vec_env\n"
+        "from sb3_gr2po.distributed import DistributedGR2PO, init_group\n"
+        "model = DistributedGR2PO('MlpPolicy', make_vec_env('Pendulum-v1', n_envs=2), group=init_group('gloo'),\n"
+        "                         n_steps=64, batch_size=64, n_epochs=1, target_kl=None, seed=0)\n"
+        "model.learn(128)\n"
+        "print(json.dumps({'kind': type(model.policy.features_extractor).__name__, 'bytes': model.timings[-1][2],\n"
+        "                  'parameters': sum(p.numel() for p in model.policy.parameters())}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=rank_env(0, 1, free_port()), capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    run = json.loads(out.stdout.strip().splitlines()[-1])
+    assert run["kind"] == "NormalizingFlattenExtractor"
+    computed = bytes_per_update(64, 2, run["parameters"], policy_normalized_observation_size=3)  # 2 minibatches of 64
+    assert run["bytes"] == computed
+    assert computed - bytes_per_update(64, 2, run["parameters"]) == (1 + 2 * 3) * 8
+
+
 def _n_envs_of(rank: int, command: list[str]) -> list[str]:
     at = command.index("--n-envs") + 1
     return [*command[:at], str(2 + rank), *command[at + 1 :]]

@@ -172,6 +172,7 @@ def bytes_per_update(
     normalized_reward: bool = False,
     estimator_is_return: bool = True,
     target_kl: bool = False,
+    policy_normalized_observation_size: int = 0,
 ) -> int:
     """
     The payload one rank puts into all-reduces for one rollout and its update, as
@@ -184,11 +185,15 @@ def bytes_per_update(
     :param normalized_reward: whether VecNormalize normalises rewards
     :param estimator_is_return: ``"return"`` (the z-scored signal is the return: one set of statistics)
     :param target_kl: whether the KL is all-reduced at every minibatch
+    :param policy_normalized_observation_size: observation size the actor's own normaliser normalises
+        (``normalize_observations``; 0: none), whose statistics take the update's observations
     :return: bytes
     """
     statistics = 5 * n_steps * 8 * (1 if estimator_is_return else 2)  # counts, sums, squared deviations, extremes
     normalization = (1 + 2 * normalized_observation_size) * 8 if normalized_observation_size else 0
     normalization += 3 * 8 if normalized_reward else 0
+    # the actor's normaliser: count and sums, then squared deviations from the new mean
+    normalization += (1 + 2 * policy_normalized_observation_size) * 8 if policy_normalized_observation_size else 0
     per_minibatch = parameters * 4 + (8 if target_kl else 0)
     finite_policy_vote = 8  # GR2PO.train: whether any rank's updated policy is non-finite
     return statistics + normalization + minibatch_steps * per_minibatch + finite_policy_vote
