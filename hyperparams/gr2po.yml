@@ -270,3 +270,20 @@ Humanoid-v5:
   advantage_clip: 3.0
   ent_coef: 0.0
   target_kl: null
+
+# NOT TUNED, NOT VALIDATED: RL Zoo's PPO settings for Atari games (those GR2PO has: no value function), so that
+# `--env PongNoFrameskip-v4` (any Atari id) finds an entry: the zoo reads `atari` before `default` for them.
+atari:
+  env_wrapper:
+    - stable_baselines3.common.atari_wrappers.AtariWrapper
+  frame_stack: 4
+  policy: 'CnnPolicy'
+  n_envs: 8
+  n_steps: 128
+  n_epochs: 4
+  batch_size: 256
+  n_timesteps: !!float 1e7
+  learning_rate: lin_2.5e-4
+  clip_range: lin_0.1
+  ent_coef: 0.01
+  gamma: 0.99

@@ -38,6 +38,25 @@ def test_entry_builds_a_model(env_id):
     assert model.n_envs == entry["n_envs"]
 
 
+def test_the_atari_entry_builds_a_cnn_model_on_stacked_frames():
+    """rl_zoo3 reads `atari` (not `default`) for an Atari id: without it, --env PongNoFrameskip-v4 was a KeyError."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecTransposeImage
+    from test_spaces import TinyImageEnv
+
+    entry = dict(entries()["atari"])
+    kwargs = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
+    for key in ("learning_rate", "clip_range"):  # the zoo's linear schedules, as its _preprocess_hyperparams reads them
+        kind, start = kwargs[key].split("_")
+        assert kind == "lin"
+        kwargs[key] = lambda progress, start=float(start): progress * start
+    frames = VecTransposeImage(VecFrameStack(make_vec_env(TinyImageEnv, n_envs=entry["n_envs"]), entry["frame_stack"]))
+    model = GR2PO(entry["policy"], frames, **kwargs)
+    assert model.observation_space.shape == (4, 36, 36) and type(model.policy.features_extractor).__name__ == "NatureCNN"
+    assert entry["env_wrapper"] == ["stable_baselines3.common.atari_wrappers.AtariWrapper"]
+    model.learn(entry["n_steps"] * entry["n_envs"])  # one rollout and its update
+    assert model.num_timesteps == entry["n_steps"] * entry["n_envs"]
+
+
 def test_entry_comments_are_the_lines_right_above_each_entry(tmp_path):
     yml = tmp_path / "gr2po.yml"
     yml.write_text("# file header\n\n# tuned at 1M\n#   NOT VALIDATED  \nHopper-v5:\n  n_envs: 4\n# about gamma, not Ant\n"
