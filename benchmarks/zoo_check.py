@@ -103,7 +103,8 @@ def main(argv: list[str] | None = None) -> None:
             "1000-2999, nor a study's seed (studies.csv, plus the trials of its resumes)"
         )
     comments = entry_comments(YML)
-    unknown = [env_id for env_id in args.envs.split(",") if env_id not in comments or env_id == "default"]
+    # the fallback entries are not env ids: `default` for any other env, `atari` for Atari games
+    unknown = [env_id for env_id in args.envs.split(",") if env_id not in comments or env_id in ("default", "atari")]
     if unknown:
         parser.error(f"--envs must be entries of {YML}, got {unknown}")
     from sb3_gr2po.benchmark.results import write_atomic
