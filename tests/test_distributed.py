@@ -218,7 +218,15 @@ def _net_arch_of(rank: int, command: list[str]) -> list[str]:
     return [*command[:at], f"policy_kwargs=dict(net_arch=[{16 * (2 - rank)}])", *command[at:]]  # rank 0 sends more
 
 
-@pytest.mark.parametrize(("differ", "named"), [(_n_envs_of, "['n_envs'"), (_net_arch_of, "['policy parameters'")])
+def _activation_of(rank: int, command: list[str]) -> list[str]:
+    at = command.index("n_epochs=1") + 1
+    return [*command[:at], *(["policy_kwargs=dict(activation_fn=nn.ReLU)"] if rank == 1 else []), *command[at:]]
+
+
+@pytest.mark.parametrize(
+    ("differ", "named"),
+    [(_n_envs_of, "['n_envs'"), (_net_arch_of, "['policy parameters'"), (_activation_of, "['policy layout']")],
+)
 def test_ranks_with_different_settings_all_refuse(tmp_path, differ, named):
     """Before any collective that would hang or fail on another size (the first: broadcasting rank 0's weights)."""
     port = free_port()

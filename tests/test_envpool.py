@@ -240,6 +240,14 @@ def test_replace_with_envpool_keeps_the_time_limit_refuses_wrappers_and_leaves_r
     short.close()
     with pytest.raises(ValueError, match=r"Hopper-v5 is wrapped in TimeFeatureWrapper .*drop env_wrapper"):
         replace_with_envpool(zoo_vec_env("Hopper-v5", n_envs=2, wrapper_class=TimeFeatureWrapper))
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    # --vec-env subproc: the wrappers live in the worker processes, and are refused all the same
+    remote = make_vec_env("Hopper-v5", n_envs=2, wrapper_class=TimeFeatureWrapper, vec_env_cls=SubprocVecEnv,
+                          env_kwargs={"render_mode": None})  # fmt: skip
+    with pytest.raises(ValueError, match=r"Hopper-v5 is wrapped in TimeFeatureWrapper"):
+        replace_with_envpool(remote)
+    remote.close()
     # the zoo's enjoy/record_video re-apply the wrapper on envs that render: EnvPool cannot, gymnasium's stay
     rendering = zoo_vec_env("Hopper-v5", n_envs=1, env_kwargs={"render_mode": "rgb_array"})  # record_video's
     assert replace_with_envpool(rendering) is rendering

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import onnx
 import pytest
+import torch as th
 from envs import ShapedBoxEnv
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import (
@@ -98,6 +99,14 @@ def test_verification_reaches_the_clip_whatever_the_statistics_scale(tmp_path, m
     monkeypatch.setattr(verification, "in_raw_units", lambda *args: fed.append(in_raw_units(*args)) or fed[-1])
     assert verify(model, export_onnx(model, tmp_path / "actor.onnx", vec_normalize=env), env) < 1e-5
     assert 0.3 < (np.abs(env.normalize_obs(fed[0])) == env.clip_obs).mean() < 0.7  # what verify fed the graph
+    # the actor's own normaliser (normalize_observations, no VecNormalize): its statistics, its clip
+    own = trained(make_vec_env("InvertedPendulum-v5", n_envs=2, seed=0))
+    normalizer = own.policy.features_extractor.normalizer
+    normalizer.mean.fill_(3.0), normalizer.var.fill_(1e4)  # what forward reads (inference-mode batch norm)
+    assert verify(own, export_onnx(own, tmp_path / "own.onnx"), None) < 1e-5
+    with th.no_grad():
+        normalized = normalizer(th.as_tensor(fed[-1]))
+    assert 0.3 < (normalized.abs() == normalizer.clip_obs).float().mean() < 0.7
 
 
 def test_squashed_gsde_unscales_like_predict(tmp_path):
@@ -343,17 +352,21 @@ def test_cli_zoo_checkpoints_with_their_statistics(tmp_path, capsys):
 
 
 def test_cli_without_onnx_installed_exits_2_naming_the_extra(tmp_path, capsys, monkeypatch):
-    import sb3_gr2po.export.__main__ as cli
+    import importlib
 
-    def no_onnx(*args, **kwargs):
-        raise ImportError("No module named 'onnxruntime'")
+    import sb3_gr2po.export.onnx_export as onnx_export
 
-    monkeypatch.setattr(cli, "export_onnx", no_onnx)
+    import_module = importlib.import_module
+
+    def without_onnxruntime(name, *args, **kwargs):
+        if name == "onnxruntime":
+            raise ImportError("No module named 'onnxruntime'")
+        return import_module(name, *args, **kwargs)
+
+    monkeypatch.setattr(onnx_export.importlib, "import_module", without_onnxruntime)  # what _require imports with
     run = zoo_layout(tmp_path)
     assert export_cli([str(run / "Pendulum-v1.zip"), "--no-vecnormalize"]) == 2  # 1 is kept for a mismatch
-    assert "No module named 'onnxruntime': the export needs onnx and onnxruntime (pip install 'sb3-gr2po[onnx]')" in (
-        capsys.readouterr().err
-    )
+    assert capsys.readouterr().err == 'error: onnxruntime is needed for the ONNX export: pip install "sb3-gr2po[onnx]"\n'
     assert not list(run.glob("*.onnx*"))  # nothing left behind
 
 

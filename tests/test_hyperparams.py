@@ -40,15 +40,23 @@ def test_entry_builds_a_model(env_id):
 
 def test_the_atari_entry_builds_a_cnn_model_on_stacked_frames():
     """rl_zoo3 reads `atari` (not `default`) for an Atari id: without it, --env PongNoFrameskip-v4 was a KeyError."""
+    import argparse
+    from unittest import mock
+
     from stable_baselines3.common.vec_env import VecFrameStack, VecTransposeImage
     from test_spaces import TinyImageEnv
 
+    from zoo_plugins.experiment_manager import GR2POExperimentManager
+
     entry = dict(entries()["atari"])
-    kwargs = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
-    for key in ("learning_rate", "clip_range"):  # the zoo's linear schedules, as its _preprocess_hyperparams reads them
-        kind, start = kwargs[key].split("_")
-        assert kind == "lin"
-        kwargs[key] = lambda progress, start=float(start): progress * start
+    zoo_manager = GR2POExperimentManager.__mro__[1]  # rl_zoo3's own: what it reads for an Atari id (ale-py is not needed)
+    with mock.patch.object(zoo_manager, "is_atari", staticmethod(lambda env_id: True)):
+        manager = GR2POExperimentManager(argparse.Namespace(), "gr2po", "PongNoFrameskip-v4", "/tmp/unused")
+        hyperparams, _ = manager.read_hyperparameters()
+        kwargs, env_wrapper, _, _ = manager._preprocess_hyperparams(hyperparams)  # its schedules and wrapper
+    assert env_wrapper is not None and manager.frame_stack == entry["frame_stack"] == 4
+    kwargs = {k: v for k, v in kwargs.items() if k not in ZOO_ONLY_KEYS}
+    assert kwargs["learning_rate"](1.0) == 2.5e-4 and kwargs["clip_range"](0.5) == 0.05  # linear schedules
     frames = VecTransposeImage(VecFrameStack(make_vec_env(TinyImageEnv, n_envs=entry["n_envs"]), entry["frame_stack"]))
     model = GR2PO(entry["policy"], frames, **kwargs)
     assert model.observation_space.shape == (4, 36, 36) and type(model.policy.features_extractor).__name__ == "NatureCNN"

@@ -152,6 +152,10 @@ def test_a_trial_whose_rollouts_leave_fewer_than_four_updates_is_pruned_before_i
         manager.objective(optuna.trial.FixedTrial({"n_envs": 32, "n_steps_pow": 10}))
     assert manager.objective(optuna.trial.FixedTrial({"n_envs": 16, "n_steps_pow": 10})) == 1.0  # 4 x 16,384 fit
     assert trained == [16]  # only the last trained, with its group size
+    # a budget in which every trial would be pruned (the zoo then fails on study.best_trial): refused at once
+    tiny = GR2POExperimentManager(argparse.Namespace(), "gr2po", "Pendulum-v1", str(tmp_path), n_timesteps=511)
+    with pytest.raises(ValueError, match=r"-n 511: even the smallest rollout .* \(4 envs x 32 steps\) .* give -n 512 or more"):
+        tiny.hyperparameters_optimization()
     monkeypatch.setenv("SB3_GR2PO_MIN_UPDATES_PER_TRIAL", "0")  # 0 prunes none
     assert manager.objective(optuna.trial.FixedTrial({"n_envs": 256, "n_steps_pow": 10})) == 1.0
 

@@ -38,7 +38,13 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 
 from sb3_gr2po.common.checkpoints import BEST_VECNORMALIZE, checkpoint_vecnormalize
-from zoo_plugins.hyperparams_opt import MIN_UPDATES_PER_TRIAL, suggest_group_size, suggest_rollout_length
+from zoo_plugins.hyperparams_opt import (
+    GROUP_SIZES,
+    MIN_ROLLOUT_LENGTH,
+    MIN_UPDATES_PER_TRIAL,
+    suggest_group_size,
+    suggest_rollout_length,
+)
 
 ALGO = "gr2po"
 
@@ -221,7 +227,7 @@ class GR2POExperimentManager(ExperimentManager):
         if self.algo != ALGO:
             return super().objective(trial)
         rollout = suggest_group_size(trial) * suggest_rollout_length(trial)
-        min_updates = int(os.environ.get("SB3_GR2PO_MIN_UPDATES_PER_TRIAL", MIN_UPDATES_PER_TRIAL))
+        min_updates = self._min_updates_per_trial()
         if rollout * min_updates > self.n_timesteps:
             raise optuna.TrialPruned(
                 f"its rollout of {rollout:,} transitions leaves fewer than {min_updates} updates in {self.n_timesteps:,}"
@@ -232,6 +238,10 @@ class GR2POExperimentManager(ExperimentManager):
             return super().objective(trial)
         finally:
             self.n_envs = configured
+
+    @staticmethod
+    def _min_updates_per_trial() -> int:
+        return int(os.environ.get("SB3_GR2PO_MIN_UPDATES_PER_TRIAL", MIN_UPDATES_PER_TRIAL))
 
     def hyperparameters_optimization(self) -> None:
         """
@@ -249,6 +259,15 @@ class GR2POExperimentManager(ExperimentManager):
                 f"--n-jobs {self.n_jobs}: GR2PO's trials draw their group size n_envs, which Optuna's threads would "
                 "share; run several worker processes on one --storage instead (each with --n-jobs 1)"
             )
+        if self.algo == ALGO:
+            smallest = min(GROUP_SIZES) * MIN_ROLLOUT_LENGTH
+            if smallest * self._min_updates_per_trial() > self.n_timesteps:  # every trial pruned: the zoo then fails
+                raise ValueError(
+                    f"-n {self.n_timesteps}: even the smallest rollout Optuna draws ({min(GROUP_SIZES)} envs x "
+                    f"{MIN_ROLLOUT_LENGTH} steps) leaves fewer than {self._min_updates_per_trial()} updates, so every trial "
+                    f"would be pruned; give -n {smallest * self._min_updates_per_trial()} or more (or set "
+                    "SB3_GR2PO_MIN_UPDATES_PER_TRIAL=0)"
+                )
         if self.algo != ALGO or not is_rdb_url(self.storage):
             return super().hyperparameters_optimization()
         from sb3_gr2po.common import optuna_storage

@@ -25,6 +25,8 @@ ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
 #: trains: one rollout of 256 x 1,024 is 262,144 transitions, and the zoo's evaluations would score a policy
 #: updated once or twice, or never (overridable with SB3_GR2PO_MIN_UPDATES_PER_TRIAL; 0 prunes none)
 MIN_UPDATES_PER_TRIAL = 4
+#: rollout lengths n_steps tried: 2**5 to 2**10
+MIN_ROLLOUT_LENGTH, MAX_ROLLOUT_LENGTH = 32, 1024
 
 
 def suggest_group_size(trial: Any) -> int:
@@ -40,7 +42,8 @@ def suggest_rollout_length(trial: Any) -> int:
     :param trial: the Optuna trial
     :return: the rollout length ``n_steps``, 32 to 1,024 (same value however often it is asked within a trial)
     """
-    return 2 ** int(trial.suggest_int("n_steps_pow", 5, 10))
+    low, high = MIN_ROLLOUT_LENGTH.bit_length() - 1, MAX_ROLLOUT_LENGTH.bit_length() - 1
+    return 2 ** int(trial.suggest_int("n_steps_pow", low, high))
 
 
 def sample_gr2po_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:

@@ -16,6 +16,7 @@ Requires the optional ``envpool`` package (``pip install "sb3-gr2po[envpool]"``)
 from __future__ import annotations
 
 import os
+import re
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -335,17 +336,28 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
 MAKE_WRAPPERS = (Monitor, gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker)
 
 
+def _wrapper_names(venv: VecEnv) -> list[str]:
+    """The wrappers around env 0 (``make_vec_env`` wraps every env alike), outermost first."""
+    if hasattr(venv, "envs"):
+        names, env = [], venv.envs[0]
+        while isinstance(env, gym.Wrapper):
+            names.append(type(env).__name__)
+            env = env.env
+        return names
+    # a SubprocVecEnv's envs live in other processes: gymnasium's str(), <Outer<Inner<...<Env<id>>>>, names them
+    described = venv.env_method("__str__", indices=[0])[0]
+    return re.findall(r"<(\w+)", described)[:-2]  # the env's class and its id close the chain
+
+
 def _refuse_other_wrappers(venv: VecEnv, env_id: str) -> None:
     """Refuse envs wrapped in anything else (the zoo's ``env_wrapper``): EnvPool would train without it."""
-    for env in getattr(venv, "envs", [])[:1]:  # make_vec_env wraps every env alike
-        while isinstance(env, gym.Wrapper):
-            if not isinstance(env, MAKE_WRAPPERS):
-                raise ValueError(
-                    f"replace_with_envpool: {env_id} is wrapped in {type(env).__name__} (the entry's env_wrapper?): "
-                    "EnvPool's C++ envs cannot be wrapped by gymnasium wrappers, so it would train without it; "
-                    "drop env_wrapper or vec_env_wrapper"
-                )
-            env = env.env
+    known = {wrapper.__name__ for wrapper in MAKE_WRAPPERS}
+    for name in _wrapper_names(venv):
+        if name not in known:
+            raise ValueError(
+                f"replace_with_envpool: {env_id} is wrapped in {name} (the entry's env_wrapper?): EnvPool's C++ envs "
+                "cannot be wrapped by gymnasium wrappers, so it would train without it; drop env_wrapper or vec_env_wrapper"
+            )
 
 
 def _monitors(venv: VecEnv) -> list[Monitor]:

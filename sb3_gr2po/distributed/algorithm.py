@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import time
+import zlib
 from typing import Any
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -21,7 +23,13 @@ _NO_STATE_BASELINE = (
 
 
 #: what the ranks must agree on before rank 0's weights are broadcast (each tensor, one by one)
-NETWORK_SETTINGS = ("policy tensors", "policy parameters", "policy buffers")
+NETWORK_SETTINGS = ("policy tensors", "policy parameters", "policy buffers", "policy layout")
+
+
+def _layout_checksum(policy: th.nn.Module) -> int:
+    """A 32-bit checksum of the network's modules (activations included) and of each tensor's name, shape and dtype."""
+    tensors = [(name, tuple(tensor.shape), str(tensor.dtype)) for name, tensor in policy.state_dict().items()]
+    return zlib.crc32(f"{policy}{tensors}".encode())  # exact in the float64 of the agreement check
 
 
 class DistributedGR2PO(GR2PO):
@@ -110,6 +118,7 @@ class DistributedGR2PO(GR2PO):
             "policy tensors": len(self.policy.state_dict()),
             "policy parameters": sum(param.numel() for param in self.policy.parameters()),
             "policy buffers": sum(buffer.numel() for buffer in self.policy.buffers()),  # e.g. observation statistics
+            "policy layout": _layout_checksum(self.policy),  # equal totals, other shapes or activations
             "VecNormalize training": int(normalizing),
             "normalised observation size": sum(s.mean.size for s in running_stats_of(vec_normalize)) if normalizing else 0,
         }

@@ -123,8 +123,11 @@ def main(argv: list[str] | None = None) -> int:
         # no .onnx behind (and an earlier good one untouched).
         tmp = new_temporary_file(output.parent, output.name)  # a plain open's permissions, not mkstemp's 0600
         try:
-            export_onnx(model, tmp, vec_normalize, opset=args.opset, channels_last=args.channels_last)
-            max_difference = verify(model, tmp, vec_normalize, n=args.n_verify, channels_last=args.channels_last)
+            try:
+                export_onnx(model, tmp, vec_normalize, opset=args.opset, channels_last=args.channels_last)
+                max_difference = verify(model, tmp, vec_normalize, n=args.n_verify, channels_last=args.channels_last)
+            except ImportError as missing:  # onnx or onnxruntime: the message names the extra (exit 1 means a mismatch)
+                raise ExportError(str(missing)) from missing
             if max_difference > args.atol:
                 print(
                     f"MISMATCH: onnxruntime vs predict max |diff| = {max_difference:.3g} > atol {args.atol:g}; "
@@ -137,9 +140,6 @@ def main(argv: list[str] | None = None) -> int:
             tmp.unlink(missing_ok=True)
     except (ExportError, OSError) as failure:
         print(f"error: {failure}", file=sys.stderr)
-        return 2
-    except ImportError as failure:  # exit status 1 is kept for a mismatch
-        print(f"error: {failure}: the export needs onnx and onnxruntime (pip install 'sb3-gr2po[onnx]')", file=sys.stderr)
         return 2
     normalization = f" with {stats_path}" if vec_normalize is not None else " (no observation normalisation)"
     print(f"wrote {output} from {model_path}{normalization}")

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_gr2po.common.normalization import NormalizingFlattenExtractor
 from sb3_gr2po.export.loading import ExportError
 from sb3_gr2po.export.onnx_export import channels_first_images, observation_input_names, ort_session
 
@@ -36,19 +39,29 @@ def sample_observations(observation_space: spaces.Space, n: int, rng: np.random.
     return samples
 
 
-def in_raw_units(samples: Any, observation_space: spaces.Space, vec_normalize: VecNormalize | None) -> Any:
+def in_raw_units(
+    samples: Any, observation_space: spaces.Space, vec_normalize: VecNormalize | None, policy: BasePolicy | None = None
+) -> Any:
     """
     Read the unbounded entries of :func:`sample_observations`' samples as normalised values and return
     the raw observations that normalise to them (``mean + value * std`` under ``vec_normalize``'s
-    statistics), so that the far ones land beyond ``clip_obs`` whatever the statistics' scale.
+    statistics, or, without them, the policy's own: ``normalize_observations``), so that the far ones
+    land beyond the clip whatever the statistics' scale.
 
     :param samples: a batch of :func:`sample_observations` (a dict of them for Dict spaces)
     :param observation_space: the model's observation space
-    :param vec_normalize: the statistics, or ``None`` (the samples are returned as they are)
+    :param vec_normalize: the statistics, or ``None``
+    :param policy: the policy, whose own normaliser is used without ``vec_normalize`` (none: the samples
+        are returned as they are)
     :return: the raw observations
     """
     if vec_normalize is None or not vec_normalize.norm_obs:
-        return samples
+        extractor = getattr(policy, "features_extractor", None)
+        if not isinstance(extractor, NormalizingFlattenExtractor):
+            return samples
+        own = extractor.normalizer
+        stats = SimpleNamespace(mean=own.mean.cpu().numpy(), var=own.var.cpu().numpy())
+        return _from_normalized(samples, observation_space, stats, own.epsilon)
     if isinstance(observation_space, spaces.Dict):
         keys = vec_normalize.norm_obs_keys or []
         return {key: _from_normalized(value, observation_space[key], vec_normalize.obs_rms[key], vec_normalize.epsilon)
@@ -74,8 +87,8 @@ def verify(
 ) -> float:
     """
     Run the exported graph and ``predict`` on the same sampled observations (:func:`sample_observations`;
-    with VecNormalize statistics, about half the entries of unbounded Box spaces 10 ``clip_obs``
-    standard deviations from the mean, :func:`in_raw_units`, where the graph's folded-in clip acts).
+    with VecNormalize statistics, or the policy's own, about half the entries of unbounded Box spaces 10
+    ``clip_obs`` standard deviations from the mean, :func:`in_raw_units`, where the graph's clip acts).
 
     :param model: the model that was exported
     :param onnx_path: the ``.onnx`` file written from it
@@ -89,9 +102,8 @@ def verify(
     """
     rng = np.random.default_rng(seed)
     clip = vec_normalize.clip_obs if vec_normalize is not None else 10.0
-    raw = in_raw_units(
-        sample_observations(model.observation_space, n, rng, far=10.0 * clip), model.observation_space, vec_normalize
-    )
+    samples = sample_observations(model.observation_space, n, rng, far=10.0 * clip)
+    raw = in_raw_units(samples, model.observation_space, vec_normalize, model.policy)
     normalized = vec_normalize.normalize_obs(raw) if vec_normalize is not None else raw
     expected, _ = model.predict(normalized, deterministic=True)
     session = ort_session(onnx_path)
