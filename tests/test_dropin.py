@@ -202,3 +202,89 @@ def test_identity(env_fn, chance, threshold, budget):
     model.learn(budget)
     mean, _ = evaluate_policy(model, make_vec_env(env_fn, n_envs=1, seed=100), n_eval_episodes=10)
     assert mean >= threshold > chance, mean
+
+
+def test_a_globally_seeded_run_without_seed_is_reproduced_as_ppo_s_is():
+    """SB3's set_random_seed(0) before GR2PO(...) with no seed=: the numpy actor's noise follows numpy's global state."""
+    from stable_baselines3.common.utils import set_random_seed
+
+    runs = []
+    for _ in range(2):
+        set_random_seed(0)
+        model = GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=4, seed=0), n_steps=32, batch_size=64, n_epochs=1)
+        model.learn(128)  # a Box-action MLP on CPU: sampled by the numpy actor
+        runs.append(np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()]))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_load_takes_the_policy_kwargs_given_at_construction(tmp_path):
+    """normalize_observations="auto" names its extractor in the saved policy_kwargs: load(policy_kwargs=<the user's>) works."""
+    kwargs = dict(net_arch=[32, 32])
+    GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), n_steps=16, policy_kwargs=kwargs).save(tmp_path / "m.zip")
+    model = GR2PO.load(tmp_path / "m.zip", policy_kwargs=kwargs)
+    assert model.policy.features_extractor.__class__.__name__ == "NormalizingFlattenExtractor"
+    with open(tmp_path / "m.zip", "rb") as stream:  # a stream is read again from its start
+        assert GR2PO.load(stream, policy_kwargs=kwargs).normalize_observations is True
+    with pytest.raises(ValueError, match="policy kwargs do not equal"):  # other kwargs are still told apart
+        GR2PO.load(tmp_path / "m.zip", policy_kwargs=dict(net_arch=[64]))
+
+
+def test_load_with_an_n_envs_other_than_the_env_s_is_refused_at_once(tmp_path):
+    """SB3's load sets kwargs as attributes: n_envs=8 beside 4 envs failed at the first step with a reshape error."""
+    GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), n_steps=16).save(tmp_path / "m.zip")
+    with pytest.raises(ValueError, match=r"n_envs=8 at load: the env given decides how many envs there are \(4\)"):
+        GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=4), n_envs=8)
+    with pytest.raises(ValueError, match=r"n_envs=8 at load: .*\(none given\)"):
+        GR2PO.load(tmp_path / "m.zip", n_envs=8)
+    assert GR2PO.load(tmp_path / "m.zip", env=make_vec_env("Pendulum-v1", n_envs=4), n_envs=4).n_envs == 4  # agrees
+
+
+def test_save_through_a_symlink_writes_its_target(tmp_path):
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "latest.zip").symlink_to(tmp_path / "runs" / "target.zip")  # dangling until the first save
+    model = GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), n_steps=16)
+    model.save(tmp_path / "latest.zip")
+    assert (tmp_path / "latest.zip").is_symlink() and (tmp_path / "runs" / "target.zip").stat().st_size > 1000
+    assert GR2PO.load(tmp_path / "latest.zip").n_steps == 16
+
+
+def test_a_policy_changed_during_a_rollout_is_refused_and_one_changed_at_its_start_is_sampled():
+    """Old log-probabilities come after the rollout: a callback annealing log_std at a step would break the ratio."""
+    import torch as th
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Anneal(BaseCallback):
+        def __init__(self, at_start: bool):
+            super().__init__()
+            self.at_start = at_start
+
+        def _on_rollout_start(self) -> None:
+            if self.at_start:
+                with th.no_grad():
+                    self.model.policy.log_std.fill_(-6.0)
+
+        def _on_step(self) -> bool:
+            if not self.at_start and self.n_calls == 2:
+                with th.no_grad():
+                    self.model.policy.log_std.data.fill_(-6.0)  # .data: no version counter would see it
+            return True
+
+    model = GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), n_steps=16, batch_size=32, n_epochs=1)
+    with pytest.raises(ValueError, match=r"the policy's log_std changed during the rollout .*on_rollout_start"):
+        model.learn(32, callback=Anneal(at_start=False))
+    model = GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), n_steps=16, batch_size=32, n_epochs=1, seed=0)
+    model.learn(32, callback=Anneal(at_start=True))
+    # sampled with the annealed std (e^-6) and scored under it: a log-density near +4.6, where the initial std gives -0.5
+    assert 3.0 < model.rollout_buffer.log_probs.mean() < 6.0
+
+
+def test_the_ignored_critic_net_arch_is_said_once_not_at_every_load(tmp_path):
+    import warnings
+
+    with pytest.warns(UserWarning, match=r"net_arch\['vf'\] is ignored"):
+        model = GR2PO("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=2), n_steps=16,
+                      policy_kwargs=dict(net_arch=dict(pi=[32], vf=[64])))  # fmt: skip
+    model.save(tmp_path / "m.zip")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning at all
+        assert GR2PO.load(tmp_path / "m.zip").policy.net_arch == [32]

@@ -444,6 +444,8 @@ class GR2PO(OnPolicyAlgorithm):
         final = pathlib.Path(path)
         if final.suffix == "":
             final = final.with_suffix(".zip")  # SB3's open_path convention
+        if final.is_symlink():  # written through, as a plain open writes (the rename would replace the link)
+            final = pathlib.Path(os.path.realpath(final))
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp_name = str(new_temporary_file(final.parent, final.name))  # SB3 saves to a name with a suffix: .tmp
         try:
@@ -518,8 +520,17 @@ class GR2PO(OnPolicyAlgorithm):
         :param kwargs: attributes to set on the loaded model, checked as at construction (``normalize_observations``
             only if it agrees with the file: the saved policy decides it)
         :return: the loaded model
-        :raises ValueError: for a ``normalize_observations`` that contradicts the saved policy
+        :raises ValueError: for a ``normalize_observations`` that contradicts the saved policy, or an ``n_envs``
+            other than the env's (SB3 would set it and fail at the first step)
         """
+        if "n_envs" in kwargs:  # the constructor's n_envs makes an env id's envs; here the env given decides
+            given = env.num_envs if isinstance(env, VecEnv) else (None if env is None else 1)
+            if kwargs["n_envs"] != given:
+                raise ValueError(
+                    f"n_envs={kwargs['n_envs']} at load: the env given decides how many envs there are "
+                    f"({'none given' if given is None else given}); pass env= a VecEnv of that many envs instead"
+                )
+            del kwargs["n_envs"]
         if "batch_size" in kwargs:
             kwargs["_adaptive_batch_size"] = None  # a number given here is kept; None makes learn() work it out
         # the saved policy decides whether it normalises (its statistics are in the file); RL Zoo's --trained-agent
@@ -527,7 +538,20 @@ class GR2PO(OnPolicyAlgorithm):
         asked = kwargs.pop("normalize_observations", "auto")
         if asked not in NORMALIZE_OBSERVATIONS:
             raise ValueError(f"normalize_observations must be one of {NORMALIZE_OBSERVATIONS}, got {asked!r}")
-        model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        try:
+            with warnings.catch_warnings():  # said when the model was made: its saved policy_kwargs keep the user's dict
+                warnings.filterwarnings("ignore", message=r"GR2PO has no critic: net_arch\['vf'\] is ignored")
+                model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        except ValueError as error:
+            # policy_kwargs as given at construction, where normalize_observations added the extractor to the saved
+            # ones: SB3 compares them with the file's, so they are compared with that addition
+            passed = kwargs.get("policy_kwargs")
+            if "policy kwargs do not equal" not in str(error) or passed is None or "features_extractor_class" in passed:
+                raise
+            kwargs["policy_kwargs"] = {**passed, "features_extractor_class": NormalizingFlattenExtractor}
+            if isinstance(path, io.BufferedIOBase):
+                path.seek(0)
+            model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
         normalizes = isinstance(model.policy.features_extractor, NormalizingFlattenExtractor)
         if asked != "auto" and asked != normalizes:
             raise ValueError(
@@ -667,10 +691,12 @@ class GR2PO(OnPolicyAlgorithm):
             self.policy.reset_noise(env.num_envs)
         callback.on_rollout_start()
 
+        sampling_policy = [tensor.detach().clone() for tensor in self.policy.state_dict().values()]
         sample_actions, blas_limit = self._action_sampler()
         with blas_limit:
             if not self._run_steps(env, callback, rollout_buffer, n_rollout_steps, sample_actions):
                 return False
+        self._refuse_a_policy_changed_during_the_rollout(sampling_policy)
 
         rollout_buffer.set_log_probs(self._rollout_log_probs(rollout_buffer))
         state_values = None
@@ -756,10 +782,28 @@ class GR2PO(OnPolicyAlgorithm):
         """
         Seed Python, numpy, torch, the action space, the env and the rollout's exploration noise.
 
-        :param seed: the seed; ``None`` draws one
+        :param seed: the seed; ``None``: the noise is seeded from numpy's global state, so that a run seeded
+            globally (SB3's ``set_random_seed(0)`` before the model) is reproduced, as PPO's torch sampling is
         """
         super().set_random_seed(seed)
-        self._action_noise_rng = np.random.default_rng(seed)
+        self._action_noise_rng = np.random.default_rng(seed if seed is not None else np.random.randint(2**62, dtype=np.int64))
+
+    def _refuse_a_policy_changed_during_the_rollout(self, sampling_policy: list[th.Tensor]) -> None:
+        """
+        The old log-probabilities are computed after the rollout's last step (one batched pass), from the
+        policy it was sampled with: a change in between (a callback's ``on_step`` annealing ``log_std``,
+        ``set_parameters``) would give them for another policy, and the update a wrong ratio.
+
+        :param sampling_policy: the policy's state (``state_dict`` values) when the rollout started
+        :raises ValueError: naming the first tensor that changed
+        """
+        for (name, tensor), before in zip(self.policy.state_dict().items(), sampling_policy, strict=True):
+            if not th.equal(tensor, before):
+                raise ValueError(
+                    f"the policy's {name} changed during the rollout (a callback's on_step, or set_parameters?): GR2PO "
+                    "computes a rollout's old log-probabilities after its last step, from the policy it sampled with; "
+                    "change the policy in on_rollout_start or on_rollout_end instead"
+                )
 
     def _refuse_non_finite_policy(self) -> None:
         """
