@@ -1324,6 +1324,15 @@ def test_a_p_just_under_the_threshold_does_not_read_as_it():
     assert _p(0.23) == "0.23" and _p(0.00099) == "< 0.001" and _p(None) == "–"
 
 
+def test_holm_adjusts_a_table_s_p_values_as_the_step_down_procedure_does():
+    from sb3_gr2po.benchmark.report import holm
+
+    # by hand: sorted 0.005, 0.01, 0.03, 0.04 of m = 4 tests -> x4, x3, x2, x1 = 0.02, 0.03, 0.06, 0.04 -> monotone 0.06
+    adjusted = holm([0.01, 0.04, None, 0.03, 0.005])
+    assert adjusted[2] is None and [round(p, 12) for p in adjusted if p is not None] == [0.03, 0.06, 0.06, 0.02]
+    assert holm([0.9, 0.6]) == [1.0, 1.0] and holm([0.2]) == [0.2] and holm([None]) == [None]  # capped; one test: itself
+
+
 def test_a_suite_s_comparisons_are_tested_per_task(tmp_path):
     """``compare:``: a pair of entries per task, both means, their difference and Welch's p; a bad pair fails early."""
     from sb3_gr2po.benchmark.report import SuiteResults, suite_section
@@ -1350,7 +1359,9 @@ def test_a_suite_s_comparisons_are_tested_per_task(tmp_path):
         record_run(results, "c", run.run_id, row, None, row["config_hash"])
     page = "\n".join(suite_section(SuiteResults(suite, results), None, tmp_path))
     # p = 1 - |t| / sqrt(2 + t^2) at t = 30 / sqrt(200) (2 degrees of freedom); no Walker2d row (N-64 runs on Hopper only)
-    assert "| Hopper-v5 | gr2po/N-64 | 50.0 ± 14.1 (2) | gr2po/default | 20.0 ± 14.1 (2) | 30.0 | 0.17 |" in page
+    assert (
+        "| Hopper-v5 | gr2po/N-64 | 50.0 ± 14.1 (2) | gr2po/default | 20.0 ± 14.1 (2) | 30.0 | 0.17 | 0.17 |" in page
+    )  # one test: Holm = Welch
     assert "| Walker2d-v5 | gr2po/N-64" not in page
     two_different = (
         r"suite 'c': each item of compare must be two different entries of the suite \['gr2po/N-64', 'gr2po/default'\]"

@@ -972,7 +972,7 @@ def test_what_ships_numbers_are_the_committed_rows():
     assert f"(Welch p {low:.2f} to {high:.2f}:" in section
     entries = {
         "HalfCheetah": ("halfcheetah-1m-trial-35", "HalfCheetah-v5"),
-        "Ant": ("default@current", "Ant-v5"),
+        "Ant": ("ant-1m-trial-32", "Ant-v5"),  # the shipped entry (hyperparams/gr2po.yml)
         "Hopper": ("hopper-1m-trial-38", "Hopper-v5"),
         "Walker2d": ("default@current", "Walker2d-v5"),
     }
@@ -983,7 +983,7 @@ def test_what_ships_numbers_are_the_committed_rows():
         shipped = statistics.mean(_evals("mujoco-1m", "gr2po", "shipped@current", env, reported))
         assert (means[name] > shipped) == (name in ("HalfCheetah", "Ant")), name
     shown = {name: _shown(value) for name, value in means.items()}
-    assert f"HalfCheetah ({shown['HalfCheetah']}, trial 35, below) and Ant ({shown['Ant']}, 0.1.0's default)" in section
+    assert f"HalfCheetah ({shown['HalfCheetah']}, trial 35, below) and Ant ({shown['Ant']}, trial 32, below)" in section
     assert f"not on Hopper ({shown['Hopper']}) or Walker2d ({shown['Walker2d']})" in section
 
 

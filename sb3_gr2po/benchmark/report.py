@@ -71,6 +71,24 @@ def welch_p(a: list[float], b: list[float]) -> float | None:
         return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
 
 
+def holm(p_values: list[float | None]) -> list[float | None]:
+    """
+    Holm's step-down adjustment of a family of p-values (the family-wise error rate): the k-th smallest
+    of m is multiplied by ``m - k + 1``, made monotone and capped at 1; an undefined p stays undefined and is
+    not counted in m.
+
+    :param p_values: the family's p-values, ``None`` where a test was undefined
+    :return: the adjusted p-values, in the same order
+    """
+    defined = sorted((p, i) for i, p in enumerate(p_values) if p is not None)
+    adjusted: list[float | None] = [None] * len(p_values)
+    running = 0.0
+    for k, (p, i) in enumerate(defined):
+        running = max(running, min(1.0, (len(defined) - k) * p))
+        adjusted[i] = running
+    return adjusted
+
+
 def _p(value: float | None) -> str:
     if value is None:
         return "–"
@@ -232,6 +250,48 @@ def aggregate_table(scores: dict[str, np.ndarray]) -> list[str]:
             f"| {label} | {runs} | {iqm:.2f} [{ci[0, 0]:.2f}, {ci[1, 0]:.2f}] | {mean:.2f} [{ci[0, 1]:.2f}, {ci[1, 1]:.2f}] |"
         )
     return lines
+
+
+def aggregate_caveats(results: SuiteResults, tasks: list[str]) -> str:
+    """
+    What the aggregate's intervals leave out, and how far its 0 and 1 carry, from the suite's own rows and curves:
+    the high reference's spread (its means are taken as constants), where the untrained policies' first evaluation
+    already scores high on the scale, what the IQM of few tasks is, and the bootstrap's coverage with few runs.
+    """
+    normalize = results.suite.normalize
+    assert normalize is not None
+    high_algo, high_config = normalize["high"]
+    high = (high_algo, high_config)
+    spreads = []
+    for env in tasks:
+        rows = results.rows.get((env, high_algo, high_config), [])
+        returns = [row["eval_return"] for row in rows if math.isfinite(row["eval_return"])]
+        if len(returns) >= 2 and np.mean(returns) != 0:
+            spreads.append(abs(float(np.std(returns, ddof=1) / np.mean(returns))))
+    sentences = []
+    if spreads:
+        sentences.append(
+            f"1 is {_label(*high)}'s mean, which the intervals take as a constant: its own spread (a sample std of "
+            f"{min(spreads):.0%} to {max(spreads):.0%} of its mean on these tasks) is not in them, and that entry scores "
+            "1 on average by construction."
+        )
+    learners = [label for label in results.labels if label[0] != "random"]
+    high_starts = []
+    for env in tasks:
+        start = _untrained_return(_learner_curves(results, env, learners))
+        if start is not None and results.normalise(env, start) >= 0.5:
+            high_starts.append(f"{env} {_fmt(start)}, {results.normalise(env, start):.2f} on the scale")
+    if high_starts:
+        sentences.append(
+            "Where the untrained policies' first evaluation already scores high (" + "; ".join(high_starts) + "), "
+            "a score near it says the policy kept what it started with, not that it learned."
+        )
+    sentences.append(
+        f"With {len(tasks)} tasks the IQM of the pooled runs (the middle half) trims whole tasks when they lie apart: "
+        "read it beside the table's per-task *normalised* column. With 3 to 5 runs a task the percentile bootstrap "
+        f"covers less than its nominal 95 %, and {BOOTSTRAP_REPS} resamples move an interval's ends by about 0.01."
+    )
+    return " ".join(sentences)
 
 
 BAND_MIN_SEEDS = 3  # with 2 seeds the t-interval is +-12.7 standard errors: it would fill the axes and say little
@@ -496,10 +556,7 @@ def load_table(results: SuiteResults, low: float = 0.9) -> list[str]:
 def comparison_table(results: SuiteResults) -> list[str]:
     """The suite's ``compare:`` pairs per task: both entries' eval return, their difference and Welch's p."""
     suite = results.suite
-    lines = [
-        "| env | entry | eval return (runs) | against | its eval return (runs) | entry − against | Welch's p |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    rows, p_values = [], []
     for first, second in suite.comparisons:
         for env in suite.envs:
             if env not in suite.envs_of(*first) or env not in suite.envs_of(*second):
@@ -509,8 +566,15 @@ def comparison_table(results: SuiteResults) -> list[str]:
                 for entry in (first, second)
             )
             difference = _fmt(float(np.mean(a) - np.mean(b))) if a and b else "–"
-            cells = [env, _label(*first), f"{_mean_std(a)} ({len(a)})", _label(*second), f"{_mean_std(b)} ({len(b)})"]
-            lines.append("| " + " | ".join([*cells, difference, _p(welch_p(a, b))]) + " |")
+            rows.append([env, _label(*first), f"{_mean_std(a)} ({len(a)})", _label(*second), f"{_mean_std(b)} ({len(b)})",
+                         difference])  # fmt: skip
+            p_values.append(welch_p(a, b))
+    lines = [
+        "| env | entry | eval return (runs) | against | its eval return (runs) | entry − against | Welch's p | Holm's p |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for cells, p, adjusted in zip(rows, p_values, holm(p_values), strict=True):
+        lines.append("| " + " | ".join([*cells, _p(p), _p(adjusted)]) + " |")
     return lines
 
 
@@ -609,6 +673,8 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
             "",
             *aggregate_table(scores),
             "",
+            aggregate_caveats(results, tasks),
+            "",
         ]
         if note:
             lines += [f"Left out of the aggregate: {note}.", ""]
@@ -616,7 +682,9 @@ def suite_section(results: SuiteResults, figure: Path | None, out_dir: Path) -> 
         lines += [
             "**Compared** (the suite's `compare:` pairs): the final eval returns of two entries on the same task, "
             "mean ± sample std (runs), and the two-sided p-value of Welch's t-test (unequal variances) that their "
-            "means are equal; with 3 to 5 seeds a side only a large difference reaches p < 0.05.",
+            "means are equal; with a few seeds a side only a large difference reaches p < 0.05. *Holm's p* adjusts "
+            "it for the table's tests taken together (Holm's step-down correction of the family-wise error rate): "
+            "a difference is one of the table's real ones at the 5 % level where it is below 0.05.",
             "",
             *comparison_table(results),
             "",
@@ -900,9 +968,11 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
         f"episodes on gymnasium's own env ({EVAL_ENVS} envs, seeds apart from training), under the training "
         "run's observation-normalisation statistics, frozen; *train return* is the mean of the last 100 "
         "training episodes (the paper's training return); *wall-clock* is training time without evaluation. "
-        "Per task: mean ± sample standard deviation over seeds. Seeds 42–46 are the reported seeds and are "
-        "never used for tuning. Wall-clock and transitions/s depend on the machine and on how many runs "
-        "shared it (the machine line at the end gives the threads per run): compare them within this page only.",
+        "Per task: mean ± sample standard deviation over seeds. Seeds 42–46 are the reported seeds: no tuning "
+        "ran on them (Optuna's trials and the validations use seeds ≥ 1000), but one choice was made after "
+        'seeing them, the constructor\'s defaults (docs/experiments.md, "Not a held-out test"). Wall-clock and '
+        "transitions/s depend on the machine and on how many runs shared it (the machine line at the end gives "
+        "the threads per run): compare them within this page only.",
         "",
     ]
     all_rows: list[dict[str, Any]] = []

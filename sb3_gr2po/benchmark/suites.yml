@@ -18,7 +18,8 @@
 # every task they share (Welch's t-test on the final eval returns).
 # `paper: {source, results: [{env, algo, config, train: [mean, std], eval: [mean, std]}]}`: what the paper
 # reports for some of the suite's cells; the report sets the suite's rows beside them.
-# Reported seeds are 42-46 (as the paper). They are never used for tuning; tuning uses seeds >= 1000.
+# Reported seeds are 42-46 (as the paper). No tuning runs on them (tuning uses seeds >= 1000); the constructor's
+# defaults were switched after one candidate's rows on them (docs/experiments.md, "Not a held-out test").
 # A row's key is (env, algo, config, seed, budget in transitions, config_hash): a suite's evaluation protocol
 # (`evaluations`, `eval_episodes`) is not in it, nor is `wall_clock_s` (the runner checks the seconds of a
 # wall-clock suite's rows, and refuses a CSV of other seconds). Give a new protocol a suite of its own, with its
