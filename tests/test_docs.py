@@ -2083,3 +2083,19 @@ def test_experiments_reads_mujoco_long_at_10m():
     grpo = statistics.mean(_evals("mujoco-1m", "grpo", "shipped@current", "Ant-v5", REPORTED))
     assert ant_ppo < min(untrained) and abs(grpo - 1000) < 50
     assert f"below the standing policy too ({_shown(ant_ppo)}), and GRPO's {_shown(grpo)} there" in section
+
+
+def test_experiments_counts_the_mujoco_1m_differences_that_stay_below_5_percent_under_holm():
+    """experiments.md's "in `mujoco-1m`, 6 of the 14": the compare table's Welch p and Holm's p below 0.05."""
+    page = (README.parent / "docs" / "benchmark.md").read_text()
+    section = page[page.index("## Suite `mujoco-1m`") : page.index("## Suite `defaults-1m`")]
+    table = section[section.index("| env | entry | eval return (runs) | against |") :].splitlines()[2:]
+    rows = [line.split("|")[-3:-1] for line in itertools.takewhile(lambda line: line.startswith("|"), table)]
+
+    def below(cell: str) -> bool:
+        cell = cell.strip()
+        return cell.startswith("<") or (cell != "–" and float(cell) < 0.05)
+
+    welch, holm = sum(below(w) for w, _ in rows), sum(below(h) for _, h in rows)
+    text = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
+    assert f"(in `mujoco-1m`, {holm} of the {welch}):" in text and holm < welch
