@@ -332,31 +332,32 @@ def replace_with_envpool(venv: VecEnv) -> VecEnv:
     return zoo_envpool_vec_env(spec.id, num_envs, seed, dtype, options, monitor_dir, info_keywords)
 
 
-#: the wrappers gymnasium's ``make`` puts around an env (and SB3's ``Monitor``): EnvPool has their behaviour
-MAKE_WRAPPERS = (Monitor, gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker)
+#: the wrappers gymnasium's ``make`` puts around an env, and SB3's ``Monitor``: EnvPool has their behaviour. By
+#: name: rl_zoo3, once imported, replaces gymnasium's TimeLimit with its own subclass, ``PatchedTimeLimit``
+MAKE_WRAPPERS = frozenset({"Monitor", "TimeLimit", "PatchedTimeLimit", "OrderEnforcing", "PassiveEnvChecker"})
 
 
-def _wrapper_names(venv: VecEnv) -> list[str]:
-    """The wrappers around env 0 (``make_vec_env`` wraps every env alike), outermost first."""
+def _wrapper_names(venv: VecEnv) -> list[tuple[str, ...]]:
+    """Per wrapper around env 0 (``make_vec_env`` wraps every env alike), outermost first: its class's names."""
     if hasattr(venv, "envs"):
         names, env = [], venv.envs[0]
         while isinstance(env, gym.Wrapper):
-            names.append(type(env).__name__)
+            names.append(tuple(cls.__name__ for cls in type(env).__mro__))  # a subclass of TimeLimit is one
             env = env.env
         return names
     # a SubprocVecEnv's envs live in other processes: gymnasium's str(), <Outer<Inner<...<Env<id>>>>, names them
     described = venv.env_method("__str__", indices=[0])[0]
-    return re.findall(r"<(\w+)", described)[:-2]  # the env's class and its id close the chain
+    return [(name,) for name in re.findall(r"<(\w+)", described)[:-2]]  # the env's class and its id close the chain
 
 
 def _refuse_other_wrappers(venv: VecEnv, env_id: str) -> None:
     """Refuse envs wrapped in anything else (the zoo's ``env_wrapper``): EnvPool would train without it."""
-    known = {wrapper.__name__ for wrapper in MAKE_WRAPPERS}
-    for name in _wrapper_names(venv):
-        if name not in known:
+    for names in _wrapper_names(venv):
+        if not MAKE_WRAPPERS & set(names):
             raise ValueError(
-                f"replace_with_envpool: {env_id} is wrapped in {name} (the entry's env_wrapper?): EnvPool's C++ envs "
-                "cannot be wrapped by gymnasium wrappers, so it would train without it; drop env_wrapper or vec_env_wrapper"
+                f"replace_with_envpool: {env_id} is wrapped in {names[0]} (the entry's env_wrapper?): EnvPool's C++ "
+                "envs cannot be wrapped by gymnasium wrappers, so it would train without it; drop env_wrapper or "
+                "vec_env_wrapper"
             )
 
 
