@@ -2099,3 +2099,16 @@ def test_experiments_counts_the_mujoco_1m_differences_that_stay_below_5_percent_
     welch, holm = sum(below(w) for w, _ in rows), sum(below(h) for _, h in rows)
     text = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     assert f"(in `mujoco-1m`, {holm} of the {welch}):" in text and holm < welch
+
+
+def test_experiments_reads_ppo_s_first_ant_run_at_10m_from_its_row_and_curve():
+    """experiments.md: PPO on the same sampler's Ant-v5 seed 42 at 10M against its untrained policy and GR2PO's seed 42."""
+    rows = {(r["algo"], r["config"], r["env"], r["seed"]): r for r in _rows("mujoco-long")}
+    ppo, ours = rows[("ppo", "same-sampler", "Ant-v5", "42")], rows[("gr2po", "shipped", "Ant-v5", "42")]
+    untrained = _curve(ppo, "mujoco-long")[0]
+    assert untrained["timesteps"] == 0
+    final, start, gr2po = float(ppo["eval_return"]), untrained["eval_return"], float(ours["eval_return"])
+    assert final < gr2po < start  # "below its own untrained policy's ... and below GR2PO's"
+    text = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
+    assert (f"first finished Ant run (seed 42) ends at {_shown(final)}, below its own untrained policy's {_shown(start)} "
+            f"and below GR2PO's {_shown(gr2po)} on that seed") in text  # fmt: skip
