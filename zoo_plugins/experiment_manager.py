@@ -259,15 +259,13 @@ class GR2POExperimentManager(ExperimentManager):
                 f"--n-jobs {self.n_jobs}: GR2PO's trials draw their group size n_envs, which Optuna's threads would "
                 "share; run several worker processes on one --storage instead (each with --n-jobs 1)"
             )
-        if self.algo == ALGO:
-            smallest = min(GROUP_SIZES) * MIN_ROLLOUT_LENGTH
-            if smallest * self._min_updates_per_trial() > self.n_timesteps:  # every trial pruned: the zoo then fails
-                raise ValueError(
-                    f"-n {self.n_timesteps}: even the smallest rollout Optuna draws ({min(GROUP_SIZES)} envs x "
-                    f"{MIN_ROLLOUT_LENGTH} steps) leaves fewer than {self._min_updates_per_trial()} updates, so every trial "
-                    f"would be pruned; give -n {smallest * self._min_updates_per_trial()} or more (or set "
-                    "SB3_GR2PO_MIN_UPDATES_PER_TRIAL=0)"
-                )
+        smallest, min_updates = min(GROUP_SIZES) * MIN_ROLLOUT_LENGTH, self._min_updates_per_trial()
+        if self.algo == ALGO and smallest * min_updates > self.n_timesteps:  # every trial pruned: the zoo then fails
+            raise ValueError(
+                f"-n {self.n_timesteps}: even the smallest rollout Optuna draws ({min(GROUP_SIZES)} envs x "
+                f"{MIN_ROLLOUT_LENGTH} steps) leaves fewer than {min_updates} updates, so every trial would be pruned; "
+                f"give -n {smallest * min_updates} or more (or set SB3_GR2PO_MIN_UPDATES_PER_TRIAL=0)"
+            )
         if self.algo != ALGO or not is_rdb_url(self.storage):
             return super().hyperparameters_optimization()
         from sb3_gr2po.common import optuna_storage

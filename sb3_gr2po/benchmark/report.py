@@ -261,7 +261,6 @@ def aggregate_caveats(results: SuiteResults, tasks: list[str]) -> str:
     normalize = results.suite.normalize
     assert normalize is not None
     high_algo, high_config = normalize["high"]
-    high = (high_algo, high_config)
     spreads = []
     for env in tasks:
         rows = results.rows.get((env, high_algo, high_config), [])
@@ -271,9 +270,9 @@ def aggregate_caveats(results: SuiteResults, tasks: list[str]) -> str:
     sentences = []
     if spreads:
         sentences.append(
-            f"1 is {_label(*high)}'s mean, which the intervals take as a constant: its own spread (a sample std of "
-            f"{min(spreads):.0%} to {max(spreads):.0%} of its mean on these tasks) is not in them, and that entry scores "
-            "1 on average by construction."
+            f"1 is {_label(high_algo, high_config)}'s mean, which the intervals take as a constant: its own spread "
+            f"(a sample std of {min(spreads):.0%} to {max(spreads):.0%} of its mean on these tasks) is not in them, "
+            "and that entry scores 1 on average by construction."
         )
     learners = [label for label in results.labels if label[0] != "random"]
     high_starts = []

@@ -32,8 +32,8 @@ def sample_observations(observation_space: spaces.Space, n: int, rng: np.random.
         return {key: sample_observations(space, n, rng, far) for key, space in observation_space.spaces.items()}
     observation_space.seed(int(rng.integers(2**31)))
     samples = np.stack([observation_space.sample() for _ in range(n)]).astype(np.float32)
-    if isinstance(observation_space, spaces.Box) and np.issubdtype(observation_space.dtype, np.floating):
-        unbounded = ~(np.isfinite(observation_space.low) & np.isfinite(observation_space.high))
+    unbounded = _unbounded_entries(observation_space)
+    if unbounded is not None:
         scale = rng.choice([1.0, far], size=samples.shape).astype(np.float32)
         samples = np.where(unbounded, samples * scale, samples).astype(np.float32)
     return samples
@@ -69,10 +69,17 @@ def in_raw_units(
     return _from_normalized(samples, observation_space, vec_normalize.obs_rms, vec_normalize.epsilon)
 
 
-def _from_normalized(samples: np.ndarray, space: spaces.Space, stats: Any, epsilon: float) -> np.ndarray:
+def _unbounded_entries(space: spaces.Space) -> np.ndarray | None:
+    """The entries of a float Box without a finite bound on both sides (``None`` for other spaces)."""
     if not (isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.floating)):
+        return None
+    return ~(np.isfinite(space.low) & np.isfinite(space.high))
+
+
+def _from_normalized(samples: np.ndarray, space: spaces.Space, stats: Any, epsilon: float) -> np.ndarray:
+    unbounded = _unbounded_entries(space)
+    if unbounded is None:
         return samples
-    unbounded = ~(np.isfinite(space.low) & np.isfinite(space.high))
     raw = stats.mean + samples * np.sqrt(stats.var + epsilon)  # VecNormalize's normalisation, inverted
     return np.where(unbounded, raw, samples).astype(np.float32)
 
