@@ -25,6 +25,50 @@ def test_readme_quick_start_runs(tmp_path, monkeypatch):
     assert namespace["action"].shape == (16,)
 
 
+def _python_blocks() -> list[tuple[str, int, str]]:
+    """Every ```python block of the README and docs/: (page, line, code)."""
+    blocks = []
+    for page in [README, *sorted((README.parent / "docs").glob("*.md"))]:
+        text = page.read_text()
+        for match in re.finditer(r"```python\n(.*?)```", text, re.S):
+            blocks.append((page.name, text[: match.start()].count("\n") + 1, match.group(1)))
+    return blocks
+
+
+def test_every_docs_python_block_defines_what_it_uses_and_imports_what_exists():
+    """A snippet a user pastes must not stop at a NameError (docs/distributed.md called make_vec_env without
+    importing it) or an ImportError: every name a block reads is assigned, imported or a builtin, and every
+    ``from module import name`` names something the module has."""
+    import ast
+    import builtins
+    import importlib
+    import symtable
+
+    blocks = _python_blocks()
+    assert len(blocks) >= 7, [(page, line) for page, line, _ in blocks]
+    for page, line, code in blocks:
+        top = symtable.symtable(code, f"{page}:{line}", "exec")
+        defined = {symbol.get_name() for symbol in top.get_symbols() if symbol.is_assigned() or symbol.is_imported()}
+        undefined: set[str] = set()
+        tables = [top]
+        while tables:
+            table = tables.pop()
+            tables += table.get_children()
+            for symbol in table.get_symbols():
+                reads_a_global = symbol.is_referenced() and (table is top or symbol.is_global())
+                if reads_a_global and symbol.get_name() not in defined and not hasattr(builtins, symbol.get_name()):
+                    undefined.add(symbol.get_name())
+        assert not undefined, (page, line, sorted(undefined))
+        for node in ast.walk(ast.parse(code)):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                module = importlib.import_module(node.module)
+                for alias in node.names:
+                    assert hasattr(module, alias.name), (page, line, node.module, alias.name)
+            elif isinstance(node, ast.Import) and not any(alias.name == "onnxruntime" for alias in node.names):
+                for alias in node.names:
+                    importlib.import_module(alias.name)
+
+
 @pytest.mark.slow
 def test_readme_quick_start_runs_after_the_readmes_own_install(tmp_path):
     """A fresh venv with only `pip install -e ".[mujoco]"` (torch first, as the README says): no test extras."""
