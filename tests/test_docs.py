@@ -979,6 +979,63 @@ def test_the_new_defaults_numbers_are_the_committed_rows():
             assert f"costs on Ant ({_shown(mean)} against {_shown(statistics.mean(t38))}, p = {_shown_p(p_trial)})" in section
 
 
+def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
+    """Diagnosis point 7, "On fresh seeds": the constructor's defaults on seeds 3000-3004 (defaults-1m's re-check
+    rows) against PPO's defaults on the reported seeds, per task, the verdict on the bar, and the README's and
+    gr2po.md's sentences that repeat it."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
+    section = page[page.index("**On fresh seeds, the bar") : page.index("**What ships, on EnvPool")]
+    fresh, reported = (3000, 3001, 3002, 3003, 3004), (42, 43, 44, 45, 46)
+    assert "--fresh-seeds 3000 3001 3002 3003 3004" in section
+    shown_pair = lambda values: f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"  # noqa: E731
+    ratio, p, below, lead = {}, {}, {}, {}
+    for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
+        new = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", fresh)
+        listed = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
+        ppo = _evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", reported)
+        ratio[env] = _shown_ratio(statistics.mean(new), statistics.mean(ppo))
+        p[env] = _shown_p(welch_p(new, ppo))
+        row = (
+            f"| {env} | {shown_pair(new)} | {shown_pair(listed)} | {shown_pair(ppo)} | {ratio[env]} | {p[env]} | "
+            f"{_shown_p(welch_p(new, listed))} |"
+        )
+        assert row in section, row
+        below[env] = sum(value < statistics.mean(ppo) for value in new)
+        lead[env] = statistics.mean(new) / statistics.mean(ppo), statistics.mean(listed) / statistics.mean(ppo)
+    # "clear their bar ... on HalfCheetah and Ant, as far as on the reported seeds or further (4.9× against 3.7×,
+    # and 8.1× both times)"
+    cheetah, ant = (tuple(f"{value:.2g}×" for value in lead[env]) for env in ("HalfCheetah", "Ant"))
+    assert lead["HalfCheetah"][0] > lead["HalfCheetah"][1] > 1 and ant[0] == ant[1]
+    assert f"further ({cheetah[0]} against {cheetah[1]}, and {ant[0]} both times)" in section
+    assert float(p["HalfCheetah"]) < 0.01 and float(p["Ant"]) < 0.01
+    # "miss it on Hopper (91 %; four of the five below) and Walker2d (88 %; three of five below)", neither clear
+    assert lead["Hopper"][0] < 1 and lead["Walker2d"][0] < 1
+    assert f"miss it on Hopper ({ratio['Hopper']} of PPO's defaults; four of the five fresh seeds" in section
+    assert below["Hopper"] == 4 and below["Walker2d"] == 3
+    assert f"Walker2d ({ratio['Walker2d']}; three of five below)" in section
+    assert float(p["Hopper"]) > 0.05 and float(p["Walker2d"]) > 0.05
+    assert f"Neither shortfall separates at five seeds (p = {p['Hopper']} and {p['Walker2d']})" in section
+    ppo_minutes = [float(r["wall_s"]) / 60 for r in _rows("defaults-1m") if r["config"] == "sb3-defaults"]
+    assert len(ppo_minutes) == 20 and f"took {min(ppo_minutes):.0f} to {max(ppo_minutes):.0f} minutes each" in section
+    entries = [_evals("mujoco-1m", "gr2po", config, f"{env}-v5", reported) for config, env in
+               (("hopper-1m-trial-38@current", "Hopper"), ("default@current", "Walker2d"))]  # fmt: skip
+    ppo_means = [statistics.mean(_evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", reported))
+                 for env in ("Hopper", "Walker2d")]  # fmt: skip
+    assert all(
+        statistics.mean(entry) < ppo for entry, ppo in zip(entries, ppo_means, strict=True)
+    )  # "Nor do the zoo's entries"
+    assert f"(Hopper {shown_pair(entries[0])}, Walker2d {shown_pair(entries[1])} on the reported seeds" in section
+    readme = " ".join(README.read_text().split())
+    assert (
+        f"keep that lead on HalfCheetah and Ant ({ratio['HalfCheetah']}, {ratio['Ant']}) and fall behind on Hopper "
+        f"({ratio['Hopper']} of PPO's defaults, p = {p['Hopper']}) and Walker2d ({ratio['Walker2d']}, p = {p['Walker2d']})"
+    ) in readme
+    gr2po = " ".join((README.parent / "docs" / "gr2po.md").read_text().split())
+    assert f"(Hopper {ratio['Hopper']} and Walker2d {ratio['Walker2d']} of PPO's defaults, neither clear)" in gr2po
+
+
 def test_what_ships_numbers_are_the_committed_rows():
     """Diagnosis point 7, "What ships, on EnvPool": gr2po/shipped's rows in mujoco-1m against PPO on the same sampler
     and PPO's best configuration (mean ± sample std, ratios, Welch p), the zoo entries' means, and the same

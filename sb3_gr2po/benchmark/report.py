@@ -969,7 +969,8 @@ def write_report(suites: list[Suite], results_dir: Path, out: Path) -> Path:
         "training episodes (the paper's training return); *wall-clock* is training time without evaluation. "
         "Per task: mean ± sample standard deviation over seeds. Seeds 42–46 are the reported seeds: no tuning "
         "ran on them (Optuna's trials and the validations use seeds ≥ 1000), but one choice was made after "
-        'seeing them, the constructor\'s defaults (docs/experiments.md, "Not a held-out test"). Wall-clock and '
+        'seeing them, the constructor\'s defaults (docs/experiments.md, "Not a held-out test"; re-checked on '
+        "fresh seeds 3000–3004, defaults-1m's re-checks). Wall-clock and "
         "transitions/s depend on the machine and on how many runs shared it (the machine line at the end gives "
         "the threads per run): compare them within this page only.",
         "",
