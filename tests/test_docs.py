@@ -1793,6 +1793,7 @@ REPORTED = (42, 43, 44, 45, 46)
 #: the README's learning table: (suite, algo, config, seeds) per column
 README_COLUMNS = (
     ("defaults-1m", "gr2po", "constructor-defaults@current", REPORTED),
+    ("defaults-1m", "gr2po", "constructor-defaults@current", (3000, 3001, 3002, 3003, 3004)),  # fresh seeds
     ("defaults-1m", "ppo", "sb3-defaults@current", REPORTED),
     ("mujoco-1m", "gr2po", "shipped@current", REPORTED),
     ("mujoco-1m", "grpo", "shipped@current", REPORTED),
@@ -1841,28 +1842,28 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
     for env in README_TASKS:
         assert f"| {env} | " + " | ".join(_shown(mean[column, env]) for column in range(len(README_COLUMNS))) + " |" in section
     # against PPO's defaults: ahead on all four, clearly on HalfCheetah and Ant
-    assert all(mean[0, env] > mean[1, env] for env in README_TASKS) and "ahead in the mean on all four tasks" in flat
-    clear = {env for env in README_TASKS if _welch(runs[0, env], runs[1, env]) < 0.05}
+    assert all(mean[0, env] > mean[2, env] for env in README_TASKS) and "ahead in the mean on all four tasks" in flat
+    clear = {env for env in README_TASKS if _welch(runs[0, env], runs[2, env]) < 0.05}
     assert clear == {"HalfCheetah-v5", "Ant-v5"} and "clearly (Welch p < 0.05 at five seeds) on HalfCheetah and Ant" in flat
 
     def against(env: str, column: int) -> str:  # GR2PO on EnvPool against another column: ratio and p
-        return f"{_shown_ratio(mean[2, env], mean[column, env])}, p = {_shown_p(welch_p(runs[2, env], runs[column, env]))}"
+        return f"{_shown_ratio(mean[3, env], mean[column, env])}, p = {_shown_p(welch_p(runs[3, env], runs[column, env]))}"
 
-    hopper_p = _shown_p(_welch(runs[2, "Hopper-v5"], runs[4, "Hopper-v5"]))
+    hopper_p = _shown_p(_welch(runs[3, "Hopper-v5"], runs[5, "Hopper-v5"]))
     assert f"behind on Hopper (56 % of PPO on the same sampler, p = {hopper_p})" in flat
-    assert _shown_ratio(mean[2, "Hopper-v5"], mean[4, "Hopper-v5"]) == "56 %"
-    assert f"Walker2d ({against('Walker2d-v5', 4)})" in flat
-    cheetah = f"HalfCheetah ({against('HalfCheetah-v5', 4)}, and "
-    assert cheetah + f"{_shown_ratio(mean[2, 'HalfCheetah-v5'], mean[5, 'HalfCheetah-v5'])} of RL Zoo's PPO)" in flat
-    assert f"ahead on Ant only in the mean ({against('Ant-v5', 4)}: not separated at five seeds)" in flat
-    assert _welch(runs[2, "Ant-v5"], runs[4, "Ant-v5"]) >= 0.05
+    assert _shown_ratio(mean[3, "Hopper-v5"], mean[5, "Hopper-v5"]) == "56 %"
+    assert f"Walker2d ({against('Walker2d-v5', 5)})" in flat
+    cheetah = f"HalfCheetah ({against('HalfCheetah-v5', 5)}, and "
+    assert cheetah + f"{_shown_ratio(mean[3, 'HalfCheetah-v5'], mean[6, 'HalfCheetah-v5'])} of RL Zoo's PPO)" in flat
+    assert f"ahead on Ant only in the mean ({against('Ant-v5', 5)}: not separated at five seeds)" in flat
+    assert _welch(runs[3, "Ant-v5"], runs[5, "Ant-v5"]) >= 0.05
     assert (
-        all(mean[2, env] < max(mean[4, env], mean[5, env]) for env in README_TASKS[:3])
-        and mean[2, "Ant-v5"] > mean[4, "Ant-v5"]
+        all(mean[3, env] < max(mean[5, env], mean[6, env]) for env in README_TASKS[:3])
+        and mean[3, "Ant-v5"] > mean[5, "Ant-v5"]
     )
-    grpo = mean[2, "Hopper-v5"] / mean[3, "Hopper-v5"]
+    grpo = mean[3, "Hopper-v5"] / mean[4, "Hopper-v5"]
     assert (
-        f"it is {grpo:.2g}× on Hopper and behind on Ant ({_shown(mean[2, 'Ant-v5'])} against {_shown(mean[3, 'Ant-v5'])})"
+        f"it is {grpo:.2g}× on Hopper and behind on Ant ({_shown(mean[3, 'Ant-v5'])} against {_shown(mean[4, 'Ant-v5'])})"
         in flat
     )
     # more transitions: what ships at 3M (ablations), the setting at 10M
@@ -1894,13 +1895,13 @@ def test_the_readmes_learning_summary_is_the_committed_rows():
         "Walker2d-v5": "default@current",
     }
     zoo = {env: _evals("mujoco-1m", "gr2po", config, env, REPORTED) for env, config in entries.items()}
-    ps = {env: _welch(zoo[env], runs[2, env]) for env in entries}
+    ps = {env: _welch(zoo[env], runs[3, env]) for env in entries}
     above, level = ("HalfCheetah-v5", "Ant-v5"), ("Hopper-v5", "Walker2d-v5")
-    assert all(statistics.mean(zoo[env]) > mean[2, env] and ps[env] < 0.05 for env in above)
+    assert all(statistics.mean(zoo[env]) > mean[3, env] and ps[env] < 0.05 for env in above)
     assert all(ps[env] >= 0.05 for env in level)
     for names, word in ((above, "above the defaults on EnvPool"), (level, "level with them")):
         means = " and ".join(_shown(statistics.mean(zoo[env])) for env in names)
-        theirs = " and ".join(_shown(mean[2, env]) for env in names)
+        theirs = " and ".join(_shown(mean[3, env]) for env in names)
         shown_ps = " and ".join(_shown_p(ps[env]) for env in names)
         assert f"{word} ({means} against {theirs}, p = {shown_ps})" in flat, word
 
