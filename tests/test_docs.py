@@ -64,7 +64,7 @@ def test_every_docs_python_block_defines_what_it_uses_and_imports_what_exists():
                 module = importlib.import_module(node.module)
                 for alias in node.names:
                     assert hasattr(module, alias.name), (page, line, node.module, alias.name)
-            elif isinstance(node, ast.Import) and not any(alias.name == "onnxruntime" for alias in node.names):
+            elif isinstance(node, ast.Import):  # onnxruntime too: the tests' extras install it
                 for alias in node.names:
                     importlib.import_module(alias.name)
 
@@ -987,23 +987,24 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
 
     page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[page.index("**On fresh seeds, the bar") : page.index("**What ships, on EnvPool")]
-    fresh, reported = (3000, 3001, 3002, 3003, 3004), (42, 43, 44, 45, 46)
-    assert "--fresh-seeds 3000 3001 3002 3003 3004" in section
+    fresh, reported = FRESH, REPORTED
+    assert "--fresh-seeds " + " ".join(map(str, fresh)) in section
     shown_pair = lambda values: f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"  # noqa: E731
-    ratio, p, below, lead = {}, {}, {}, {}
+    ratio, p, below, lead, ppo_mean = {}, {}, {}, {}, {}
     for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
         new = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", fresh)
         listed = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", reported)
         ppo = _evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", reported)
-        ratio[env] = _shown_ratio(statistics.mean(new), statistics.mean(ppo))
+        ppo_mean[env] = statistics.mean(ppo)
+        ratio[env] = _shown_ratio(statistics.mean(new), ppo_mean[env])
         p[env] = _shown_p(welch_p(new, ppo))
         row = (
             f"| {env} | {shown_pair(new)} | {shown_pair(listed)} | {shown_pair(ppo)} | {ratio[env]} | {p[env]} | "
             f"{_shown_p(welch_p(new, listed))} |"
         )
         assert row in section, row
-        below[env] = sum(value < statistics.mean(ppo) for value in new)
-        lead[env] = statistics.mean(new) / statistics.mean(ppo), statistics.mean(listed) / statistics.mean(ppo)
+        below[env] = sum(value < ppo_mean[env] for value in new)
+        lead[env] = statistics.mean(new) / ppo_mean[env], statistics.mean(listed) / ppo_mean[env]
     # "clear their bar ... on HalfCheetah and Ant, as far as on the reported seeds or further (4.9× against 3.7×,
     # and 8.1× both times)"
     cheetah, ant = (tuple(f"{value:.2g}×" for value in lead[env]) for env in ("HalfCheetah", "Ant"))
@@ -1021,11 +1022,7 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
     assert len(ppo_minutes) == 20 and f"took {min(ppo_minutes):.0f} to {max(ppo_minutes):.0f} minutes each" in section
     entries = [_evals("mujoco-1m", "gr2po", config, f"{env}-v5", reported) for config, env in
                (("hopper-1m-trial-38@current", "Hopper"), ("default@current", "Walker2d"))]  # fmt: skip
-    ppo_means = [statistics.mean(_evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", reported))
-                 for env in ("Hopper", "Walker2d")]  # fmt: skip
-    assert all(
-        statistics.mean(entry) < ppo for entry, ppo in zip(entries, ppo_means, strict=True)
-    )  # "Nor do the zoo's entries"
+    assert all(statistics.mean(entries[i]) < ppo_mean[env] for i, env in enumerate(("Hopper", "Walker2d")))  # "Nor do"
     assert f"(Hopper {shown_pair(entries[0])}, Walker2d {shown_pair(entries[1])} on the reported seeds" in section
     readme = " ".join(README.read_text().split())
     assert (
@@ -1790,10 +1787,12 @@ def _assert_mujoco_long_progress(flat: str) -> None:
 
 README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
 REPORTED = (42, 43, 44, 45, 46)
+#: seeds no choice saw, for re-checks (``run --fresh-seeds``): the constructor's defaults in defaults-1m
+FRESH = (3000, 3001, 3002, 3003, 3004)
 #: the README's learning table: (suite, algo, config, seeds) per column
 README_COLUMNS = (
     ("defaults-1m", "gr2po", "constructor-defaults@current", REPORTED),
-    ("defaults-1m", "gr2po", "constructor-defaults@current", (3000, 3001, 3002, 3003, 3004)),  # fresh seeds
+    ("defaults-1m", "gr2po", "constructor-defaults@current", FRESH),
     ("defaults-1m", "ppo", "sb3-defaults@current", REPORTED),
     ("mujoco-1m", "gr2po", "shipped@current", REPORTED),
     ("mujoco-1m", "grpo", "shipped@current", REPORTED),
