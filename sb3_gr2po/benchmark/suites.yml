@@ -446,6 +446,12 @@ configs:
     constructor-hopper-trial-38-N-16-T-1024:
       like: [gr2po, constructor-hopper-trial-38]
       n_envs: 16
+    constructor-lr-linear:
+      # the constructor's defaults with the learning rate decaying linearly to 0 over the budget (the zoo's lin_): a
+      # candidate for item 3 on Hopper and Walker2d, whose final evaluations swing (fresh seed 3003 on Hopper: 1,045
+      # at 750k, 407 at 1M), on tuning seeds
+      like: [gr2po, constructor-defaults]
+      hyperparams: {learning_rate: lin_5e-4}
     paper-humanoid:
       # The paper's Humanoid actor (512-512-256-128, its Table II), EnvPool, a large group.
       like: [gr2po, default]
@@ -746,7 +752,7 @@ suites:
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [1000, 1001, 1002], envs: [Walker2d-v5, HalfCheetah-v5, Ant-v5]}
       # the constructor's defaults rounded from trial 38 with the constructor's initial std 0.37 (trial 38: 0.50),
       # on the tuning seeds before the reported ones
-      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007]}
       - {algo: gr2po, config: study-consensus, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: gamma-0.9995, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: N-4, seeds: [1000, 1001, 1002]}
@@ -757,10 +763,14 @@ suites:
       - {algo: gr2po, config: policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [1000, 1001, 1002]}  # the constructor before normalize_observations
-      - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002]}
+      - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007]}
       # seed 1000 only: it lost Hopper there (656 against N = 4's 2,795), so seeds 1001-1002 went to N = 4
       - {algo: gr2po, config: constructor-hopper-trial-38-N-16, seeds: [1000]}
       - {algo: gr2po, config: constructor-hopper-trial-38-N-16-T-1024, seeds: [1000, 1001, 1002]}
+      # item 3 on fresh seeds missed the defaults' bar on Hopper and Walker2d (defaults-1m, seeds 3000-3004): the
+      # defaults with a decaying learning rate, beside more tuning seeds (1003-1007, neither reported nor fresh) for
+      # the defaults and trial 38 (its initial std 0.50) above; Hopper and Walker2d first
+      - {algo: gr2po, config: constructor-lr-linear, seeds: [1000, 1001, 1002, 1003, 1004]}
 
   ablations:
     description: >-
