@@ -446,6 +446,12 @@ configs:
     constructor-hopper-trial-38-N-16-T-1024:
       like: [gr2po, constructor-hopper-trial-38]
       n_envs: 16
+    constructor-std-0.5:
+      # the constructor's defaults with trial 38's initial noise, an std of 0.50 (log 0.5; the half-range of MuJoCo's
+      # actions is 1, so this is 0.50 of it, where the defaults start at exp(-1) = 0.37): the candidate for item 3
+      # that the tuning seeds of candidates-1m point to, on Hopper and Walker2d where the defaults missed their bar
+      like: [gr2po, constructor-defaults]
+      hyperparams: {policy_kwargs: "dict(log_std_init=-0.6931471805599453)"}
     constructor-lr-linear:
       # the constructor's defaults with the learning rate decaying linearly to 0 over the budget (the zoo's lin_): a
       # candidate for item 3 on Hopper and Walker2d, whose final evaluations swing (fresh seed 3003 on Hopper: 1,045
@@ -558,12 +564,16 @@ suites:
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-0.1, seeds: [42, 43, 44]}
+      # the candidate the tuning seeds point to (candidates-1m: trial 38 against the defaults on 1000-1005), on seeds
+      # no choice has seen, against PPO's defaults above: it replaces the defaults only if it clears their bar here
+      - {algo: gr2po, config: constructor-std-0.5, seeds: [3005, 3006, 3007, 3008, 3009]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [42]}
     compare:
       - [gr2po/constructor-defaults, ppo/sb3-defaults]
       - [gr2po/constructor-hopper-trial-38, ppo/sb3-defaults]
       - [gr2po/constructor-0.1, ppo/sb3-defaults]
       - [gr2po/constructor-defaults, gr2po/constructor-hopper-trial-38]
+      - [gr2po/constructor-std-0.5, ppo/sb3-defaults]
 
   validation-1m:
     description: >-
@@ -752,7 +762,7 @@ suites:
       - {algo: gr2po, config: hopper-1m-trial-38, seeds: [1000, 1001, 1002], envs: [Walker2d-v5, HalfCheetah-v5, Ant-v5]}
       # the constructor's defaults rounded from trial 38 with the constructor's initial std 0.37 (trial 38: 0.50),
       # on the tuning seeds before the reported ones
-      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007]}
+      - {algo: gr2po, config: constructor-defaults, seeds: [1000, 1001, 1002, 1003, 1004]}
       - {algo: gr2po, config: study-consensus, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: gamma-0.9995, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: N-4, seeds: [1000, 1001, 1002]}
@@ -763,14 +773,15 @@ suites:
       - {algo: gr2po, config: policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-policy-obs-norm, seeds: [1000, 1001, 1002]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [1000, 1001, 1002]}  # the constructor before normalize_observations
-      - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007]}
+      - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [1000, 1001, 1002, 1003, 1004]}
       # seed 1000 only: it lost Hopper there (656 against N = 4's 2,795), so seeds 1001-1002 went to N = 4
       - {algo: gr2po, config: constructor-hopper-trial-38-N-16, seeds: [1000]}
       - {algo: gr2po, config: constructor-hopper-trial-38-N-16-T-1024, seeds: [1000, 1001, 1002]}
       # item 3 on fresh seeds missed the defaults' bar on Hopper and Walker2d (defaults-1m, seeds 3000-3004): the
-      # defaults with a decaying learning rate, beside more tuning seeds (1003-1007, neither reported nor fresh) for
-      # the defaults and trial 38 (its initial std 0.50) above; Hopper and Walker2d first
-      - {algo: gr2po, config: constructor-lr-linear, seeds: [1000, 1001, 1002, 1003, 1004]}
+      # defaults with a decaying learning rate, beside more tuning seeds (1003-1004, neither reported nor fresh) for
+      # the defaults and trial 38 (its initial std 0.50) above, on those two tasks first. The decaying rate stopped
+      # after three seeds on them: below PPO's defaults on all six (Hopper 1,048, 1,046, 324; Walker2d 382, 419, ...)
+      - {algo: gr2po, config: constructor-lr-linear, seeds: [1000, 1003, 1004], envs: [Hopper-v5, Walker2d-v5]}
 
   ablations:
     description: >-
