@@ -1033,6 +1033,58 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
     assert f"(Hopper {ratio['Hopper']} and Walker2d {ratio['Walker2d']} of PPO's defaults, neither clear)" in gr2po
 
 
+def test_the_tuning_seeds_for_a_new_default_are_the_committed_rows():
+    """Diagnosis point 7, "Looking for a default that clears the bar": candidates-1m's tuning-seed rows of the
+    defaults, trial 38 and the decaying learning rate, per task and seed set, and the sentences read from them."""
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
+    section = page[page.index("**Looking for a default that clears") : page.index("**What ships, on EnvPool")]
+    configs = ("constructor-defaults@current", "constructor-hopper-trial-38@current", "constructor-lr-linear@current")
+    seeds = {  # per task, the seeds of each configuration the table lists
+        "Hopper": (TUNING, TUNING, (1000, 1003, 1004)),
+        "Walker2d": (TUNING, TUNING, (1000, 1003, 1004)),
+        "HalfCheetah": ((1000, 1001), (1000, 1001, 1002), None),
+        "Ant": ((1000, 1001), (1000, 1001, 1002), None),
+    }
+    shown_seeds = lambda s: f"{s[0]}–{s[-1]}" if s == tuple(range(s[0], s[-1] + 1)) else ", ".join(map(str, s))  # noqa: E731
+    means: dict[tuple[str, int], float] = {}
+    for env, per_config in seeds.items():
+        cells = []
+        for i, (config, listed) in enumerate(zip(configs, per_config, strict=True)):
+            if listed is None:
+                cells.append("–")
+                continue
+            means[env, i] = statistics.mean(_evals("candidates-1m", "gr2po", config, f"{env}-v5", listed))
+            cells.append(f"{_shown(means[env, i])} ({shown_seeds(listed)})")
+        ppo = statistics.mean(_evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", REPORTED))
+        means[env, 3] = ppo
+        row = f"| {env} | {' | '.join(cells)} | {_shown(ppo)} |"
+        assert row in section, row
+    # the fresh seeds that stand still: "Three of the five fresh Hopper seeds end at 1,048 to 1,054"
+    fresh = _evals("defaults-1m", "gr2po", "constructor-defaults@current", "Hopper-v5", FRESH)
+    standing = sorted(value for value in fresh if 1000 <= value < 1100)
+    assert len(standing) == 3 and f"seeds end at {_shown(standing[0])} to {_shown(standing[-1])}, the return" in section
+    # "ends below PPO's defaults in all six of its runs", "1,048 and 1,046 on two seeds"
+    decaying = {
+        env: _evals("candidates-1m", "gr2po", configs[2], f"{env}-v5", seeds[env][2]) for env in ("Hopper", "Walker2d")
+    }
+    assert all(value < means[env, 3] for env, values in decaying.items() for value in values)
+    stands = sorted(value for value in decaying["Hopper"] if 1000 <= value < 1100)
+    assert f"({_shown(stands[0])} and {_shown(stands[1])} on two seeds)" in section and len(stands) == 2
+    # trial 38 "ahead of the defaults on Hopper on every seed (2,396 to 3,003, against 1,149 to 2,637)"
+    hopper = [_evals("candidates-1m", "gr2po", config, "Hopper-v5", TUNING) for config in configs[:2]]
+    assert all(t > d for t, d in zip(hopper[1], hopper[0], strict=True))  # seed by seed
+    assert f"every seed ({_shown(min(hopper[1]))} to {_shown(max(hopper[1]))}, against {_shown(min(hopper[0]))} to " \
+        f"{_shown(max(hopper[0]))})" in section  # fmt: skip
+    walker = [_evals("candidates-1m", "gr2po", config, "Walker2d-v5", (1000,))[0] for config in configs[:2]]
+    assert means["Walker2d", 1] > means["Walker2d", 0] and walker[1] < walker[0]
+    assert f"({_shown(means['Walker2d', 1])} against {_shown(means['Walker2d', 0])}; seed 1000 is the other way, " \
+        f"{_shown(walker[1])} against {_shown(walker[0])})" in section  # fmt: skip
+    assert (
+        0.4 < means["HalfCheetah", 1] / means["HalfCheetah", 0] < 0.6 < 1 < means["HalfCheetah", 1] / means["HalfCheetah", 3]
+    )  # half
+    assert f"still {_shown_ratio(means['HalfCheetah', 1], means['HalfCheetah', 3])} PPO's defaults" in section
+
+
 def test_what_ships_numbers_are_the_committed_rows():
     """Diagnosis point 7, "What ships, on EnvPool": gr2po/shipped's rows in mujoco-1m against PPO on the same sampler
     and PPO's best configuration (mean ± sample std, ratios, Welch p), the zoo entries' means, and the same
@@ -1789,6 +1841,8 @@ README_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5")
 REPORTED = (42, 43, 44, 45, 46)
 #: seeds no choice saw, for re-checks (``run --fresh-seeds``): the constructor's defaults in defaults-1m
 FRESH = (3000, 3001, 3002, 3003, 3004)
+#: the tuning seeds of the search for a new default (candidates-1m)
+TUNING = (1000, 1001, 1002, 1003, 1004)
 #: the README's learning table: (suite, algo, config, seeds) per column
 README_COLUMNS = (
     ("defaults-1m", "gr2po", "constructor-defaults@current", REPORTED),
