@@ -616,6 +616,11 @@ NEUTRAL_DEFAULTS: dict[str, Any] = {
 #: default (its runs changed, its rows are stale).
 SUPERSEDED_POLICY_DEFAULTS: dict[str, Any] = {"log_std_init": 0.0}
 
+#: ``log_std_init=None`` scales a factor to the action range (:data:`sb3_gr2po.gr2po.policies.RELATIVE_LOG_STD_INIT`),
+#: which the policy's signature does not show. A configuration that leaves ``log_std_init`` to the policy is hashed
+#: with that factor, except at this value, the one every earlier row ran with (their hashes stay as they were).
+NEUTRAL_RELATIVE_LOG_STD_INIT = -1.0
+
 
 def parse_policy_kwargs(text: str | None) -> dict[str, Any] | None:
     """
@@ -630,6 +635,18 @@ def parse_policy_kwargs(text: str | None) -> dict[str, Any] | None:
 
     # the zoo's convention for policy_kwargs in YAML, with the names its strings use (nn.ReLU, ...) and GR2PO's own
     return eval(text, {"nn": nn, **POLICY_KWARGS_NAMES})
+
+
+def _relative_noise(policy_defaults: dict[str, Any], hyperparams: dict[str, Any]) -> dict[str, float]:
+    """``{"relative_log_std_init": factor}`` where a GR2PO configuration's initial noise is the policy's relative
+    default and that factor is not :data:`NEUTRAL_RELATIVE_LOG_STD_INIT`; ``{}`` otherwise."""
+    from sb3_gr2po.gr2po.policies import RELATIVE_LOG_STD_INIT
+
+    sets_it = "log_std_init" in (parse_policy_kwargs(hyperparams.get("policy_kwargs")) or {})
+    relative = "log_std_init" in policy_defaults and policy_defaults["log_std_init"] is None and not sets_it
+    if not relative or RELATIVE_LOG_STD_INIT == NEUTRAL_RELATIVE_LOG_STD_INIT:
+        return {}
+    return {"relative_log_std_init": RELATIVE_LOG_STD_INIT}
 
 
 def config_hash(resolved: dict[str, Any]) -> str:
@@ -648,5 +665,6 @@ def config_hash(resolved: dict[str, Any]) -> str:
         overridden &= set(resolved["policy_defaults"])  # a policy without that argument has no default to replace
         earlier = {key: SUPERSEDED_POLICY_DEFAULTS[key] for key in overridden}
         resolved["policy_defaults"] = {**resolved["policy_defaults"], **earlier}
+        resolved["policy_defaults"].update(_relative_noise(resolved["policy_defaults"], hyperparams))
     text = json.dumps(_canonical(resolved), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]

@@ -36,7 +36,8 @@ from sb3_gr2po.common.validation import check_float
 
 #: ``log_std_init=None`` (the default): the Gaussian's initial std is ``exp(-1) ≈ 0.37`` of each action
 #: dimension's half-range (``(high - low) / 2``; of 1 where the range is unbounded or wider than 1e4). See
-#: :func:`initial_log_std` for why.
+#: :func:`initial_log_std` for why. The benchmark's configuration hash includes it for every configuration that
+#: relies on it (``sb3_gr2po.benchmark.configs.NEUTRAL_RELATIVE_LOG_STD_INIT``), so changing it marks their rows stale.
 RELATIVE_LOG_STD_INIT = -1.0
 #: wider (finite) half-ranges are treated as unbounded: a Box of +-float32 max would otherwise start at std 1e38
 MAX_SCALED_HALF_RANGE = 1e4
