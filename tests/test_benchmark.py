@@ -891,18 +891,22 @@ def test_a_neutral_new_argument_at_its_default_keeps_the_hash():
 
 def test_the_relative_initial_noise_is_hashed_where_a_configuration_relies_on_it(monkeypatch):
     """log_std_init=None scales a factor the policy's signature does not show: changing that factor changes the hash
-    of every configuration that leaves log_std_init to the policy, and of no other; at the factor the rows ran with,
-    the hashes are the committed rows'."""
+    of every configuration whose runs use it, and of no other; at the factor the rows ran with, the hashes are the
+    committed rows'."""
     from sb3_gr2po.gr2po import policies
 
-    relies = resolve_config("gr2po", "constructor-defaults", "Hopper-v5")
-    sets_it = resolve_config("gr2po", "constructor-std-0.5", "Hopper-v5")  # policy_kwargs=dict(log_std_init=...)
-    ppo = resolve_config("ppo", "sb3-defaults", "Hopper-v5")
-    before = [config_hash(resolved) for resolved in (relies, sets_it, ppo)]
+    cases = (
+        ("gr2po", "constructor-defaults", "Hopper-v5"),  # relies on it
+        ("grpo", "shipped", "Hopper-v5"),  # relies on it too (the same policy)
+        ("gr2po", "constructor-std-0.5", "Hopper-v5"),  # policy_kwargs=dict(log_std_init=...): an absolute std
+        ("gr2po", "constructor-defaults", "CartPole-v1"),  # a discrete action space: no Gaussian
+        ("ppo", "sb3-defaults", "Hopper-v5"),  # another policy
+    )
+    before = [config_hash(resolve_config(*case)) for case in cases]
     assert policies.RELATIVE_LOG_STD_INIT == -1.0 and before[0] == "fe454aa0c1d0"  # defaults-1m's committed rows
     monkeypatch.setattr(policies, "RELATIVE_LOG_STD_INIT", math.log(0.5))
-    after = [config_hash(resolved) for resolved in (relies, sets_it, ppo)]
-    assert after[0] != before[0] and after[1:] == before[1:]
+    after = [config_hash(resolve_config(*case)) for case in cases]
+    assert [a != b for a, b in zip(after, before, strict=True)] == [True, True, False, False, False]
 
 
 def test_normalize_observations_is_hashed_as_the_run_decides_it():

@@ -1035,54 +1035,107 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
 
 def test_the_tuning_seeds_for_a_new_default_are_the_committed_rows():
     """Diagnosis point 7, "Looking for a default that clears the bar": candidates-1m's tuning-seed rows of the
-    defaults, trial 38 and the decaying learning rate, per task and seed set, and the sentences read from them."""
+    defaults, trial 38 and the decaying learning rate (every current row: a new one must reach the table), their
+    curves, the reported seeds' comparison of trial 38 with the defaults, and the sentences read from them."""
+    from sb3_gr2po.benchmark.configs import config_hash, resolve_config
+
     page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[page.index("**Looking for a default that clears") : page.index("**What ships, on EnvPool")]
-    configs = ("constructor-defaults@current", "constructor-hopper-trial-38@current", "constructor-lr-linear@current")
-    seeds = {  # per task, the seeds of each configuration the table lists
-        "Hopper": (TUNING, TUNING, (1000, 1003, 1004)),
-        "Walker2d": (TUNING, TUNING, (1000, 1003, 1004)),
-        "HalfCheetah": ((1000, 1001), (1000, 1001, 1002), None),
-        "Ant": ((1000, 1001), (1000, 1001, 1002), None),
+    configs = ("constructor-defaults", "constructor-hopper-trial-38", "constructor-lr-linear")
+    tasks = ("Hopper", "Walker2d", "HalfCheetah", "Ant")
+    rows = {
+        (env, config): [
+            r
+            for r in _rows("candidates-1m")
+            if (r["algo"], r["config"], r["env"]) == ("gr2po", config, f"{env}-v5")
+            and int(r["seed"]) in TUNING
+            and r["config_hash"] == config_hash(resolve_config("gr2po", config, f"{env}-v5"))
+        ]
+        for env in tasks
+        for config in configs
     }
-    shown_seeds = lambda s: f"{s[0]}–{s[-1]}" if s == tuple(range(s[0], s[-1] + 1)) else ", ".join(map(str, s))  # noqa: E731
-    means: dict[tuple[str, int], float] = {}
-    for env, per_config in seeds.items():
+    value = lambda r: float(r["eval_return"])  # noqa: E731
+    seeds_shown = lambda s: f"{s[0]}–{s[-1]}" if s == tuple(range(s[0], s[-1] + 1)) else ", ".join(map(str, s))  # noqa: E731
+    mean: dict[tuple[str, str], float] = {}
+    for env in tasks:
         cells = []
-        for i, (config, listed) in enumerate(zip(configs, per_config, strict=True)):
-            if listed is None:
+        for config in configs:
+            if not rows[env, config]:
                 cells.append("–")
                 continue
-            means[env, i] = statistics.mean(_evals("candidates-1m", "gr2po", config, f"{env}-v5", listed))
-            cells.append(f"{_shown(means[env, i])} ({shown_seeds(listed)})")
-        ppo = statistics.mean(_evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", REPORTED))
-        means[env, 3] = ppo
-        row = f"| {env} | {' | '.join(cells)} | {_shown(ppo)} |"
+            mean[env, config] = statistics.mean(map(value, rows[env, config]))
+            seeds = tuple(sorted(int(r["seed"]) for r in rows[env, config]))
+            cells.append(f"{_shown(mean[env, config])} ({seeds_shown(seeds)})")
+        mean[env, "ppo"] = statistics.mean(_evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", REPORTED))
+        row = f"| {env} | {' | '.join(cells)} | {_shown(mean[env, 'ppo'])} |"
         assert row in section, row
-    # the fresh seeds that stand still: "Three of the five fresh Hopper seeds end at 1,048 to 1,054"
+    # "Three of the five fresh Hopper seeds end at 1,048 to 1,054"
     fresh = _evals("defaults-1m", "gr2po", "constructor-defaults@current", "Hopper-v5", FRESH)
-    standing = sorted(value for value in fresh if 1000 <= value < 1100)
+    standing = sorted(v for v in fresh if 1000 <= v < 1100)
     assert len(standing) == 3 and f"seeds end at {_shown(standing[0])} to {_shown(standing[-1])}, the return" in section
-    # "ends below PPO's defaults in all six of its runs", "1,048 and 1,046 on two seeds"
-    decaying = {
-        env: _evals("candidates-1m", "gr2po", configs[2], f"{env}-v5", seeds[env][2]) for env in ("Hopper", "Walker2d")
-    }
-    assert all(value < means[env, 3] for env, values in decaying.items() for value in values)
-    stands = sorted(value for value in decaying["Hopper"] if 1000 <= value < 1100)
-    assert f"({_shown(stands[0])} and {_shown(stands[1])} on two seeds)" in section and len(stands) == 2
-    # trial 38 "ahead of the defaults on Hopper on every seed (2,396 to 3,003, against 1,149 to 2,637)"
-    hopper = [_evals("candidates-1m", "gr2po", config, "Hopper-v5", TUNING) for config in configs[:2]]
-    assert all(t > d for t, d in zip(hopper[1], hopper[0], strict=True))  # seed by seed
-    assert f"every seed ({_shown(min(hopper[1]))} to {_shown(max(hopper[1]))}, against {_shown(min(hopper[0]))} to " \
-        f"{_shown(max(hopper[0]))})" in section  # fmt: skip
-    walker = [_evals("candidates-1m", "gr2po", config, "Walker2d-v5", (1000,))[0] for config in configs[:2]]
-    assert means["Walker2d", 1] > means["Walker2d", 0] and walker[1] < walker[0]
-    assert f"({_shown(means['Walker2d', 1])} against {_shown(means['Walker2d', 0])}; seed 1000 is the other way, " \
-        f"{_shown(walker[1])} against {_shown(walker[0])})" in section  # fmt: skip
+    # fresh seed 3003 "stands from 400k to 700k, then falls to 397 by 1M"
+    (seed_3003,) = (r for r in _rows("defaults-1m") if r["config"] == "constructor-defaults" and r["env"] == "Hopper-v5"
+                    and r["seed"] == "3003")  # fmt: skip
+    curve = {int(p["timesteps"]): p["eval_return"] for p in _curve(seed_3003, "defaults-1m")}
+    stood = [t for t, v in curve.items() if 1000 <= v < 1100]
+    assert stood == list(range(400_000, 700_001, 50_000)) and curve[750_000] < 1000
+    assert f"stands from 400k to 700k, then falls to {_shown(value(seed_3003))} by 1M" in section
+    # the decaying rate: "below PPO's defaults' mean in all six of its runs"; two Hopper seeds stand still from 350k
+    # and 400k to the end, "1,046 and 1,048 at 1M", the third "stays near 320"
+    decaying = {env: rows[env, configs[2]] for env in ("Hopper", "Walker2d")}
+    assert sum(map(len, decaying.values())) == 6 and "all six of its runs" in section
+    assert all(value(r) < mean[env, "ppo"] for env, runs in decaying.items() for r in runs)
+    starts, ends = [], []
+    for r in decaying["Hopper"]:
+        points = [(int(p["timesteps"]), p["eval_return"]) for p in _curve(r, "candidates-1m")]
+        below = [i for i, (_, v) in enumerate(points) if v < 1000]
+        first = below[-1] + 1 if below else 0  # the stand that lasts to the end begins here
+        if first == len(points):
+            assert all(v < 400 for _, v in points[len(points) // 2 :]) and round(value(r), -1) == 320  # "near 320"
+            continue
+        assert all(v < 1100 for _, v in points[first:])  # standing, not a gait
+        starts.append(points[first][0])
+        ends.append(value(r))
+    assert sorted(starts) == [350_000, 400_000] and len(ends) == 2
+    assert f"stand still from 350k and 400k to the end ({_shown(min(ends))} and {_shown(max(ends))} at 1M)" in section
+    # trial 38 "ahead of the defaults on Hopper on every tuning seed (2,396 to 3,003, against 1,149 to 2,637)"
+    by_seed = {
+        (env, config): {int(r["seed"]): value(r) for r in rows[env, config]} for env in ("Hopper", "Walker2d")
+        for config in configs[:2]
+    }  # fmt: skip
+    hopper = [by_seed["Hopper", config] for config in configs[:2]]
+    assert hopper[0].keys() == hopper[1].keys() and all(hopper[1][s] > hopper[0][s] for s in hopper[0])
     assert (
-        0.4 < means["HalfCheetah", 1] / means["HalfCheetah", 0] < 0.6 < 1 < means["HalfCheetah", 1] / means["HalfCheetah", 3]
-    )  # half
-    assert f"still {_shown_ratio(means['HalfCheetah', 1], means['HalfCheetah', 3])} PPO's defaults" in section
+        f"every tuning seed ({_shown(min(hopper[1].values()))} to {_shown(max(hopper[1].values()))}, against "
+        f"{_shown(min(hopper[0].values()))} to {_shown(max(hopper[0].values()))})"
+    ) in section
+    # Walker2d "on average (751 against 645; seed 1000 is the one the other way, 384 against 1,044)"
+    walker = [by_seed["Walker2d", config] for config in configs[:2]]
+    other_way = [s for s in walker[0] if walker[1][s] < walker[0][s]]
+    assert mean["Walker2d", configs[1]] > mean["Walker2d", configs[0]] and other_way == [1000]
+    assert (
+        f"({_shown(mean['Walker2d', configs[1]])} against {_shown(mean['Walker2d', configs[0]])}; seed 1000 is the one "
+        f"the other way, {_shown(walker[1][1000])} against {_shown(walker[0][1000])})"
+    ) in section
+    # HalfCheetah: "about half the defaults' return (1,095 against 2,327 ...), still 1.9× PPO's defaults"
+    cheetah = mean["HalfCheetah", configs[1]]
+    assert 0.4 < cheetah / mean["HalfCheetah", configs[0]] < 0.6
+    assert f"({_shown(cheetah)} against {_shown(mean['HalfCheetah', configs[0]])}, on partly" in section
+    assert (
+        cheetah > mean["HalfCheetah", "ppo"] and f"still {_shown_ratio(cheetah, mean['HalfCheetah', 'ppo'])} PPO's" in section
+    )
+    # the reported seeds: ahead on Hopper and Ant, behind on Walker2d and HalfCheetah, only Ant's difference separates
+    from sb3_gr2po.benchmark.report import welch_p
+
+    pair = {}
+    for env in tasks:
+        trial, defaults = (_evals("defaults-1m", "gr2po", f"{c}@current", f"{env}-v5", REPORTED) for c in configs[:2][::-1])
+        pair[env] = f"{_shown(statistics.mean(trial))} against {_shown(statistics.mean(defaults))}"
+        ahead = statistics.mean(trial) > statistics.mean(defaults)
+        assert ahead == (env in ("Hopper", "Ant")) and (welch_p(trial, defaults) < 0.05) == (env == "Ant"), env
+    assert f"on Hopper and Ant ({pair['Hopper']}; {pair['Ant']}) and behind on Walker2d and" in section
+    assert f"HalfCheetah ({pair['Walker2d']}; {pair['HalfCheetah']}), and only Ant's" in section
+    assert "fresh seeds 3005–3009" in section
 
 
 def test_what_ships_numbers_are_the_committed_rows():

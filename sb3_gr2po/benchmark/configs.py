@@ -571,8 +571,39 @@ def resolve_config(algo: str, config: str, env_id: str, source: str | Path = SUI
         "algo": algo,
         **spec,
         "hyperparams": hyperparams,
-        "policy_defaults": _signature_defaults(policy_class),
+        "policy_defaults": {**_signature_defaults(policy_class), **_relative_noise(policy_class, hyperparams, env_id)},
     }
+
+
+def _relative_noise(policy_class: Any, hyperparams: dict[str, Any], env_id: str) -> dict[str, float]:
+    """``{"relative_log_std_init": factor}`` where a run's initial noise is GR2PO's relative default and the factor is
+    not :data:`NEUTRAL_RELATIVE_LOG_STD_INIT`; ``{}`` otherwise."""
+    from gymnasium import spaces
+
+    from sb3_gr2po.gr2po.policies import RELATIVE_LOG_STD_INIT, ActorPolicy
+
+    if RELATIVE_LOG_STD_INIT == NEUTRAL_RELATIVE_LOG_STD_INIT:
+        return {}
+    if not (isinstance(policy_class, type) and issubclass(policy_class, ActorPolicy)):
+        return {}
+    # the subclasses take **kwargs: the default is ActorPolicy's, and an explicit None is the default too
+    default = inspect.signature(ActorPolicy).parameters["log_std_init"].default
+    log_std_init = (parse_policy_kwargs(hyperparams.get("policy_kwargs")) or {}).get("log_std_init", default)
+    if log_std_init is not None or hyperparams.get("use_sde") or not isinstance(action_space(env_id), spaces.Box):
+        return {}  # an absolute log std, gSDE's own (0.0), or no Gaussian: the factor is not used
+    return {"relative_log_std_init": RELATIVE_LOG_STD_INIT}
+
+
+@cache
+def action_space(env_id: str) -> Any:
+    """The task's gymnasium action space."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    try:
+        return env.action_space
+    finally:
+        env.close()
 
 
 @cache
@@ -617,8 +648,9 @@ NEUTRAL_DEFAULTS: dict[str, Any] = {
 SUPERSEDED_POLICY_DEFAULTS: dict[str, Any] = {"log_std_init": 0.0}
 
 #: ``log_std_init=None`` scales a factor to the action range (:data:`sb3_gr2po.gr2po.policies.RELATIVE_LOG_STD_INIT`),
-#: which the policy's signature does not show. A configuration that leaves ``log_std_init`` to the policy is hashed
-#: with that factor, except at this value, the one every earlier row ran with (their hashes stay as they were).
+#: which the policy's signature does not show. A configuration whose initial noise is that relative default (a Box
+#: action space, no gSDE, ``log_std_init`` left to the policy) is resolved with the factor in its ``policy_defaults``,
+#: except at this value, the one every earlier row ran with (their hashes stay as they were).
 NEUTRAL_RELATIVE_LOG_STD_INIT = -1.0
 
 
@@ -637,18 +669,6 @@ def parse_policy_kwargs(text: str | None) -> dict[str, Any] | None:
     return eval(text, {"nn": nn, **POLICY_KWARGS_NAMES})
 
 
-def _relative_noise(policy_defaults: dict[str, Any], hyperparams: dict[str, Any]) -> dict[str, float]:
-    """``{"relative_log_std_init": factor}`` where a GR2PO configuration's initial noise is the policy's relative
-    default and that factor is not :data:`NEUTRAL_RELATIVE_LOG_STD_INIT`; ``{}`` otherwise."""
-    from sb3_gr2po.gr2po.policies import RELATIVE_LOG_STD_INIT
-
-    sets_it = "log_std_init" in (parse_policy_kwargs(hyperparams.get("policy_kwargs")) or {})
-    relative = "log_std_init" in policy_defaults and policy_defaults["log_std_init"] is None and not sets_it
-    if not relative or RELATIVE_LOG_STD_INIT == NEUTRAL_RELATIVE_LOG_STD_INIT:
-        return {}
-    return {"relative_log_std_init": RELATIVE_LOG_STD_INIT}
-
-
 def config_hash(resolved: dict[str, Any]) -> str:
     """
     :param resolved: the output of :func:`resolve_config`
@@ -665,6 +685,5 @@ def config_hash(resolved: dict[str, Any]) -> str:
         overridden &= set(resolved["policy_defaults"])  # a policy without that argument has no default to replace
         earlier = {key: SUPERSEDED_POLICY_DEFAULTS[key] for key in overridden}
         resolved["policy_defaults"] = {**resolved["policy_defaults"], **earlier}
-        resolved["policy_defaults"].update(_relative_noise(resolved["policy_defaults"], hyperparams))
     text = json.dumps(_canonical(resolved), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]

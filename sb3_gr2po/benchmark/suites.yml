@@ -454,8 +454,8 @@ configs:
       hyperparams: {policy_kwargs: "dict(log_std_init=-0.6931471805599453)"}
     constructor-lr-linear:
       # the constructor's defaults with the learning rate decaying linearly to 0 over the budget (the zoo's lin_): a
-      # candidate for item 3 on Hopper and Walker2d, whose final evaluations swing (fresh seed 3003 on Hopper: 1,045
-      # at 750k, 407 at 1M), on tuning seeds
+      # candidate for item 3 on Hopper and Walker2d, where runs lose what they learned late (fresh seed 3003 on
+      # Hopper stands from 400k to 700k, then falls to 397 by 1M), on tuning seeds
       like: [gr2po, constructor-defaults]
       hyperparams: {learning_rate: lin_5e-4}
     paper-humanoid:
@@ -564,7 +564,7 @@ suites:
       - {algo: ppo, config: sb3-defaults, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-hopper-trial-38, seeds: [42, 43, 44, 45, 46]}
       - {algo: gr2po, config: constructor-0.1, seeds: [42, 43, 44]}
-      # the candidate the tuning seeds point to (candidates-1m: trial 38 against the defaults on 1000-1005), on seeds
+      # the candidate the tuning seeds point to (candidates-1m: trial 38 against the defaults on 1000-1004), on seeds
       # no choice has seen, against PPO's defaults above: it replaces the defaults only if it clears their bar here
       - {algo: gr2po, config: constructor-std-0.5, seeds: [3005, 3006, 3007, 3008, 3009]}
       - {algo: gr2po, config: constructor-raw-obs, seeds: [42]}
@@ -780,7 +780,7 @@ suites:
       # item 3 on fresh seeds missed the defaults' bar on Hopper and Walker2d (defaults-1m, seeds 3000-3004): the
       # defaults with a decaying learning rate, beside more tuning seeds (1003-1004, neither reported nor fresh) for
       # the defaults and trial 38 (its initial std 0.50) above, on those two tasks first. The decaying rate stopped
-      # after three seeds on them: below PPO's defaults on all six (Hopper 1,048, 1,046, 324; Walker2d 382, 419, ...)
+      # after three seeds on them: below PPO's defaults' mean in all six (Hopper 1,048, 1,046, 324; Walker2d 382, 419, 257)
       - {algo: gr2po, config: constructor-lr-linear, seeds: [1000, 1003, 1004], envs: [Hopper-v5, Walker2d-v5]}
 
   ablations:
