@@ -2196,6 +2196,20 @@ def test_experiments_reads_mujoco_long_at_10m():
             "PPO's finished runs so far, each against GR2PO's on the same seed (a verdict waits for a task's three"
             f" seeds): {_and(pairs)}." in section
         )
+    # PPO's HalfCheetah seed 43 "fell apart in its last 2M transitions", after its last resume at 6M
+    run = {"env": "HalfCheetah-v5", "algo": "ppo", "config": "same-sampler", "seed": "43", "timesteps": "10000000"}
+    fell = {int(p["timesteps"]): p for p in _curve(run, "mujoco-long")}
+    (row,) = (r for r in ppo if (r["env"], r["seed"]) == ("HalfCheetah-v5", "43"))
+    assert fell[8_000_000]["train_return"] > 3000 > 100 > fell[10_000_000]["train_return"]
+    assert (
+        f"training return was {_shown(fell[8_000_000]['train_return'])} at 8M and "
+        f"{_shown(fell[10_000_000]['train_return'])} at 10M, its evaluations {_shown(fell[8_000_000]['eval_return'])} "
+        f"and {_shown(fell[10_000_000]['eval_return'])} there ({_shown(float(row['eval_return']))} at the run's end"
+    ) in section
+    log = (README.parent / "benchmarks" / "in-flight" / "mujoco-long" / "HalfCheetah-v5__ppo__same-sampler__seed43__10000000"
+           / "log.txt").read_text()  # fmt: skip
+    resumes = re.findall(r"from its checkpoint at (\d+) transitions", log)
+    assert round(int(resumes[-1]), -6) == 6_000_000 and "Its last resume from a checkpoint was at 6M" in section
 
     def seeds(env: str) -> tuple[int, ...]:
         return tuple(sorted(int(r["seed"]) for r in rows if r["env"] == env))
