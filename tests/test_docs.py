@@ -1138,6 +1138,59 @@ def test_the_tuning_seeds_for_a_new_default_are_the_committed_rows():
     assert "fresh seeds 3005–3009" in section
 
 
+def test_the_candidate_default_on_fresh_seeds_is_the_committed_rows():
+    """Diagnosis point 7, "The candidate on fresh seeds": constructor-std-0.5 on seeds 3005-3009 against PPO's
+    defaults on the reported seeds and the defaults' fresh seeds, the rule's verdict, Hopper's two late falls read
+    from their curves, and the README's sentence."""
+    from sb3_gr2po.benchmark.report import welch_p
+
+    page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
+    section = page[page.index("**The candidate on fresh seeds.**") : page.index("**What ships, on EnvPool")]
+    candidate = (3005, 3006, 3007, 3008, 3009)
+    shown_pair = lambda values: f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"  # noqa: E731
+    new, ratio, p = {}, {}, {}
+    for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
+        new[env] = _evals("defaults-1m", "gr2po", "constructor-std-0.5@current", f"{env}-v5", candidate)
+        ppo = _evals("defaults-1m", "ppo", "sb3-defaults", f"{env}-v5", REPORTED)
+        old = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", FRESH)
+        ratio[env] = _shown_ratio(statistics.mean(new[env]), statistics.mean(ppo))
+        p[env] = _shown_p(welch_p(new[env], ppo)), _shown_p(welch_p(new[env], old))
+        row = (
+            f"| {env} | {shown_pair(new[env])} | {shown_pair(ppo)} | {ratio[env]} | {p[env][0]} | {shown_pair(old)} | "
+            f"{p[env][1]} |"
+        )
+        assert row in section, row
+        assert statistics.mean(new[env]) > statistics.mean(ppo), env  # "above PPO's defaults' on all four tasks"
+    assert f"where the defaults missed it (Hopper {ratio['Hopper']}, Walker2d {ratio['Walker2d']})" in section
+    assert float(p["Hopper"][0]) > 0.05 and f"within the noise (p = {p['Hopper'][0]})" in section
+    # Hopper's two late falls: "seed 3006: 2,095 at 850k, 237 at 1M; 3008: 2,641 at 950k, 255 at 1M"
+    for seed, high_at in ((3006, 850_000), (3008, 950_000)):
+        (row_,) = (
+            r
+            for r in _rows("defaults-1m")
+            if (r["config"], r["env"], r["seed"]) == ("constructor-std-0.5", "Hopper-v5", str(seed))
+        )
+        curve = {int(point["timesteps"]): point["eval_return"] for point in _curve(row_, "defaults-1m")}
+        assert curve[high_at] > 2000 > 300 > float(row_["eval_return"])
+        assert f"{seed}: {_shown(curve[high_at])} at {high_at // 1000}k, {_shown(float(row_['eval_return']))} at 1M" in section
+    assert sum(value < 300 for value in new["Hopper"]) == 2  # "two of the five seeds end near 250"
+    # "The price is HalfCheetah: 1,150 against the defaults' 2,838 (p = 0.0024), though still 2× PPO's defaults. On Ant
+    # the two do not separate."
+    old_cheetah = statistics.mean(_evals("defaults-1m", "gr2po", "constructor-defaults@current", "HalfCheetah-v5", FRESH))
+    assert float(p["HalfCheetah"][1]) < 0.01 and float(p["Ant"][1]) > 0.05
+    assert (
+        f"HalfCheetah: {_shown(statistics.mean(new['HalfCheetah']))} against the defaults' {_shown(old_cheetah)} (p = "
+        f"{p['HalfCheetah'][1]}), though still {ratio['HalfCheetah']} PPO's defaults"
+    ) in section
+    readme = " ".join(README.read_text().split())
+    assert (
+        f"clears the bar on fresh seeds 3005–3009 on all four tasks (Hopper {ratio['Hopper']}, p = {p['Hopper'][0]}; "
+        f"Walker2d {ratio['Walker2d']}, p = {p['Walker2d'][0]}) at "
+        f"{_shown_percent(statistics.mean(new['HalfCheetah']) / old_cheetah)}"
+        " of the defaults' HalfCheetah"
+    ) in readme
+
+
 def test_what_ships_numbers_are_the_committed_rows():
     """Diagnosis point 7, "What ships, on EnvPool": gr2po/shipped's rows in mujoco-1m against PPO on the same sampler
     and PPO's best configuration (mean ± sample std, ratios, Welch p), the zoo entries' means, and the same
