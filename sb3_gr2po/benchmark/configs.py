@@ -595,27 +595,25 @@ def _relative_noise(policy_class: Any, hyperparams: dict[str, Any], env_id: str)
 
 
 @cache
+def _spaces(env_id: str) -> tuple[Any, Any]:
+    """The task's gymnasium observation and action spaces (EnvPool's are the same; tested in ``tests/test_envpool.py``)."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+def observation_space(env_id: str) -> Any:
+    """The task's gymnasium observation space."""
+    return _spaces(env_id)[0]
+
+
 def action_space(env_id: str) -> Any:
     """The task's gymnasium action space."""
-    import gymnasium as gym
-
-    env = gym.make(env_id)
-    try:
-        return env.action_space
-    finally:
-        env.close()
-
-
-@cache
-def observation_space(env_id: str) -> Any:
-    """The task's gymnasium observation space (EnvPool's are the same; tested in ``tests/test_envpool.py``)."""
-    import gymnasium as gym
-
-    env = gym.make(env_id)
-    try:
-        return env.observation_space
-    finally:
-        env.close()
+    return _spaces(env_id)[1]
 
 
 def _canonical(value: Any) -> Any:
