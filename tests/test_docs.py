@@ -222,6 +222,11 @@ def _shown(value: float) -> str:
     return f"{value:,.0f}".replace("-", "−")  # the page's minus sign
 
 
+def _shown_pair(values: list[float]) -> str:
+    """Mean ± sample std as the page prints them ("1,097 ± 547")."""
+    return f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"
+
+
 def _shown_percent(fraction: float) -> str:
     return f"{fraction:.0%}".replace("%", " %")  # the page's "56 %"
 
@@ -989,7 +994,6 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
     section = page[page.index("**On fresh seeds, the bar") : page.index("**What ships, on EnvPool")]
     fresh, reported = FRESH, REPORTED
     assert "--fresh-seeds " + " ".join(map(str, fresh)) in section
-    shown_pair = lambda values: f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"  # noqa: E731
     ratio, p, below, lead, ppo_mean = {}, {}, {}, {}, {}
     for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
         new = _evals("defaults-1m", "gr2po", "constructor-defaults@current", f"{env}-v5", fresh)
@@ -999,7 +1003,7 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
         ratio[env] = _shown_ratio(statistics.mean(new), ppo_mean[env])
         p[env] = _shown_p(welch_p(new, ppo))
         row = (
-            f"| {env} | {shown_pair(new)} | {shown_pair(listed)} | {shown_pair(ppo)} | {ratio[env]} | {p[env]} | "
+            f"| {env} | {_shown_pair(new)} | {_shown_pair(listed)} | {_shown_pair(ppo)} | {ratio[env]} | {p[env]} | "
             f"{_shown_p(welch_p(new, listed))} |"
         )
         assert row in section, row
@@ -1023,7 +1027,7 @@ def test_the_defaults_on_fresh_seeds_are_the_committed_rows():
     entries = [_evals("mujoco-1m", "gr2po", config, f"{env}-v5", reported) for config, env in
                (("hopper-1m-trial-38@current", "Hopper"), ("default@current", "Walker2d"))]  # fmt: skip
     assert all(statistics.mean(entries[i]) < ppo_mean[env] for i, env in enumerate(("Hopper", "Walker2d")))  # "Nor do"
-    assert f"(Hopper {shown_pair(entries[0])}, Walker2d {shown_pair(entries[1])} on the reported seeds" in section
+    assert f"(Hopper {_shown_pair(entries[0])}, Walker2d {_shown_pair(entries[1])} on the reported seeds" in section
     readme = " ".join(README.read_text().split())
     assert (
         f"keep that lead on HalfCheetah and Ant ({ratio['HalfCheetah']}, {ratio['Ant']}) and fall behind on Hopper "
@@ -1147,7 +1151,6 @@ def test_the_candidate_default_on_fresh_seeds_is_the_committed_rows():
     page = " ".join((README.parent / "docs" / "experiments.md").read_text().split())
     section = page[page.index("**The candidate on fresh seeds.**") : page.index("**What ships, on EnvPool")]
     candidate = (3005, 3006, 3007, 3008, 3009)
-    shown_pair = lambda values: f"{_shown(statistics.mean(values))} ± {_shown(statistics.stdev(values))}"  # noqa: E731
     new, ratio, p = {}, {}, {}
     for env in ("Hopper", "Walker2d", "HalfCheetah", "Ant"):
         new[env] = _evals("defaults-1m", "gr2po", "constructor-std-0.5@current", f"{env}-v5", candidate)
@@ -1156,7 +1159,7 @@ def test_the_candidate_default_on_fresh_seeds_is_the_committed_rows():
         ratio[env] = _shown_ratio(statistics.mean(new[env]), statistics.mean(ppo))
         p[env] = _shown_p(welch_p(new[env], ppo)), _shown_p(welch_p(new[env], old))
         row = (
-            f"| {env} | {shown_pair(new[env])} | {shown_pair(ppo)} | {ratio[env]} | {p[env][0]} | {shown_pair(old)} | "
+            f"| {env} | {_shown_pair(new[env])} | {_shown_pair(ppo)} | {ratio[env]} | {p[env][0]} | {_shown_pair(old)} | "
             f"{p[env][1]} |"
         )
         assert row in section, row

@@ -587,7 +587,7 @@ def _relative_noise(policy_class: Any, hyperparams: dict[str, Any], env_id: str)
     if not (isinstance(policy_class, type) and issubclass(policy_class, ActorPolicy)):
         return {}
     # the subclasses take **kwargs: the default is ActorPolicy's, and an explicit None is the default too
-    default = inspect.signature(ActorPolicy).parameters["log_std_init"].default
+    default = _signature_defaults(ActorPolicy)["log_std_init"]
     log_std_init = (parse_policy_kwargs(hyperparams.get("policy_kwargs")) or {}).get("log_std_init", default)
     if log_std_init is not None or hyperparams.get("use_sde") or not isinstance(action_space(env_id), spaces.Box):
         return {}  # an absolute log std, gSDE's own (0.0), or no Gaussian: the factor is not used
